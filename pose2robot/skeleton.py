@@ -1,0 +1,142 @@
+"""The 15-joint skeleton as data: validation and JSON I/O.
+
+A skeleton is a (15, 3) array of joint positions in ``HumanJoint`` order, in any rigid frame and at any
+uniform scale (the twin keeps its own segment lengths). JSON form::
+
+    {"joints": {"pelvis": [x, y, z], "neck": [...], ...15 names...}, "units": "m"}
+
+``units`` is one of ``m``, ``cm``, ``mm`` (default ``m``); positions are converted to metres.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pose2robot.errors import InvalidSkeleton
+from pose2robot.twins.human.joints import JOINT_NAMES, PARENT, HumanJoint
+
+UNIT_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: Two joints closer than this fraction of the skeleton's size count as coincident.
+COINCIDENT_FRACTION = 1e-3
+
+
+@dataclass(frozen=True)
+class Skeleton:
+    """Joint positions ``p_m`` (15, 3), metres, ``HumanJoint`` order, frame given by the producer."""
+
+    p_m: np.ndarray
+
+    def __post_init__(self) -> None:
+        p = np.array(self.p_m, dtype=float)
+        validate_positions(p)
+        p.setflags(write=False)
+        object.__setattr__(self, "p_m", p)
+
+    def __getitem__(self, joint: HumanJoint) -> np.ndarray:
+        return self.p_m[joint]
+
+    def to_json(self) -> dict[str, Any]:
+        return {"joints": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)},
+                "units": "m"}
+
+    @classmethod
+    def from_json(cls, obj: Any, where: str = "skeleton") -> Skeleton:
+        return cls(parse_skeleton_json(obj, where))
+
+
+def validate_positions(p: np.ndarray) -> None:
+    """Raise ``InvalidSkeleton`` unless ``p`` is a finite, non-degenerate (15, 3) skeleton."""
+    if p.shape != (len(JOINT_NAMES), 3):
+        raise InvalidSkeleton(f"a skeleton has {len(JOINT_NAMES)} joints with 3 coordinates each, got shape {p.shape}")
+    bad = [JOINT_NAMES[i] for i in range(len(p)) if not np.all(np.isfinite(p[i]))]
+    if bad:
+        raise InvalidSkeleton(f"non-finite coordinates (NaN or inf) at joint(s) {', '.join(bad)}")
+    size = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+    if size <= 0.0:
+        raise InvalidSkeleton("all joints are at the same point; a skeleton needs distinct joint positions")
+    for j, parent in PARENT.items():
+        if parent is None:
+            continue
+        if np.linalg.norm(p[j] - p[parent]) < COINCIDENT_FRACTION * size:
+            raise InvalidSkeleton(
+                f"joints {parent.key} and {j.key} coincide (segment length "
+                f"{np.linalg.norm(p[j] - p[parent]):.3g} vs skeleton size {size:.3g}); every segment needs a length"
+            )
+
+
+def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
+    """(15, 3) metres from a decoded JSON object; every problem becomes an ``InvalidSkeleton``."""
+    if not isinstance(obj, Mapping):
+        raise InvalidSkeleton(f'{where}: expected a JSON object {{"joints": {{name: [x, y, z]}}, "units": "m"}}, '
+                              f"got {type(obj).__name__}")
+    unknown_keys = set(obj) - {"joints", "units"}
+    if "joints" not in obj:
+        raise InvalidSkeleton(f'{where}: missing "joints" (an object mapping the 15 joint names to [x, y, z])')
+    units = obj.get("units", "m")
+    if units not in UNIT_TO_M:
+        raise InvalidSkeleton(f'{where}: "units" is {units!r}; valid units are {sorted(UNIT_TO_M)}')
+    joints = obj["joints"]
+    if not isinstance(joints, Mapping):
+        raise InvalidSkeleton(f'{where}: "joints" must be an object {{name: [x, y, z]}}, got {type(joints).__name__}')
+    missing = [n for n in JOINT_NAMES if n not in joints]
+    extra = sorted(set(joints) - set(JOINT_NAMES))
+    if missing or extra:
+        parts = []
+        if missing:
+            parts.append(f"missing joint(s) {', '.join(missing)}")
+        if extra:
+            parts.append(f"unknown joint(s) {', '.join(map(str, extra))}")
+        raise InvalidSkeleton(f"{where}: {'; '.join(parts)}; the 15 joints are {', '.join(JOINT_NAMES)}")
+    rows = []
+    for name in JOINT_NAMES:
+        v = joints[name]
+        if (not isinstance(v, list | tuple) or len(v) != 3
+                or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in v)):
+            raise InvalidSkeleton(f"{where}: joint {name} must be a list of 3 numbers [x, y, z], got {v!r}")
+        if not all(math.isfinite(c) for c in v):
+            raise InvalidSkeleton(f"{where}: joint {name} has a non-finite coordinate {v!r}")
+        rows.append(v)
+    del unknown_keys  # other top-level keys (e.g. "confidence" from `estimate`) are allowed and ignored
+    p = np.asarray(rows, dtype=float) * UNIT_TO_M[units]
+    try:
+        validate_positions(p)
+    except InvalidSkeleton as exc:
+        raise InvalidSkeleton(f"{where}: {exc}") from None
+    return p
+
+
+def read_skeleton_file(path: str | Path) -> Iterator[tuple[str, np.ndarray]]:
+    """Yield ``(label, p_m)`` for each skeleton in a JSON file or a JSON-lines file (one object per line).
+
+    The whole file is validated before anything is yielded, so a bad line never leaves partial output.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InvalidSkeleton(f"skeleton file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidSkeleton(f"cannot read skeleton file {path} as UTF-8 text: {exc}") from None
+    if not text.strip():
+        raise InvalidSkeleton(f"skeleton file {path} is empty; expected a JSON object or JSON lines")
+    try:
+        docs = [(f"{path}", json.loads(text))]
+    except json.JSONDecodeError:
+        docs = []
+        for lineno, line in enumerate(text.splitlines(), start=1):
+            if not line.strip():
+                continue
+            try:
+                docs.append((f"{path}:{lineno}", json.loads(line)))
+            except json.JSONDecodeError as exc:
+                raise InvalidSkeleton(f"{path}:{lineno}: not valid JSON ({exc.msg} at column {exc.colno}); "
+                                      "expected one skeleton object per line") from None
+    parsed = [(where, parse_skeleton_json(obj, where)) for where, obj in docs]
+    yield from parsed

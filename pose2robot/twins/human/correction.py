@@ -1,0 +1,101 @@
+"""Correct the human twin to a target skeleton with the plane/line rotation theorem (paper 001, §3.2).
+
+Given a target skeleton in any rigid frame and at any scale, find the twin's local rotations so that
+every segment of the twin points exactly where the target's segment points, while the twin keeps its own
+segment lengths. The rotations are resolved with the theorem (``theorem.py``):
+
+* pelvis (root): the plane of the hip line and the spine; line = hip line (left hip minus right hip).
+  The torso frame therefore comes from the skeleton itself.
+* spine (segment ending at ``neck``): plane of the spine and the shoulder line; line = spine. This fixes
+  the chest frame, in which the arms are later read.
+* upper arms / thighs: plane of the limb (upper arm and forearm, thigh and shank); line = the segment.
+  The twin's elbow and knee are hinges (``HINGE_AXIS``), so the elbow or knee bend lands on the hinge and
+  the forearm or shank needs only a rotation about it. Of the two hinge orientations the one closer to the
+  parent frame (smaller twist) is used, so hyperextension shows as a negative bend instead of a 180° twist.
+  A straight limb (bend below 1e-6 rad) has no plane; the line rotation alone is used.
+* every other segment: the line rotation (Eqs. 10–11), i.e. no twist relative to its parent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pose2robot.skeleton import validate_positions
+from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
+from pose2robot.twins.human.model import N_JOINTS, HumanTwin, TwinPose
+from pose2robot.twins.human.theorem import line_rotation, plane_line_rotation
+
+J = HumanJoint
+_Y = np.array([0.0, 1.0, 0.0])
+_Z = np.array([0.0, 0.0, 1.0])
+
+#: Hinge axis (segment frame) of the segment after each limb's proximal segment: a positive rotation
+#: about it is elbow flexion (forearm forward) or knee flexion (shank backward).
+HINGE_AXIS = {
+    J.LEFT_ELBOW: -_Y, J.RIGHT_ELBOW: -_Y,  # upper arm segments; child = wrist (forearm)
+    J.LEFT_KNEE: _Y, J.RIGHT_KNEE: _Y,      # thigh segments; child = ankle (shank)
+}
+_HINGE_CHILD = {J.LEFT_ELBOW: J.LEFT_WRIST, J.RIGHT_ELBOW: J.RIGHT_WRIST,
+                J.LEFT_KNEE: J.LEFT_ANKLE, J.RIGHT_KNEE: J.RIGHT_ANKLE}
+_STRAIGHT = 1e-6
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPose:
+    """Twin pose whose segments point along the target skeleton's segments (15, 3 -> ``TwinPose``).
+
+    The result is expressed in the target's frame with the twin's pelvis on the target's pelvis.
+    Raises ``InvalidSkeleton`` for malformed or degenerate targets.
+    """
+    target_p = np.asarray(target_p, dtype=float)
+    validate_positions(target_p)
+    twin = twin or HumanTwin.default()
+    o_hat = np.zeros((N_JOINTS, 3))
+    o_hat[1:] = twin.offsets_m[1:] / np.linalg.norm(twin.offsets_m[1:], axis=1, keepdims=True)
+    d = np.zeros((N_JOINTS, 3))
+    parents = np.array(PARENT_INDEX[1:])
+    seg = target_p[1:] - target_p[parents]
+    d[1:] = seg / np.linalg.norm(seg, axis=1, keepdims=True)
+
+    hip_line = target_p[J.LEFT_HIP] - target_p[J.RIGHT_HIP]
+    shoulder_line = target_p[J.LEFT_SHOULDER] - target_p[J.RIGHT_SHOULDER]
+    g = np.empty((N_JOINTS, 3, 3))
+    r_local = np.empty((N_JOINTS, 3, 3))
+    g[J.PELVIS] = _frame_or_line(_Y, _Z, hip_line, d[J.NECK])
+    r_local[J.PELVIS] = g[J.PELVIS]
+    for j in range(1, N_JOINTS):
+        parent = PARENT_INDEX[j]
+        g_min = line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
+        if j == J.NECK:
+            g[j] = _frame_or_line(o_hat[j], _Y, d[j], shoulder_line, fallback=g_min)
+        elif j in HINGE_AXIS:
+            g[j] = _hinge_frame(o_hat[j], HINGE_AXIS[j], d[j], d[_HINGE_CHILD[j]], g_min)
+        else:
+            g[j] = g_min
+        r_local[j] = g[parent].T @ g[j]
+    return TwinPose(twin, r_local, target_p[J.PELVIS].copy())
+
+
+def _frame_or_line(line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np.ndarray,
+                   in_plane_to: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
+    """Plane/line rotation, or the line rotation alone when the target plane is degenerate."""
+    line_to = _unit(line_to)
+    if np.linalg.norm(np.cross(line_to, in_plane_to)) < _STRAIGHT * np.linalg.norm(in_plane_to):
+        return fallback if fallback is not None else line_rotation(line_from, line_to)
+    return plane_line_rotation(line_from, in_plane_from, line_to, in_plane_to)
+
+
+def _hinge_frame(o_hat: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray,
+                 g_min: np.ndarray) -> np.ndarray:
+    """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane."""
+    normal = np.cross(d_seg, d_child)
+    if np.linalg.norm(normal) < _STRAIGHT:
+        return g_min
+    normal = _unit(normal)
+    if normal @ (g_min @ hinge) < 0:
+        normal = -normal
+    # rest plane: line o_hat, normal = hinge  ->  in-plane direction hinge x o_hat
+    return plane_line_rotation(o_hat, np.cross(hinge, o_hat), d_seg, np.cross(normal, d_seg))

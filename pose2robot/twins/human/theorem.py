@@ -1,0 +1,78 @@
+"""The plane/line rotation theorem (paper 001, §3.2, Eqs. 10–17), on numpy vectors.
+
+Line rotation (Eqs. 10–11): the rotation that turns a line direction ``a`` onto ``b`` about the axis
+``a × b / |a × b|`` by ``θ = arccos(a·b / |a||b|)``. Plane rotation (Eqs. 12–15): the same construction on
+the planes' normals (``n = (q - r) × (s - r)``). The theorem composes the two: first the plane rotation
+brings one plane onto the other, then a line rotation *about the common normal* turns the line inside the
+plane, so plane and line match at once.
+
+Errata (implemented here the correct way): Eq. 16–17 as printed are not a rotation matrix. They mix
+``R_A`` and an undefined ``R_B`` (it must be ``R_A`` throughout) and two ``sin θ`` terms have the wrong
+sign: entry (2,1) must be ``R_y R_x (1 - cos θ) + R_z sin θ`` and entry (3,2) ``R_z R_y (1 - cos θ) +
+R_x sin θ`` (as printed the matrix is not orthogonal). We use
+the Rodrigues formula ``R = I + sin θ [k]_× + (1 - cos θ) [k]_×²`` with the unit axis ``k``, which is the
+matrix Eqs. 16–17 intend. Antiparallel inputs (θ = π, axis undefined by Eq. 10) use any axis
+perpendicular to ``a``, parallel inputs give the identity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v)
+    if n < _EPS:
+        raise ValueError(f"cannot normalise a zero-length vector {v}")
+    return v / n
+
+
+def _any_perpendicular(a: np.ndarray) -> np.ndarray:
+    trial = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    return _unit(np.cross(a, trial))
+
+
+def rodrigues(axis: np.ndarray, theta: float) -> np.ndarray:
+    """3x3 rotation by ``theta`` (rad) about the unit ``axis`` (corrected Eqs. 16–17)."""
+    kx, ky, kz = axis
+    k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+    return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+
+
+def line_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Smallest rotation turning direction ``a`` onto direction ``b`` (Eqs. 10–11)."""
+    a, b = _unit(np.asarray(a, float)), _unit(np.asarray(b, float))
+    cross = np.cross(a, b)
+    s, c = np.linalg.norm(cross), float(np.clip(a @ b, -1.0, 1.0))
+    if s < 1e-9:
+        if c > 0:
+            return np.eye(3)
+        return rodrigues(_any_perpendicular(a), np.pi)
+    return rodrigues(cross / s, np.arctan2(s, c))
+
+
+def plane_line_rotation(line_from: np.ndarray, in_plane_from: np.ndarray,
+                        line_to: np.ndarray, in_plane_to: np.ndarray) -> np.ndarray:
+    """Rotation that brings a plane and a line in it onto another plane and line (the theorem).
+
+    Each plane is given by its line direction and a second, non-parallel direction in the plane (the
+    normal is their cross product, Eqs. 12–13). Step 1 (Eqs. 14–15): rotate the normals onto each
+    other. Step 2 (Eqs. 10–11): rotate the (already rotated) line onto the target line about the now
+    shared normal. (The paper rotates the target plane onto the twin's; we rotate the twin onto the
+target, the inverse of the same rotation, because the twin's joint rotation is what we store.) The result maps ``line_from`` exactly onto ``line_to`` and the plane onto the plane,
+    with the in-plane direction on the same side of the line.
+    """
+    n_from = np.cross(line_from, in_plane_from)
+    n_to = np.cross(line_to, in_plane_to)
+    r_plane = line_rotation(n_from, n_to)
+    r_line = line_rotation(r_plane @ np.asarray(line_from, float), line_to)
+    return r_line @ r_plane
+
+
+def frame_from_line_and_plane(line: np.ndarray, in_plane: np.ndarray) -> np.ndarray:
+    """Right-handed frame (columns) whose first axis is ``line`` and second lies in the plane."""
+    e1 = _unit(np.asarray(line, float))
+    e3 = _unit(np.cross(e1, in_plane))
+    return np.column_stack([e1, np.cross(e3, e1), e3])

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from pose2robot.resources import asset_path
 from pose2robot.twins.yumi.joints import ARM_SIDES, LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice
 from pose2robot.twins.yumi.model import FLANGE_LINK, YumiModel
 
@@ -155,3 +156,18 @@ def test_mirror_asymmetry_is_one_rigid_mount_offset(model: YumiModel) -> None:
     assert residual.max() < 1e-9
     assert 0.1 < np.degrees(rot.magnitude()) < 0.3
     assert np.linalg.norm(p_left - p_right, axis=1).max() < 2.5e-3
+
+
+def test_general_axis_path_matches_z_fast_path(model: YumiModel, tmp_path: Path) -> None:
+    """A URDF with every axis flipped to -z (Rodrigues path) and negated angles gives the same frames."""
+    text = asset_path("models", "yumi", "yumi.urdf").read_text()
+    assert text.count('<axis xyz="0.0 0.0 1.0" />') == 14
+    flipped = tmp_path / "yumi_flipped.urdf"
+    flipped.write_text(text.replace('<axis xyz="0.0 0.0 1.0" />', '<axis xyz="0 0 -1" />'))
+    other = YumiModel.load(flipped)
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(LOWER_RAD[:7], UPPER_RAD[:7], size=(10, 7))
+    for side in ARM_SIDES:
+        np.testing.assert_allclose(other.arm_frames_batch(side, -Q), model.arm_frames_batch(side, Q),
+                                   atol=1e-12)
+        np.testing.assert_allclose(other.arm_frames(side, -Q[0]), model.arm_frames(side, Q[0]), atol=1e-12)

@@ -127,12 +127,24 @@ def _skew(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class _ArmChain:
-    """Precomputed constants of one arm: origins (7,4,4), [a]x and [a]x^2 (7,3,3), T_link7_flange."""
+    """Precomputed constants of one arm: origins (7,4,4), [a]x and [a]x^2 (7,3,3), the origins' first two
+    columns (7,4) for the +z fast path, whether every axis is +z, and T_link7_flange (4,4)."""
 
     origins: np.ndarray
     K: np.ndarray
     K2: np.ndarray
+    col0: np.ndarray
+    col1: np.ndarray
+    z_axes: bool
     flange: np.ndarray
+
+    @classmethod
+    def from_specs(cls, specs: tuple[JointSpec, ...], flange: np.ndarray) -> _ArmChain:
+        origins = np.stack([s.origin for s in specs])
+        K = np.stack([_skew(s.axis) for s in specs])
+        z_axes = all(np.array_equal(s.axis, [0.0, 0.0, 1.0]) for s in specs)
+        return cls(origins, K, K @ K, np.ascontiguousarray(origins[:, :, 0]),
+                   np.ascontiguousarray(origins[:, :, 1]), z_axes, flange)
 
 
 def _as_angles(q, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -182,8 +194,7 @@ class YumiModel:
             flange = _fixed_path(fixed_T, FLANGE_LINK[side], chain[-1].child)
             flange.setflags(write=False)
             self.flange[side] = flange
-            K = np.stack([_skew(s.axis) for s in chain])
-            self._chains[side] = _ArmChain(np.stack([s.origin for s in chain]), K, K @ K, flange)
+            self._chains[side] = _ArmChain.from_specs(chain, flange)
 
     @classmethod
     def load(cls, urdf_path: str | Path | None = None) -> YumiModel:
@@ -202,20 +213,20 @@ class YumiModel:
         ``Q`` (N, 7), chain order 1, 2, 7, 3, 4, 5, 6."""
         chain = self._chain(side)
         Q = _as_angles(Q, (-1, N_ARM), f"{side} arm joint batch Q")
-        return _arm_frames(chain, Q)
+        return _arm_frames_batch(chain, Q)
 
     def arm_frames(self, side: str, q7) -> np.ndarray:
         """(8, 4, 4) T_yumi_body_frame of one arm's 7 joint frames then its flange (gripper base)."""
         chain = self._chain(side)
         q = _as_angles(q7, (N_ARM,), f"{side} arm joint vector q7")
-        return _arm_frames(chain, q[None])[0]
+        return _arm_frames(chain, q)
 
     def fk(self, q14) -> dict[str, np.ndarray]:
         """T_yumi_body_link (4, 4) of every link in the URDF, for a (14,) canonical joint vector."""
         q = _as_angles(q14, (14,), "joint vector q14")
         poses = {ROOT_LINK: np.eye(4)}
         for side in ARM_SIDES:
-            frames = _arm_frames(self._chains[side], q[arm_slice(side)][None])[0]
+            frames = _arm_frames(self._chains[side], q[arm_slice(side)])
             for spec, T in zip(self.joints[arm_slice(side)], frames[:N_ARM], strict=True):
                 poses[spec.child] = T
         for parent, child, T in self._fixed:
@@ -243,7 +254,7 @@ class YumiModel:
     def _joint_frames(self, q14) -> np.ndarray:
         q = _as_angles(q14, (14,), "joint vector q14")
         return np.concatenate(
-            [_arm_frames(self._chains[s], q[arm_slice(s)][None])[0, :N_ARM] for s in ARM_SIDES])
+            [_arm_frames(self._chains[s], q[arm_slice(s)])[:N_ARM] for s in ARM_SIDES])
 
     def _chain(self, side: str) -> _ArmChain:
         try:
@@ -252,13 +263,38 @@ class YumiModel:
             raise InvalidInput(f"side must be one of {ARM_SIDES}, got {side!r}") from None
 
 
-def _arm_frames(chain: _ArmChain, Q: np.ndarray) -> np.ndarray:
-    """Core FK: Q (N, 7) rad -> (N, 8, 4, 4). Rodrigues for all joints at once, then 7 chained products."""
-    s = np.sin(Q)[..., None, None]
-    c = np.cos(Q)[..., None, None]
-    R = np.eye(3) + s * chain.K + (1.0 - c) * chain.K2  # (N, 7, 3, 3)
-    local = np.broadcast_to(chain.origins, (Q.shape[0], N_ARM, 4, 4)).copy()
-    local[..., :3, :3] = chain.origins[:, :3, :3] @ R
+def _local_transforms(chain: _ArmChain, Q: np.ndarray) -> np.ndarray:
+    """T_parent_child = O @ Rot(a, q) for all 7 joints, Q (..., 7) -> (..., 7, 4, 4).
+
+    With every axis = +z (the shipped URDF), O @ Rz(q) only mixes O's first two columns:
+    col0 = cos q * O[:, 0] + sin q * O[:, 1], col1 = cos q * O[:, 1] - sin q * O[:, 0]; otherwise Rodrigues.
+    """
+    local = chain.origins.copy() if Q.ndim == 1 else np.broadcast_to(chain.origins, Q.shape + (4, 4)).copy()
+    if chain.z_axes:
+        s, c = np.sin(Q)[..., None], np.cos(Q)[..., None]
+        local[..., 0] = c * chain.col0 + s * chain.col1
+        local[..., 1] = c * chain.col1 - s * chain.col0
+    else:
+        s, c = np.sin(Q)[..., None, None], np.cos(Q)[..., None, None]
+        R = np.eye(3) + s * chain.K + (1.0 - c) * chain.K2  # (..., 7, 3, 3)
+        local[..., :3, :3] = chain.origins[:, :3, :3] @ R
+    return local
+
+
+def _arm_frames(chain: _ArmChain, q: np.ndarray) -> np.ndarray:
+    """Core FK of one configuration: q (7,) rad -> (8, 4, 4), 7 chained products then the flange."""
+    local = _local_transforms(chain, q)
+    out = np.empty((N_ARM + 1, 4, 4))
+    out[0] = local[0]
+    for i in range(1, N_ARM):
+        np.matmul(out[i - 1], local[i], out=out[i])
+    np.matmul(out[N_ARM - 1], chain.flange, out=out[N_ARM])
+    return out
+
+
+def _arm_frames_batch(chain: _ArmChain, Q: np.ndarray) -> np.ndarray:
+    """Core FK of many configurations: Q (N, 7) -> (N, 8, 4, 4) (same products, batched over N)."""
+    local = _local_transforms(chain, Q)
     out = np.empty((Q.shape[0], N_ARM + 1, 4, 4))
     out[:, 0] = local[:, 0]
     for i in range(1, N_ARM):

@@ -174,6 +174,9 @@ class PlcEmulator:
             self._thread.join(timeout=5.0)
             self._thread = None
 
+    def is_running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
     def __enter__(self) -> PlcEmulator:
         return self.start()
 

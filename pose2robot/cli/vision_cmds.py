@@ -1,0 +1,95 @@
+"""Vision sub-commands: ``estimate`` (image -> skeleton JSON), ``train`` and ``evaluate`` (PoseNet)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def _estimate(args: argparse.Namespace) -> int:
+    from pose2robot.vision.estimator import make_estimator
+
+    with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
+        result = est.estimate_file(args.image)
+    doc = result.to_json()
+    text = json.dumps(doc, indent=2)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+    if args.json or not args.out:
+        print(text)
+    else:
+        print(f"person score {result.person_score:.2f}; skeleton written to {args.out}", file=sys.stderr)
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from pose2robot.vision.train import TrainConfig, train
+
+    cfg = TrainConfig(
+        lspet_dir=Path(args.lspet), out_dir=Path(args.out), synth_dir=Path(args.synth) if args.synth else None,
+        cache_dir=Path(args.cache), epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
+        seed=args.seed, device=_device(args.device), threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
+        resume=args.resume,
+    )  # fmt: skip
+    print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
+    return 0
+
+
+def _device(name: str) -> str:
+    if name != "auto":
+        return name
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from pose2robot.vision.evaluate import EvalConfig, run_evaluation
+
+    cfg = EvalConfig(
+        lspet_dir=Path(args.lspet) if args.lspet else None, synth_dir=Path(args.synth) if args.synth else None,
+        out_dir=Path(args.out), backends=("ours", "mediapipe") if args.backend == "both" else (args.backend,),
+        weights=Path(args.weights) if args.weights else None, limit=args.limit, threads=args.threads,
+    )  # fmt: skip
+    summary = run_evaluation(cfg)
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("estimate", help="RGB image -> 3D skeleton JSON (body frame, metres)")
+    p.add_argument("image", help="image file (JPEG, PNG, ...; at most 40 megapixels)")
+    p.add_argument("--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)")
+    p.add_argument("--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)")
+    p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
+    p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
+    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    p.set_defaults(func=_estimate)
+
+    t = subparsers.add_parser("train", help="train PoseNet on LSPET (2D) and synthetic renders (3D)")
+    t.add_argument("--lspet", required=True, help="LSPET folder (annotations.json + images/)")
+    t.add_argument("--synth", help="folder of synthetic shards (*.npz from scripts/make_synth.py)")
+    t.add_argument("--out", required=True, help="run folder: last.pt, best.pt, metrics.csv")
+    t.add_argument("--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)")
+    t.add_argument("--epochs", type=int, default=60)
+    t.add_argument("--batch-size", type=int, default=32)
+    t.add_argument("--lr", type=float, default=2e-3)
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present")
+    t.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: leave a core free)")
+    t.add_argument("--checkpoint-minutes", type=float, default=5.0)
+    t.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    t.set_defaults(func=_train)
+
+    e = subparsers.add_parser("evaluate", help="PCK@0.2 (LSPET val), MPJPE (held-out renders), latency")
+    e.add_argument("--lspet", help="LSPET folder; the fixed validation split is used")
+    e.add_argument("--synth", help="folder of synthetic shards; held-out takes are used")
+    e.add_argument("--backend", choices=("ours", "mediapipe", "both"), default="ours")
+    e.add_argument("--weights", help="PoseNet weights (default: shipped)")
+    e.add_argument("--limit", type=int, help="evaluate at most this many images per set")
+    e.add_argument("--threads", type=int, default=2)
+    e.add_argument("--out", required=True, help="folder for summary.json, per-joint tables and plots")
+    e.set_defaults(func=_evaluate)
+

@@ -1,0 +1,108 @@
+"""Image-plane geometry shared by training and inference: square crops, letterboxing, person boxes.
+
+Pixel convention (OpenCV's): pixel ``i`` is centred on integer coordinate ``i`` and spans ``[i - 0.5, i + 0.5]``.
+A *crop transform* is a 2x3 affine matrix ``A`` taking source pixel coordinates to crop pixel coordinates,
+``p_crop = A[:, :2] @ p_src + A[:, 2]``; ``cv2.warpAffine(src, A, (S, S))`` renders the crop. Network outputs
+are in *normalised crop units* ``u = (p_crop + 0.5) / S`` (0 and 1 are the crop edges).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+#: Grey used for every area outside the source image (letterbox bars, crops past the border).
+PAD_VALUE = 114
+
+
+@dataclass(frozen=True)
+class PersonBox:
+    """Square-ish person extent in source pixels: ``centre_px`` (2,) and ``size_px`` = max(width, height)."""
+
+    centre_px: np.ndarray
+    size_px: float
+
+
+def person_box(keypoints_px: np.ndarray, weights: np.ndarray | None = None) -> PersonBox:
+    """Box of the keypoints (J, 2) with weight > 0.5 (all when ``weights`` is None or none qualify)."""
+    pts = keypoints_px if weights is None else keypoints_px[np.asarray(weights) > 0.5]
+    if len(pts) == 0:
+        pts = keypoints_px
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    return PersonBox(0.5 * (lo + hi), float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0)))
+
+
+def crop_transform(
+    centre_px: np.ndarray, side_px: float, out_size: int, rotation_deg: float = 0.0, flip: bool = False
+) -> np.ndarray:
+    """2x3 affine: the square of side ``side_px`` centred on ``centre_px`` (rotated by ``rotation_deg``
+    counter-clockwise in the image, mirrored horizontally when ``flip``) onto an ``out_size`` square.
+
+    ``p_crop = k R (p - c) + (S - 1) / 2`` with ``k = S / side``, then ``x -> S - 1 - x`` when flipped.
+    """
+    k = out_size / float(side_px)
+    t = np.deg2rad(rotation_deg)
+    rot = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])
+    lin = k * rot
+    half = (out_size - 1) / 2.0
+    offset = np.array([half, half]) - lin @ np.asarray(centre_px, dtype=np.float64)
+    affine = np.hstack([lin, offset[:, None]])
+    if flip:
+        affine = np.array([[-1.0, 0.0, out_size - 1.0], [0.0, 1.0, 0.0]]) @ np.vstack([affine, [0, 0, 1]])
+    return affine
+
+
+def letterbox_transform(height: int, width: int, out_size: int) -> np.ndarray:
+    """2x3 affine fitting a whole ``height x width`` image, centred, into an ``out_size`` square."""
+    side = float(max(height, width))
+    return crop_transform(np.array([(width - 1) / 2.0, (height - 1) / 2.0]), side, out_size)
+
+
+def apply_affine(affine: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Map (..., 2) points with a 2x3 affine."""
+    return points @ affine[:, :2].T + affine[:, 2]
+
+
+def invert_affine(affine: np.ndarray) -> np.ndarray:
+    """Inverse of a 2x3 affine (crop -> source)."""
+    return cv2.invertAffineTransform(np.asarray(affine, dtype=np.float64))
+
+
+def warp(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.ndarray:
+    """Render the crop (out_size, out_size, 3) uint8, bilinear, grey outside the image."""
+    return cv2.warpAffine(
+        image,
+        affine,
+        (out_size, out_size),
+        flags=cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=(PAD_VALUE, PAD_VALUE, PAD_VALUE),
+    )
+
+
+def warp_downscale(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.ndarray:
+    """Like :func:`warp` but area-averaged first when shrinking by more than 2x (avoids aliasing)."""
+    scale = float(np.sqrt(abs(np.linalg.det(affine[:, :2]))))
+    if scale < 0.5:
+        factor = int(1.0 / scale) // 2 * 2 or 1
+        if factor > 1:
+            h, w = image.shape[:2]
+            small = cv2.resize(image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA)
+            pre = np.diag([w / max(1, w // factor), h / max(1, h // factor)])
+            # small pixel centres: src = f (p + 0.5) - 0.5 -> p = (src + 0.5) / f - 0.5
+            to_small = np.hstack([np.linalg.inv(pre), ((np.diag(np.linalg.inv(pre)) * 0.5) - 0.5)[:, None]])
+            affine = affine @ np.vstack([invert_affine(to_small), [0, 0, 1]])
+            image = small
+    return warp(image, affine, out_size)
+
+
+def to_normalised(points_crop_px: np.ndarray, out_size: int) -> np.ndarray:
+    """Crop pixels -> normalised crop units ``(p + 0.5) / S``."""
+    return (points_crop_px + 0.5) / out_size
+
+
+def from_normalised(points_norm: np.ndarray, out_size: int) -> np.ndarray:
+    """Normalised crop units -> crop pixels."""
+    return points_norm * out_size - 0.5

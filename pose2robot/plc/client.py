@@ -27,7 +27,7 @@ from pymodbus.exceptions import ModbusException
 
 from pose2robot.errors import InvalidInput, JointLimitError, PlcError
 from pose2robot.plc.codec import Command, Feedback, decode_feedback, encode_command, next_seq
-from pose2robot.plc.registers import BLOCK_WORDS, CommandBits, RegisterMap, StatusBits
+from pose2robot.plc.registers import BLOCK_WORDS, CommandBits, HoldingRegister, RegisterMap, StatusBits
 from pose2robot.plc.safety import SafetyConfig, check_target, step_toward
 from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, URDF_JOINT_NAMES, limit_violations
 
@@ -128,6 +128,7 @@ class PlcClient:
             if self._modbus.connect():
                 self._plc_hb = None
                 self._last_cmd = None  # never re-write an old frame (old cmd_seq) on a new connection
+                self._seq = self._read_written_seq()
                 return
             if time.monotonic() + delay > deadline:
                 raise PlcError(
@@ -182,6 +183,18 @@ class PlcClient:
         self.last_feedback = fb
         return fb
 
+    def _read_written_seq(self) -> int:
+        """HR28 as the PLC holds it: continuing after it guarantees the next cmd_seq is new to the PLC."""
+        address = self.map.hr_base + HoldingRegister.CMD_SEQ
+        try:
+            rr = self._modbus.read_holding_registers(address, count=1, device_id=self.map.unit_id)
+        except (ModbusException, OSError) as exc:
+            self._modbus.close()
+            raise PlcError(f"{self.where}: connected but the FC3 read of HR{address} failed: {exc}") from exc
+        if rr.isError():
+            raise PlcError(f"{self.where} refused the FC3 read of HR{address} (wrong unit id?): {rr}")
+        return int(rr.registers[0])
+
     def _keepalive(self) -> None:
         """Re-write the last frame with a new PC heartbeat if the last write is older than the period."""
         cmd = self._last_cmd
@@ -199,6 +212,8 @@ class PlcClient:
     ) -> tuple[Command, Feedback, float]:
         """Write one new command and wait for its ack: (command, feedback carrying the ack, round trip s)."""
         self._seq = next_seq(self._seq)
+        if self.last_feedback is not None and self._seq == self.last_feedback.ack_seq:
+            self._seq = next_seq(self._seq)  # an ack that is already there would read as delivered
         self._pc_heartbeat = (self._pc_heartbeat + 1) & 0xFFFF
         cmd = Command(q_rad, self._seq, bits, self._pc_heartbeat)
         t0 = time.perf_counter()

@@ -58,7 +58,8 @@ def floats_to_words(values: Sequence[float]) -> list[int]:
 
 def words_to_floats(words: Sequence[int]) -> np.ndarray:
     """2n words (high word first) -> (n,) float64 holding the exact float32 values."""
-    return np.asarray(words, dtype=">u2").view(">f4").astype(float)
+    with np.errstate(invalid="ignore"):  # a signalling-NaN bit pattern is a legal word pair, kept as NaN
+        return np.asarray(words, dtype=">u2").view(">f4").astype(float)
 
 
 def _as_q14(q_rad, what: str) -> np.ndarray:

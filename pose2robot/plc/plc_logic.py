@@ -101,7 +101,7 @@ class PlcLogic:
             return
         if self.fault_code:
             return  # faulted: only RESET is accepted, nothing is acknowledged
-        if cmd.bits & ~KNOWN_COMMAND_BITS:
+        if int(cmd.bits) & ~int(KNOWN_COMMAND_BITS):
             self._fault(FaultCode.BAD_COMMAND_BITS, None, f"command bits {int(cmd.bits):#06x}")
         elif cmd.bits & CommandBits.STOP or not cmd.bits & CommandBits.ENABLE:
             self._accept(cmd, None, now_s)

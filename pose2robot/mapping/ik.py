@@ -1,0 +1,144 @@
+"""Closed-form pointing of a YuMi arm: which joint angles make its links point along given directions.
+
+The YuMi arm (chain 1, 2, 7, 3, 4, 5, 6) has two "pointing pairs": joints 1-2 aim the upper arm, whose
+axis is joint 7's axis, and joints 7-3 aim the forearm, whose axis is joint 4's axis. Each pair is
+Paden–Kahan subproblem 2 — two successive rotations about known axes carrying a vector onto a target
+direction — with up to two solutions, so an arm has up to four (q1, q2, q7, q3) candidates, found in
+closed form.
+
+The robot arm's "bones" are these link axes (the upper arm is the joint-7 axis, the forearm the joint-4
+axis); YuMi's links are offset from each other by 30 mm at the shoulder and ~41 mm at the elbow, so the
+key points (:meth:`ArmGeometry.key_points`) sit on the axes: shoulder = the point of the joint-7 axis
+level with joint 2, two elbow points = the points of either axis level with joint 3, wrist = the point
+of the forearm axis level with joint 5 (it does not move with joints 4, 5, 6). :func:`arm_bones` turns
+them into a shoulder-elbow-wrist polyline along the two axes, which is what curves are built from.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import cache
+
+import numpy as np
+
+from pose2robot.twins.yumi.joints import arm_slice
+from pose2robot.twins.yumi.model import YumiModel
+
+_EPS = 1e-12
+
+
+def rot(axis: np.ndarray, theta: float) -> np.ndarray:
+    """Rodrigues rotation matrix about a unit axis."""
+    kx, ky, kz = axis
+    k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
+    return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+
+
+def subproblem1(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
+    """Angle about unit axis ``w`` that turns ``p`` as close as possible onto ``q`` (0 if undefined)."""
+    pp = p - w * (w @ p)
+    qp = q - w * (w @ q)
+    if pp @ pp < _EPS or qp @ qp < _EPS:
+        return 0.0
+    return float(np.arctan2(w @ np.cross(pp, qp), pp @ qp))
+
+
+def subproblem2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) -> list[tuple[float, float]]:
+    """All (θ1, θ2) with ``rot(w1, θ1) @ rot(w2, θ2) @ p == q`` (|p| == |q|, w1 not parallel to w2).
+
+    When no exact solution exists the closest one (γ² clipped at 0) is returned.
+    """
+    c12 = w1 @ w2
+    denom = c12 * c12 - 1.0
+    alpha = (c12 * (w2 @ p) - w1 @ q) / denom
+    beta = (c12 * (w1 @ q) - w2 @ p) / denom
+    n = np.cross(w1, w2)
+    gamma2 = (p @ p - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / (n @ n)
+    gammas = (0.0,) if gamma2 <= 1e-14 else (np.sqrt(gamma2), -np.sqrt(gamma2))
+    out = []
+    for g in gammas:
+        c = alpha * w1 + beta * w2 + g * n
+        out.append((subproblem1(w1, c, q), subproblem1(w2, p, c)))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class ArmGeometry:
+    """Constant transforms of one arm, from the YuMi twin (origin rotations R_o, offsets t_o, axes)."""
+
+    side: str
+    R_o: np.ndarray  # (7, 3, 3)
+    t_o: np.ndarray  # (7, 3)
+    axes: np.ndarray  # (7, 3)
+    upper_dir_link2: np.ndarray  # joint-7 axis in the joint-2 frame
+    fore_dir_link4: np.ndarray  # joint-4 axis in the joint-3 frame
+    lengths_m: tuple[float, float]  # shoulder -> elbow, elbow -> wrist key-point distances
+    key_offsets: np.ndarray  # (4, 3): shoulder (link2), elbow on upper arm (link3) / forearm (link4), wrist (link5)
+
+    @classmethod
+    def of(cls, model: YumiModel, side: str) -> ArmGeometry:
+        specs = model.joints[arm_slice(side)]
+        R_o = np.stack([s.origin[:3, :3] for s in specs])
+        t_o = np.stack([s.origin[:3, 3] for s in specs])
+        axes = np.stack([s.axis for s in specs])
+        upper = R_o[2] @ axes[2]
+        fore = R_o[4] @ axes[4]
+        # shoulder: foot of the joint-2 origin on the joint-7 axis (line through t_o[2] along `upper`)
+        shoulder = t_o[2] - upper * (upper @ t_o[2])
+        # elbow: the points of both axes level with the joint-3 origin. In link3 the joint-3 origin is
+        # t_o[3] and the joint-7 axis runs through 0 along axes[2]; in link4 the joint-3 origin is 0 and
+        # the forearm axis runs through t_o[4] along `fore`.
+        elbow_upper = axes[2] * (axes[2] @ t_o[3])
+        elbow_fore = t_o[4] - fore * (fore @ t_o[4])
+        # wrist: the point of the forearm axis (joint-4 axis, through the link5 origin) level with joint 5
+        wrist = axes[4] * (axes[4] @ t_o[5])
+        key = np.stack([shoulder, elbow_upper, elbow_fore, wrist])
+        geom = cls(side, R_o, t_o, axes, upper, fore, (0.0, 0.0), key)
+        k = geom.key_points(model.arm_frames(side, np.zeros(7)))
+        lengths = (float(np.linalg.norm(k[1] - k[0])), float(np.linalg.norm(k[3] - k[2])))
+        return replace(geom, lengths_m=lengths)
+
+    def key_points(self, frames: np.ndarray) -> np.ndarray:
+        """(4, 3) shoulder, elbow on the upper-arm axis, elbow on the forearm axis, wrist (yumi_body),
+        from ``arm_frames`` output (8, 4, 4). The two elbow points are 1.4 mm apart when the arm is
+        straight and up to ~60 mm apart when it is bent (YuMi's elbow is offset from both axes)."""
+        s = frames[1, :3, :3] @ self.key_offsets[0] + frames[1, :3, 3]
+        e_up = frames[2, :3, :3] @ self.key_offsets[1] + frames[2, :3, 3]
+        e_fore = frames[3, :3, :3] @ self.key_offsets[2] + frames[3, :3, 3]
+        w = frames[4, :3, :3] @ self.key_offsets[3] + frames[4, :3, 3]
+        return np.stack([s, e_up, e_fore, w])
+
+
+def arm_bones(key_points: np.ndarray) -> np.ndarray:
+    """(3, 3) shoulder, elbow, wrist of the robot arm as bones along its upper-arm and forearm axes.
+
+    The elbow offset is removed: the forearm bone is moved to start where the upper-arm bone ends, so
+    the two bones point exactly along the joint-7 and joint-4 axes.
+    """
+    s, e_up, e_fore, w = key_points
+    return np.stack([s, e_up, e_up + (w - e_fore)])
+
+
+@cache
+def arm_geometry(side: str) -> ArmGeometry:
+    return ArmGeometry.of(YumiModel.default(), side)
+
+
+def aim_arm(geom: ArmGeometry, d_upper: np.ndarray, d_fore: np.ndarray) -> list[np.ndarray]:
+    """Candidate (q1, q2, q7, q3) that point the robot's upper-arm axis along ``d_upper`` and its
+    forearm axis along ``d_fore`` (unit vectors in yumi_body); up to four, not yet limit-checked."""
+    g = geom
+    candidates = []
+    # upper arm: R_o1 rot(a1, q1) R_o2 rot(a2, q2) u = d_upper
+    for q1, q2 in subproblem2(g.axes[0], g.R_o[1] @ g.axes[1], g.R_o[1] @ g.upper_dir_link2,
+                              g.R_o[0].T @ d_upper):
+        F = g.R_o[0] @ rot(g.axes[0], q1) @ g.R_o[1] @ rot(g.axes[1], q2) @ g.R_o[2]
+        # forearm: F rot(a7, q7) R_o3 rot(a3, q3) f = d_fore
+        for q7, q3 in subproblem2(g.axes[2], g.R_o[3] @ g.axes[3], g.R_o[3] @ g.fore_dir_link4,
+                                  F.T @ d_fore):
+            candidates.append(_wrap(np.array([q1, q2, q7, q3])))
+    return candidates
+
+
+def _wrap(q: np.ndarray) -> np.ndarray:
+    return (q + np.pi) % (2.0 * np.pi) - np.pi

@@ -1,0 +1,160 @@
+"""Skeleton -> human twin -> YuMi twin: the stateless single-pose mapping ``g`` of paper 001 (Eq. 18).
+
+Steps for one skeleton (15, 3), any rigid frame and uniform scale:
+
+1. (``mirror``) reflect the skeleton and swap left/right, so the person's left arm drives the robot's
+   right arm (an operator facing the robot sees it move like a mirror image).
+2. Correct the human twin to the skeleton (plane/line theorem, ``twins/human/correction.py``).
+3. Read each twin arm in the twin's chest frame (the spine segment frame: z along the spine, y along the
+   shoulder line, x forward). The chest frame is identified with ``yumi_body`` (x forward, y left, z up),
+   so the person's arm directions in their torso frame become the robot arm's directions.
+4. Bezier similarity (``bezier.py``, ``accuracy.py``): both arms are brought to one canonical arm (the
+   segment directions kept, the upper arm and forearm scaled to fixed lengths), given 7 equidistant
+   control points, a 6th-degree Bezier curve and its samples C(k/6). The robot arm follows the human
+   arm's curve exactly when its upper-arm axis (joint 7) and forearm axis (joint 4) point along the
+   human upper arm and forearm, so the joint angles are solved for those two directions:
+5. solve joints 1, 2, 7, 3 in closed form (``ik.py``; up to four candidates). Among candidates within
+   ABB's limits take the one with the largest margin to its limits; if none is within limits, clip each
+   candidate to its limits and take the one whose arm directions stay closest (the clipped joints are
+   reported as ``saturated``; the accuracy figures show how far the pose is from the person's). Wrist joints 4, 5, 6 carry no information in a 15-joint skeleton and are set to
+   ``MappingConfig.wrist_rad`` (default 0, 0, 0: hand in line with the forearm).
+
+Every returned joint vector is within ABB's limits by construction and checked again before returning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.mapping.accuracy import DEFAULT_ARM_LENGTH_CM, DEFAULT_D, Accuracy, accuracy
+from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry
+from pose2robot.twins.human.correction import correct_twin
+from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
+from pose2robot.twins.human.model import HumanTwin, TwinPose
+from pose2robot.twins.yumi.joints import (LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice,
+                                          limit_violations)
+from pose2robot.twins.yumi.model import YumiModel
+
+SIDES = ("left", "right")
+_MIRROR_INDEX = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
+
+
+@dataclass(frozen=True)
+class MappingConfig:
+    """Options of the mapping. ``wrist_rad``: joints 4, 5, 6 of both arms (rad, within limits)."""
+
+    mirror: bool = False
+    d: float = DEFAULT_D
+    arm_length_cm: float = DEFAULT_ARM_LENGTH_CM
+    wrist_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if not (self.d > 0 and self.arm_length_cm > 0):
+            raise InvalidInput(f"d and arm_length_cm must be positive, got {self.d}, {self.arm_length_cm}")
+        w = np.asarray(self.wrist_rad, dtype=float)
+        q = np.zeros(14)
+        q[4:7] = q[11:14] = w
+        if w.shape != (3,) or limit_violations(q):
+            raise InvalidInput(f"wrist_rad must be 3 finite angles within joints 4, 5, 6 limits, got {self.wrist_rad}")
+
+
+@dataclass(frozen=True)
+class MappingResult:
+    twin: TwinPose
+    q_rad: np.ndarray  # (14,) canonical YumiJoint order
+    accuracy: Accuracy  # type II: twin arms vs robot arms
+    human_arms_chest: dict[str, np.ndarray]  # side -> (3, 3) shoulder, elbow, wrist (m, chest frame)
+    robot_arms_body: dict[str, np.ndarray]  # side -> (3, 3) bones (ik.arm_bones; m, yumi_body)
+    saturated: tuple[str, ...] = field(default=())
+
+    def robot_joints(self) -> dict[str, float]:
+        return {name: float(v) for name, v in zip(URDF_JOINT_NAMES, self.q_rad, strict=True)}
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "human_twin": self.twin.to_json(),
+            "robot": {"joints": self.robot_joints(), "order": list(URDF_JOINT_NAMES), "units": "rad"},
+            "accuracy": {"type_ii": self.accuracy.to_json()},
+            "limits_ok": not limit_violations(self.q_rad),
+            "saturated": list(self.saturated),
+        }
+
+
+def mirror_skeleton(p: np.ndarray) -> np.ndarray:
+    """Reflect a (15, 3) skeleton (x -> -x of its frame) and swap left/right joint labels."""
+    reflected = np.asarray(p, dtype=float) * np.array([-1.0, 1.0, 1.0])
+    return reflected[_MIRROR_INDEX]
+
+
+def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
+    """Each arm's shoulder, elbow, wrist (3, 3) in the twin's chest frame (origin at the neck)."""
+    chest = twin.g[HumanJoint.NECK]
+    origin = twin.p_m[HumanJoint.NECK]
+    return {side: (twin.p_m[list(ARM_JOINTS[side])] - origin) @ chest for side in SIDES}
+
+
+def map_skeleton(p: np.ndarray, config: MappingConfig = MappingConfig(),
+                 twin: HumanTwin | None = None, model: YumiModel | None = None) -> MappingResult:
+    """Map one skeleton (15, 3) to YuMi joint targets; see the module docstring."""
+    p = np.asarray(p, dtype=float)
+    twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p, twin)
+    return map_twin(twin_pose, config, model)
+
+
+def map_twin(twin_pose: TwinPose, config: MappingConfig = MappingConfig(),
+             model: YumiModel | None = None) -> MappingResult:
+    """Map an already corrected (or hand-set) human twin pose to YuMi joint targets."""
+    model = model or YumiModel.default()
+    human = chest_arms(twin_pose)
+    q = np.zeros(14)
+    saturated: list[str] = []
+    robot_arms = {}
+    for side in SIDES:
+        geom = arm_geometry(side)
+        sl = arm_slice(side)
+        d_upper, d_fore = _robot_directions(human[side])
+        q_arm, clipped = _choose(geom, model, side, d_upper, d_fore, np.asarray(config.wrist_rad))
+        q[sl] = q_arm
+        saturated += [URDF_JOINT_NAMES[sl][i] for i in clipped]
+        robot_arms[side] = arm_bones(geom.key_points(model.arm_frames(side, q_arm)))
+    problems = limit_violations(q)
+    if problems:  # unreachable by construction; a wrong robot command must never leave this function
+        raise JointLimitError("mapping produced out-of-limit targets: " + "; ".join(problems))
+    acc = accuracy(human, robot_arms, config.d, config.arm_length_cm)
+    return MappingResult(twin_pose, q, acc, human, robot_arms, tuple(saturated))
+
+
+def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit upper-arm and forearm directions of an arm (3, 3): shoulder, elbow, wrist."""
+    u = arm[1] - arm[0]
+    f = arm[2] - arm[1]
+    return u / np.linalg.norm(u), f / np.linalg.norm(f)
+
+
+def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray, d_fore: np.ndarray,
+            wrist: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    sl = arm_slice(side)
+    lo, hi = LOWER_RAD[sl], UPPER_RAD[sl]
+    best, best_key, best_clipped = None, None, []
+    for cand in aim_arm(geom, d_upper, d_fore):
+        q = np.concatenate([cand, wrist])
+        clipped = [i for i in range(7) if not (lo[i] <= q[i] <= hi[i])]
+        if clipped:
+            q = np.clip(q, lo, hi)
+            frames = model.arm_frames(side, q)
+            err = _angle(frames[2, :3, 2], d_upper) + _angle(frames[4, :3, 2], d_fore)
+            key = (1, err)
+        else:
+            margin = np.min(np.minimum(q - lo, hi - q) / (hi - lo))
+            key = (0, -margin)
+        if best_key is None or key < best_key:
+            best, best_key, best_clipped = q, key, clipped
+    return best, best_clipped
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0)))

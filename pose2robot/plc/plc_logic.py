@@ -18,6 +18,7 @@ Fault injection for tests (``Injection``) lives here too, because it changes wha
 from __future__ import annotations
 
 import logging
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -62,7 +63,8 @@ class PlcLogic:
         self._hb_value: int | None = None
         self._hb_changed_s = 0.0
         self._last_scan_s: float | None = None
-        self._moved = False
+        #: the most recent accepted commands, newest last (for tests and logs)
+        self.accepted: deque[Command] = deque(maxlen=64)
 
     # ---- step 1: the holding block -------------------------------------------------------------------
     def _read_frame(self, words: tuple[int, ...], now_s: float) -> None:
@@ -119,6 +121,7 @@ class PlcLogic:
         self._armed = armed
         self.target_rad = target
         self.ack_seq = cmd.cmd_seq
+        self.accepted.append(cmd)
 
     def _fault(self, code: FaultCode, joint: YumiJoint | None, why: str) -> None:
         self.target_rad = None  # controlled stop: hold the actual position

@@ -1,0 +1,218 @@
+"""PlcClient against the emulator on loopback: delivery, far moves, and every fault path of the issue."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from pose2robot.errors import InvalidInput, JointLimitError, PlcError
+from pose2robot.plc.client import PlcClient
+from pose2robot.plc.codec import decode_command
+from pose2robot.plc.emulator import PlcEmulator
+from pose2robot.plc.registers import CommandBits, FaultCode, RegisterMap, StatusBits
+from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, UPPER_RAD, YumiJoint
+
+from .helpers import FAST_WATCHDOG, frame
+
+
+def hr_words(raw, sim) -> list[int]:
+    return raw.read_holding_registers(sim.map.hr_base, count=32, device_id=sim.map.unit_id).registers
+
+
+def test_send_targets_delivers_and_reads_back(plc, sim, raw):
+    q = np.deg2rad(np.linspace(-10, 10, 14))
+    result = plc.send_targets(q)
+    assert result.ack_seq == result.cmd_seq >= 1 and result.status & StatusBits.READY
+    assert 0 < result.round_trip_s < 0.5
+    rx = decode_command(hr_words(raw, sim))  # what the PLC holds is our frame, CRC valid
+    assert rx.crc_ok and rx.command.cmd_seq == result.cmd_seq
+    np.testing.assert_array_equal(rx.command.q_target_rad, np.float32(q))
+    np.testing.assert_array_equal(sim.logic.accepted[-1].q_target_rad, np.float32(q))
+
+
+def test_move_to_far_pose_streams_step_limited_commands_at_max_speed(plc, sim):
+    q = np.zeros(14)
+    q[YumiJoint.J1_L], q[YumiJoint.J4_R] = np.deg2rad(120), np.deg2rad(-200)
+    t0 = time.monotonic()
+    result = plc.move_to(q)
+    elapsed = time.monotonic() - t0
+    fastest = max(
+        np.deg2rad(120) / MAX_SPEED_RAD_S[YumiJoint.J1_L], np.deg2rad(200) / MAX_SPEED_RAD_S[YumiJoint.J4_R]
+    )
+    assert result.status & StatusBits.AT_TARGET and sim.logic.fault_code == 0
+    np.testing.assert_allclose(result.q_actual_rad, q, atol=sim.logic.safety.at_target_tol_rad)
+    assert fastest <= elapsed < fastest + 1.0  # not faster than ABB's axis speeds, not much slower
+    assert len(sim.logic.accepted) > 4  # split into several commands, none rejected by the PLC's step check
+
+
+def test_nan_and_out_of_limit_never_leave_the_pc(plc, sim, raw):
+    plc.send_targets(np.zeros(14))
+    before, writes = hr_words(raw, sim), sim.writes
+    q_nan = np.zeros(14)
+    q_nan[YumiJoint.J3_R] = math.nan
+    with pytest.raises(InvalidInput, match="yumi_joint_3_r"):
+        plc.send_targets(q_nan)
+    with pytest.raises(JointLimitError, match="yumi_joint_5_l"):
+        plc.move_to(np.where(np.arange(14) == YumiJoint.J5_L, UPPER_RAD + 0.1, 0.0))
+    with pytest.raises(JointLimitError, match="step limit"):
+        plc.send_targets(np.full(14, np.deg2rad(40)))  # in range, but too far for one command
+    with pytest.raises(InvalidInput, match="14 joint targets"):
+        plc.send_targets(np.zeros(7))
+    assert sim.writes == writes and hr_words(raw, sim) == before
+
+
+def test_ack_never_arrives(plc, sim):
+    sim.injection.ack_delay_s = math.inf
+    t0 = time.monotonic()
+    with pytest.raises(PlcError, match="did not acknowledge"):
+        plc.send_targets(np.full(14, 0.01), timeout_s=0.3)
+    assert time.monotonic() - t0 < 0.6
+    assert sim.logic.fault_code == 0 and not sim.logic.accepted  # the heartbeat frames kept it out of hold
+
+
+def test_late_ack_within_timeout_is_delivered(plc, sim):
+    sim.injection.ack_delay_s = (
+        0.15  # longer than the heartbeat period: keep-alive frames must not re-trigger
+    )
+    result = plc.send_targets(np.full(14, 0.01), timeout_s=1.0)
+    assert result.ack_seq == result.cmd_seq and result.round_trip_s >= 0.15
+
+
+def test_connection_dropped_reconnects_with_fresh_seq(plc, sim):
+    first = plc.send_targets(np.full(14, 0.01))
+    sim.drop_connections()
+    time.sleep(0.02)
+    second = plc.send_targets(np.full(14, 0.02))
+    assert second.reconnects == 1 and second.cmd_seq != first.cmd_seq and second.ack_seq == second.cmd_seq
+    assert [c.cmd_seq for c in sim.logic.accepted] == [first.cmd_seq, second.cmd_seq]
+
+
+def test_emulator_killed_mid_stream_and_restarted():
+    sim = PlcEmulator(port=0).start()
+    port, sent, results = sim.port, [], []
+    plc = PlcClient("127.0.0.1", port, reconnect_timeout_s=3.0)
+    plc.connect()
+    restarted: list[PlcEmulator] = []
+
+    def kill_and_restart():
+        sim.stop()
+        time.sleep(0.2)
+        restarted.append(PlcEmulator(port=port).start())
+
+    try:
+        for k in range(60):
+            if k == 20:
+                threading.Thread(target=kill_and_restart).start()
+            q = np.full(14, 0.001 * k)
+            sent.append(q)
+            results.append(plc.send_targets(q, timeout_s=0.5))
+            time.sleep(0.005)
+        assert sum(r.reconnects for r in results) >= 1
+        new = restarted[0]
+        first_on_new = new.logic.accepted[0]
+        k_first = next(k for k, r in enumerate(results) if r.reconnects)
+        # the first command the restarted PLC latched is the target being sent then, not an older frame
+        np.testing.assert_array_equal(first_on_new.q_target_rad, np.float32(sent[k_first]))
+        assert [c.cmd_seq for c in new.logic.accepted][:3] == [1, 2, 3]  # fresh for the new PLC
+        np.testing.assert_allclose(results[-1].q_actual_rad, sent[-1], atol=1e-3)
+    finally:
+        plc.close()
+        for s in restarted:
+            s.stop()
+
+
+def test_stalled_pc_heartbeat_holds_then_faults_and_needs_reset():
+    with PlcEmulator(port=0, safety=FAST_WATCHDOG, speed_scale=0.1) as sim:
+        with PlcClient("127.0.0.1", sim.port, safety=FAST_WATCHDOG) as plc:
+            target = np.full(14, np.deg2rad(20))  # 20° at 18°/s: still moving when the PC goes quiet
+            plc.send_targets(target)
+            time.sleep(FAST_WATCHDOG.watchdog_hold_s + 0.05)  # the PC "hangs"
+            a = plc.read_feedback()
+            time.sleep(0.03)
+            b = plc.read_feedback()
+            assert a.status & StatusBits.WATCHDOG and not b.status & (StatusBits.IN_MOTION | StatusBits.READY)
+            np.testing.assert_array_equal(a.q_actual_rad, b.q_actual_rad)  # holding
+            time.sleep(FAST_WATCHDOG.watchdog_fault_s)
+            with pytest.raises(PlcError, match="heartbeat"):
+                plc.send_targets(b.q_actual_rad)
+            assert sim.logic.fault_code == FaultCode.WATCHDOG_TIMEOUT
+            fb = plc.reset()
+            assert fb.fault_code == 0 and fb.status & StatusBits.READY
+            np.testing.assert_array_equal(fb.q_actual_rad, b.q_actual_rad)  # no stale target resumed
+            result = plc.send_targets(b.q_actual_rad + 0.01)
+            assert result.ack_seq == result.cmd_seq
+
+
+def test_corrupted_crc_is_rejected_by_the_plc(plc, sim, raw):
+    plc.send_targets(np.zeros(14))
+    words = frame(np.full(14, 0.2), 999, hb=999)
+    words[31] ^= 0x8000
+    assert not raw.write_registers(0, words, device_id=1).isError()
+    time.sleep(0.02)
+    assert sim.logic.fault_code == FaultCode.BAD_CRC
+    with pytest.raises(PlcError, match="CRC"):
+        plc.send_targets(np.full(14, 0.01))
+    time.sleep(0.05)
+    np.testing.assert_array_equal(sim.q_actual_rad(), np.zeros(14))  # nothing moved
+
+
+@pytest.mark.parametrize(
+    "joint, value, code",
+    [
+        (YumiJoint.J1_R, math.inf, FaultCode.NON_FINITE_TARGET),
+        (YumiJoint.J3_L, -3.0, FaultCode.TARGET_OUT_OF_LIMITS),
+        (YumiJoint.J6_L, 1.0, FaultCode.STEP_TOO_LARGE),
+    ],
+)
+def test_plc_rejects_unsafe_frames_that_bypass_the_client(sim, raw, joint, value, code):
+    q = np.zeros(14)
+    q[joint] = value
+    raw.write_registers(0, frame(q, 5), device_id=1)
+    time.sleep(0.02)
+    fb = sim.logic.feedback()
+    assert (fb.fault_code, fb.fault_joint, fb.ack_seq) == (code, joint, 0)
+
+
+def test_partial_writes_are_refused(sim, raw):
+    assert raw.write_register(28, 5, device_id=1).isError()
+    assert raw.write_registers(0, [0] * 31, device_id=1).isError()
+    assert sim.writes == 0
+
+
+def test_injected_rejection_is_reported(plc, sim):
+    sim.injection.reject_code = FaultCode.ROBOT_FAULT
+    with pytest.raises(PlcError, match="robot controller reported a fault"):
+        plc.send_targets(np.zeros(14))
+
+
+def test_stalled_plc_heartbeat_is_detected(plc, sim):
+    plc.send_targets(np.zeros(14))
+    sim.injection.stall_heartbeat = True
+    sim.injection.ack_delay_s = math.inf
+    with pytest.raises(PlcError, match="not scanning"):
+        plc.send_targets(np.zeros(14), timeout_s=2.0)
+
+
+def test_wrong_unit_id(sim):
+    with pytest.raises(PlcError, match="wrong unit id"):
+        PlcClient("127.0.0.1", sim.port, register_map=RegisterMap(unit_id=7)).connect()
+
+
+def test_wrong_port_fails_fast(sim):
+    t0 = time.monotonic()
+    with pytest.raises(PlcError, match="unreachable"):
+        PlcClient("127.0.0.1", sim.port + 1 if sim.port < 65535 else 1, reconnect_timeout_s=0.3).connect()
+    assert time.monotonic() - t0 < 1.0
+
+
+def test_close_releases_so_the_watchdog_does_not_fault():
+    with PlcEmulator(port=0, safety=FAST_WATCHDOG) as sim:
+        with PlcClient("127.0.0.1", sim.port) as plc:
+            plc.send_targets(np.full(14, 0.01))
+        time.sleep(FAST_WATCHDOG.watchdog_fault_s + 0.1)
+        fb = sim.logic.feedback()
+        assert fb.fault_code == 0 and sim.logic.accepted[-1].bits == CommandBits(0)

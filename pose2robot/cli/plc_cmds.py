@@ -124,6 +124,8 @@ def load_joints(path: Path) -> np.ndarray:
 def _send(args: argparse.Namespace) -> int:
     q = load_joints(args.joints)
     host, port = parse_host_port(args.plc)
+    if not args.verbose:
+        logging.getLogger("pymodbus").setLevel(logging.CRITICAL)  # our PlcError says it in one line
     with PlcClient(
         host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
     ) as plc:

@@ -25,6 +25,8 @@ from pose2robot.twins.human.joints import JOINT_NAMES, PARENT, HumanJoint
 UNIT_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
 #: Two joints closer than this fraction of the skeleton's size count as coincident.
 COINCIDENT_FRACTION = 1e-3
+_CHILDREN = np.array([j for j, parent in PARENT.items() if parent is not None])
+_PARENTS = np.array([parent for parent in PARENT.values() if parent is not None])
 
 
 @dataclass(frozen=True)
@@ -61,14 +63,15 @@ def validate_positions(p: np.ndarray) -> None:
     size = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
     if size <= 0.0:
         raise InvalidSkeleton("all joints are at the same point; a skeleton needs distinct joint positions")
-    for j, parent in PARENT.items():
-        if parent is None:
-            continue
-        if np.linalg.norm(p[j] - p[parent]) < COINCIDENT_FRACTION * size:
-            raise InvalidSkeleton(
-                f"joints {parent.key} and {j.key} coincide (segment length "
-                f"{np.linalg.norm(p[j] - p[parent]):.3g} vs skeleton size {size:.3g}); every segment needs a length"
-            )
+    seg_len = np.linalg.norm(p[_CHILDREN] - p[_PARENTS], axis=1)
+    short = np.flatnonzero(seg_len < COINCIDENT_FRACTION * size)
+    if len(short):
+        k = short[0]
+        parent, child = HumanJoint(_PARENTS[k]), HumanJoint(_CHILDREN[k])
+        raise InvalidSkeleton(
+            f"joints {parent.key} and {child.key} coincide (segment length {seg_len[k]:.3g} vs skeleton "
+            f"size {size:.3g}); every segment needs a length"
+        )
 
 
 def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:

@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     except Pose2RobotError as exc:
         print(f"pose2robot {args.command}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except BrokenPipeError:  # e.g. `pose2robot map ... | head`
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print(f"pose2robot {args.command}: interrupted", file=sys.stderr)
         return 130

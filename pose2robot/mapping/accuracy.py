@@ -31,7 +31,8 @@ from typing import Any
 
 import numpy as np
 
-from pose2robot.mapping.bezier import arm_samples
+from pose2robot.mapping.bezier import SPLIT_BERNSTEIN, equidistant_control_points
+from pose2robot.vecmath import clip1, norm3
 
 DEFAULT_D = 30.0
 DEFAULT_ARM_LENGTH_CM = 60.0
@@ -78,8 +79,8 @@ class Accuracy:
 
 
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
-    c = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+    c = float(a @ b / (norm3(a) * norm3(b)))
+    return float(np.degrees(np.arccos(clip1(float(c)))))
 
 
 def canonical_arm(arm: np.ndarray, arm_length_cm: float = DEFAULT_ARM_LENGTH_CM) -> np.ndarray:
@@ -87,14 +88,35 @@ def canonical_arm(arm: np.ndarray, arm_length_cm: float = DEFAULT_ARM_LENGTH_CM)
     arm = np.asarray(arm, dtype=float)
     u = arm[1] - arm[0]
     f = arm[2] - arm[1]
-    elbow = u * (arm_length_cm * UPPER_ARM_FRACTION / np.linalg.norm(u))
-    wrist = elbow + f * (arm_length_cm * (1.0 - UPPER_ARM_FRACTION) / np.linalg.norm(f))
+    elbow = u * (arm_length_cm * UPPER_ARM_FRACTION / norm3(u))
+    wrist = elbow + f * (arm_length_cm * (1.0 - UPPER_ARM_FRACTION) / norm3(f))
     return np.stack([np.zeros(3), elbow, wrist])
 
 
+def _canonical_sample_weights() -> np.ndarray:
+    """(7, 3) weights W with samples = W @ canonical_arm: the canonical arm's lengths are fixed, so its
+    equidistant control points, and hence its Bezier samples, are fixed combinations of its 3 joints."""
+    # control points of the polyline with shoulder/elbow/wrist = basis vectors, at canonical lengths
+    polyline = np.array([[0.0, 0.0, 0.0], [UPPER_ARM_FRACTION, 0.0, 0.0], [UPPER_ARM_FRACTION, 1.0 - UPPER_ARM_FRACTION, 0.0]])
+    cp = equidistant_control_points(polyline)
+    # each control point lies on one segment: express it as a combination of that segment's end joints
+    weights = np.zeros((len(cp), 3))
+    for i, c in enumerate(cp):
+        if c[1] <= 0.0:  # on the upper arm: c = (1 - t) S + t E
+            t = c[0] / UPPER_ARM_FRACTION
+            weights[i] = (1.0 - t, t, 0.0)
+        else:  # on the forearm: c = (1 - t) E + t W
+            t = c[1] / (1.0 - UPPER_ARM_FRACTION)
+            weights[i] = (0.0, 1.0 - t, t)
+    return SPLIT_BERNSTEIN @ weights
+
+
+_SAMPLE_WEIGHTS = _canonical_sample_weights()
+
+
 def normalised_samples(arm: np.ndarray, arm_length_cm: float = DEFAULT_ARM_LENGTH_CM) -> np.ndarray:
-    """(7, 3) Bezier sample points (cm) of an arm (3, 3) brought to the canonical arm."""
-    return arm_samples(*canonical_arm(arm, arm_length_cm))
+    """(7, 3) Bezier sample points (cm) of an arm (3, 3) brought to the canonical arm (Eq. 19)."""
+    return _SAMPLE_WEIGHTS @ canonical_arm(arm, arm_length_cm)
 
 
 def arm_accuracy(reference: np.ndarray, other: np.ndarray, d: float = DEFAULT_D,

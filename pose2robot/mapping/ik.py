@@ -23,6 +23,7 @@ import numpy as np
 
 from pose2robot.twins.yumi.joints import arm_slice
 from pose2robot.twins.yumi.model import YumiModel
+from pose2robot.vecmath import cross3, norm3
 
 _EPS = 1e-12
 
@@ -40,7 +41,7 @@ def subproblem1(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
     qp = q - w * (w @ q)
     if pp @ pp < _EPS or qp @ qp < _EPS:
         return 0.0
-    return float(np.arctan2(w @ np.cross(pp, qp), pp @ qp))
+    return float(np.arctan2(w @ cross3(pp, qp), pp @ qp))
 
 
 def subproblem2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) -> list[tuple[float, float]]:
@@ -52,7 +53,7 @@ def subproblem2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) ->
     denom = c12 * c12 - 1.0
     alpha = (c12 * (w2 @ p) - w1 @ q) / denom
     beta = (c12 * (w1 @ q) - w2 @ p) / denom
-    n = np.cross(w1, w2)
+    n = cross3(w1, w2)
     gamma2 = (p @ p - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / (n @ n)
     gammas = (0.0,) if gamma2 <= 1e-14 else (np.sqrt(gamma2), -np.sqrt(gamma2))
     out = []
@@ -95,7 +96,7 @@ class ArmGeometry:
         key = np.stack([shoulder, elbow_upper, elbow_fore, wrist])
         geom = cls(side, R_o, t_o, axes, upper, fore, (0.0, 0.0), key)
         k = geom.key_points(model.arm_frames(side, np.zeros(7)))
-        lengths = (float(np.linalg.norm(k[1] - k[0])), float(np.linalg.norm(k[3] - k[2])))
+        lengths = (float(norm3(k[1] - k[0])), float(norm3(k[3] - k[2])))
         return replace(geom, lengths_m=lengths)
 
     def key_points(self, frames: np.ndarray) -> np.ndarray:

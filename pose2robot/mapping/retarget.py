@@ -35,9 +35,9 @@ from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
-from pose2robot.twins.yumi.joints import (LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice,
-                                          limit_violations)
+from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice, limit_violations
 from pose2robot.twins.yumi.model import YumiModel
+from pose2robot.vecmath import clip1, norm3
 
 SIDES = ("left", "right")
 _MIRROR_INDEX = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
@@ -132,7 +132,7 @@ def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit upper-arm and forearm directions of an arm (3, 3): shoulder, elbow, wrist."""
     u = arm[1] - arm[0]
     f = arm[2] - arm[1]
-    return u / np.linalg.norm(u), f / np.linalg.norm(f)
+    return u / norm3(u), f / norm3(f)
 
 
 def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray, d_fore: np.ndarray,
@@ -157,4 +157,4 @@ def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray,
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.arccos(np.clip(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)), -1.0, 1.0)))
+    return float(np.arccos(clip1(float(a @ b / (norm3(a) * norm3(b))))))

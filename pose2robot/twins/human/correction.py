@@ -24,6 +24,7 @@ from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin, TwinPose
 from pose2robot.twins.human.theorem import line_rotation, plane_line_rotation
+from pose2robot.vecmath import cross3, norm3
 
 J = HumanJoint
 _Y = np.array([0.0, 1.0, 0.0])
@@ -41,7 +42,7 @@ _STRAIGHT = 1e-6
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
+    return v / norm3(v)
 
 
 def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPose:
@@ -83,7 +84,7 @@ def _frame_or_line(line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np
                    in_plane_to: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
     """Plane/line rotation, or the line rotation alone when the target plane is degenerate."""
     line_to = _unit(line_to)
-    if np.linalg.norm(np.cross(line_to, in_plane_to)) < _STRAIGHT * np.linalg.norm(in_plane_to):
+    if norm3(cross3(line_to, in_plane_to)) < _STRAIGHT * norm3(in_plane_to):
         return fallback if fallback is not None else line_rotation(line_from, line_to)
     return plane_line_rotation(line_from, in_plane_from, line_to, in_plane_to)
 
@@ -91,11 +92,11 @@ def _frame_or_line(line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np
 def _hinge_frame(o_hat: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray,
                  g_min: np.ndarray) -> np.ndarray:
     """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane."""
-    normal = np.cross(d_seg, d_child)
-    if np.linalg.norm(normal) < _STRAIGHT:
+    normal = cross3(d_seg, d_child)
+    if norm3(normal) < _STRAIGHT:
         return g_min
     normal = _unit(normal)
     if normal @ (g_min @ hinge) < 0:
         normal = -normal
     # rest plane: line o_hat, normal = hinge  ->  in-plane direction hinge x o_hat
-    return plane_line_rotation(o_hat, np.cross(hinge, o_hat), d_seg, np.cross(normal, d_seg))
+    return plane_line_rotation(o_hat, cross3(hinge, o_hat), d_seg, cross3(normal, d_seg))

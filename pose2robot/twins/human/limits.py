@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pose2robot.twins.human.joints import HumanJoint as J
+from pose2robot.vecmath import clip1
 
 _X, _Y, _Z = np.eye(3)
 
@@ -46,7 +47,7 @@ class SwingTwistLimit:
         """(swing angle, swing azimuth from +axis_a towards +axis_b, twist angle), degrees."""
         rest = np.asarray(self.rest_dir)
         moved = r @ rest
-        swing = float(np.degrees(np.arccos(np.clip(moved @ rest, -1.0, 1.0))))
+        swing = float(np.degrees(np.arccos(clip1(float(moved @ rest)))))
         azimuth = float(np.degrees(np.arctan2(moved @ np.asarray(self.axis_b), moved @ np.asarray(self.axis_a))))
         # twist: rotation left after undoing the swing, measured about the rest direction
         from pose2robot.twins.human.theorem import line_rotation

@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from pose2robot.vecmath import cross3, norm3
+
 _EPS = 1e-12
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v)
+    n = norm3(v)
     if n < _EPS:
         raise ValueError(f"cannot normalise a zero-length vector {v}")
     return v / n
@@ -31,7 +33,7 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 def _any_perpendicular(a: np.ndarray) -> np.ndarray:
     trial = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    return _unit(np.cross(a, trial))
+    return _unit(cross3(a, trial))
 
 
 def rodrigues(axis: np.ndarray, theta: float) -> np.ndarray:
@@ -42,15 +44,20 @@ def rodrigues(axis: np.ndarray, theta: float) -> np.ndarray:
 
 
 def line_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Smallest rotation turning direction ``a`` onto direction ``b`` (Eqs. 10–11)."""
-    a, b = _unit(np.asarray(a, float)), _unit(np.asarray(b, float))
-    cross = np.cross(a, b)
-    s, c = np.linalg.norm(cross), float(np.clip(a @ b, -1.0, 1.0))
-    if s < 1e-9:
-        if c > 0:
-            return np.eye(3)
+    """Smallest rotation turning direction ``a`` onto direction ``b`` (Eqs. 10–11).
+
+    With unit ``a, b``, ``k sin θ = a × b`` and ``cos θ = a · b``, Rodrigues' formula becomes
+    ``R = cos θ I + [a × b]_× + (a × b)(a × b)^T / (1 + cos θ)`` — the same matrix without trigonometry.
+    """
+    a = _unit(np.asarray(a, float))
+    b = _unit(np.asarray(b, float))
+    v = cross3(a, b)
+    c = float(a @ b)
+    if c < -1.0 + 1e-9:
         return rodrigues(_any_perpendicular(a), np.pi)
-    return rodrigues(cross / s, np.arctan2(s, c))
+    vx, vy, vz = v
+    k = np.array(((0.0, -vz, vy), (vz, 0.0, -vx), (-vy, vx, 0.0)))
+    return c * np.eye(3) + k + np.outer(v, v) / (1.0 + c)
 
 
 def plane_line_rotation(line_from: np.ndarray, in_plane_from: np.ndarray,
@@ -61,11 +68,21 @@ def plane_line_rotation(line_from: np.ndarray, in_plane_from: np.ndarray,
     normal is their cross product, Eqs. 12–13). Step 1 (Eqs. 14–15): rotate the normals onto each
     other. Step 2 (Eqs. 10–11): rotate the (already rotated) line onto the target line about the now
     shared normal. (The paper rotates the target plane onto the twin's; we rotate the twin onto the
-target, the inverse of the same rotation, because the twin's joint rotation is what we store.) The result maps ``line_from`` exactly onto ``line_to`` and the plane onto the plane,
-    with the in-plane direction on the same side of the line.
+    target, the inverse of the same rotation, because the twin's joint rotation is what we store.)
+
+    The composition maps ``line_from`` exactly onto ``line_to`` and the normal onto the normal, so it
+    equals ``F_to @ F_from.T`` with the orthonormal frames (line, normal × line, normal) of both planes;
+    that closed form is what is computed (:func:`plane_line_rotation_two_step` is the literal two-step
+    construction, kept for the tests that show both agree).
     """
-    n_from = np.cross(line_from, in_plane_from)
-    n_to = np.cross(line_to, in_plane_to)
+    return frame_from_line_and_plane(line_to, in_plane_to) @ frame_from_line_and_plane(line_from, in_plane_from).T
+
+
+def plane_line_rotation_two_step(line_from: np.ndarray, in_plane_from: np.ndarray,
+                                 line_to: np.ndarray, in_plane_to: np.ndarray) -> np.ndarray:
+    """The theorem step by step: plane rotation (Eqs. 12–15), then line rotation (Eqs. 10–11)."""
+    n_from = cross3(line_from, in_plane_from)
+    n_to = cross3(line_to, in_plane_to)
     r_plane = line_rotation(n_from, n_to)
     r_line = line_rotation(r_plane @ np.asarray(line_from, float), line_to)
     return r_line @ r_plane
@@ -74,5 +91,5 @@ target, the inverse of the same rotation, because the twin's joint rotation is w
 def frame_from_line_and_plane(line: np.ndarray, in_plane: np.ndarray) -> np.ndarray:
     """Right-handed frame (columns) whose first axis is ``line`` and second lies in the plane."""
     e1 = _unit(np.asarray(line, float))
-    e3 = _unit(np.cross(e1, in_plane))
-    return np.column_stack([e1, np.cross(e3, e1), e3])
+    e3 = _unit(cross3(e1, in_plane))
+    return np.column_stack([e1, cross3(e3, e1), e3])

@@ -28,14 +28,19 @@ def find_takes(root: Path) -> list[Path]:
 
 
 def summarise(source: str, takes: list[MocapSkeletons], seconds: list[float], failures: list[str]) -> str:
-    lines = [f"== {source}: {len(takes)} takes parsed, {len(failures)} failed, "
-             f"{sum(len(t) for t in takes)} frames, fps {sorted({round(t.fps, 2) for t in takes})}, "
-             f"{np.mean(seconds) * 1e3:.0f} ms/take (max {np.max(seconds) * 1e3:.0f})"]
+    lines = [
+        f"== {source}: {len(takes)} takes parsed, {len(failures)} failed, "
+        f"{sum(len(t) for t in takes)} frames, fps {sorted({round(t.fps, 2) for t in takes})}, "
+        f"{np.mean(seconds) * 1e3:.0f} ms/take (max {np.max(seconds) * 1e3:.0f})"
+    ]
     if takes:
         keys = takes[0].segment_lengths_m().keys()
         per_key = {k: np.concatenate([t.segment_lengths_m()[k] for t in takes]) for k in keys}
-        lines += [f"   {k:28s} median {np.median(v):.3f} m  (p5 {np.percentile(v, 5):.3f}, "
-                  f"p95 {np.percentile(v, 95):.3f})" for k, v in per_key.items()]
+        lines += [
+            f"   {k:28s} median {np.median(v):.3f} m  (p5 {np.percentile(v, 5):.3f}, "
+            f"p95 {np.percentile(v, 95):.3f})"
+            for k, v in per_key.items()
+        ]
         heights = np.concatenate([t.positions_m[:, 2, 2] - t.positions_m[:, :, 2].min(axis=1) for t in takes])
         lines.append(f"   head top above lowest joint: median {np.median(heights):.3f} m")
     lines += [f"   FAILED {f}" for f in failures]

@@ -198,8 +198,14 @@ def _parse_hierarchy(lines: _Lines) -> BvhSkeleton:
         else:
             raise lines.error(f"unexpected {key!r} in HIERARCHY")
     starts = np.concatenate([[0], np.cumsum([len(c) for c in channels])[:-1]]).astype(int)
-    return BvhSkeleton(tuple(names), tuple(parents), np.array(offsets), tuple(channels),
-                       tuple(int(s) for s in starts), tuple(end_site))
+    return BvhSkeleton(
+        tuple(names),
+        tuple(parents),
+        np.array(offsets),
+        tuple(channels),
+        tuple(int(s) for s in starts),
+        tuple(end_site),
+    )
 
 
 def _header_value(lines: _Lines, label: str) -> str:
@@ -207,7 +213,7 @@ def _header_value(lines: _Lines, label: str) -> str:
     text = " ".join(tokens)
     if not text.startswith(label) or len(text) <= len(label):
         raise lines.error(f"expected '{label} <value>', got {text!r}")
-    return text[len(label):].strip()
+    return text[len(label) :].strip()
 
 
 def _parse_motion(lines: _Lines, n_channels: int) -> tuple[np.ndarray, float]:

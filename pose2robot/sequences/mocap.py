@@ -42,8 +42,21 @@ J = HumanJoint
 HEAD_TOP_PER_TORSO = 0.182 / 0.288
 TYPICAL_LEG_M = 0.85
 UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
-_DIRECT = (J.NECK, J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST, J.RIGHT_SHOULDER, J.RIGHT_ELBOW,
-           J.RIGHT_WRIST, J.LEFT_HIP, J.LEFT_KNEE, J.LEFT_ANKLE, J.RIGHT_HIP, J.RIGHT_KNEE, J.RIGHT_ANKLE)
+_DIRECT = (
+    J.NECK,
+    J.LEFT_SHOULDER,
+    J.LEFT_ELBOW,
+    J.LEFT_WRIST,
+    J.RIGHT_SHOULDER,
+    J.RIGHT_ELBOW,
+    J.RIGHT_WRIST,
+    J.LEFT_HIP,
+    J.LEFT_KNEE,
+    J.LEFT_ANKLE,
+    J.RIGHT_HIP,
+    J.RIGHT_KNEE,
+    J.RIGHT_ANKLE,
+)
 
 
 @dataclass(frozen=True)
@@ -81,24 +94,39 @@ def _rig_joints(neck: str, limbs: tuple[str, ...], left: str, right: str) -> dic
 RIGS: tuple[RigMap, ...] = (
     RigMap(
         "bandai_namco",
-        _rig_joints("Neck", ("UpperArm_{s}", "LowerArm_{s}", "Hand_{s}", "UpperLeg_{s}", "LowerLeg_{s}",
-                             "Foot_{s}"), "L", "R"),
+        _rig_joints(
+            "Neck",
+            ("UpperArm_{s}", "LowerArm_{s}", "Hand_{s}", "UpperLeg_{s}", "LowerLeg_{s}", "Foot_{s}"),
+            "L",
+            "R",
+        ),
         head_joint="Head",
         head_end_site_is_top=False,
     ),
     RigMap(
         "cmu_iclone_cc",
-        _rig_joints("CC_Base_NeckTwist01", ("CC_Base_{s}_Upperarm", "CC_Base_{s}_Forearm", "CC_Base_{s}_Hand",
-                                            "CC_Base_{s}_Thigh", "CC_Base_{s}_Calf", "CC_Base_{s}_Foot"),
-                    "L", "R"),
+        _rig_joints(
+            "CC_Base_NeckTwist01",
+            (
+                "CC_Base_{s}_Upperarm",
+                "CC_Base_{s}_Forearm",
+                "CC_Base_{s}_Hand",
+                "CC_Base_{s}_Thigh",
+                "CC_Base_{s}_Calf",
+                "CC_Base_{s}_Foot",
+            ),
+            "L",
+            "R",
+        ),
         head_joint="CC_Base_Head",
         head_end_site_is_top=False,
     ),
     # Classic CMU / MotionBuilder naming (LeftUpLeg, LeftArm, ...); its Head End Site is the vertex.
     RigMap(
         "cmu_classic",
-        _rig_joints("Neck", ("{s}Arm", "{s}ForeArm", "{s}Hand", "{s}UpLeg", "{s}Leg", "{s}Foot"),
-                    "Left", "Right"),
+        _rig_joints(
+            "Neck", ("{s}Arm", "{s}ForeArm", "{s}Hand", "{s}UpLeg", "{s}Leg", "{s}Foot"), "Left", "Right"
+        ),
         head_joint="Head",
         head_end_site_is_top=True,
     ),
@@ -140,8 +168,11 @@ class MocapSkeletons:
     def segment_lengths_m(self) -> dict[str, np.ndarray]:
         """Per-frame length (F,) of every segment parent->child, keyed ``"<parent>-<child>"``."""
         p = self.positions_m
-        return {f"{par.key}-{j.key}": np.linalg.norm(p[:, j] - p[:, par], axis=1)
-                for j, par in PARENT.items() if par is not None}
+        return {
+            f"{par.key}-{j.key}": np.linalg.norm(p[:, j] - p[:, par], axis=1)
+            for j, par in PARENT.items()
+            if par is not None
+        }
 
 
 def rotation_to_z_up(up_axis: int, up_sign: float) -> np.ndarray:
@@ -155,11 +186,20 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
 
 
-def _head_top(skeleton: BvhSkeleton, rig: RigMap, pos: np.ndarray, rot: np.ndarray,
-              shoulder_mid: np.ndarray, pelvis: np.ndarray) -> np.ndarray:
+def _head_top(
+    skeleton: BvhSkeleton,
+    rig: RigMap,
+    pos: np.ndarray,
+    rot: np.ndarray,
+    shoulder_mid: np.ndarray,
+    pelvis: np.ndarray,
+) -> np.ndarray:
     head = skeleton.index(rig.head_joint)
-    end = skeleton.names.index(rig.head_joint + END_SITE_SUFFIX) if (
-        rig.head_joint + END_SITE_SUFFIX) in skeleton.names else None
+    end = (
+        skeleton.names.index(rig.head_joint + END_SITE_SUFFIX)
+        if (rig.head_joint + END_SITE_SUFFIX) in skeleton.names
+        else None
+    )
     if rig.head_end_site_is_top and end is not None and np.linalg.norm(skeleton.offsets[end]) > 0:
         return pos[:, end]
     u_head = _unit(np.einsum("fab,b->fa", rot[:, head], _unit(skeleton.offsets[head])))
@@ -170,12 +210,16 @@ def _head_top(skeleton: BvhSkeleton, rig: RigMap, pos: np.ndarray, rot: np.ndarr
 
 
 def _unit_scale(p15: np.ndarray) -> float:
-    leg = np.median(np.linalg.norm(p15[:, J.LEFT_KNEE] - p15[:, J.LEFT_HIP], axis=1)
-                    + np.linalg.norm(p15[:, J.LEFT_ANKLE] - p15[:, J.LEFT_KNEE], axis=1))
+    leg = np.median(
+        np.linalg.norm(p15[:, J.LEFT_KNEE] - p15[:, J.LEFT_HIP], axis=1)
+        + np.linalg.norm(p15[:, J.LEFT_ANKLE] - p15[:, J.LEFT_KNEE], axis=1)
+    )
     name, scale = min(UNITS_M.items(), key=lambda kv: abs(np.log(leg * kv[1] / TYPICAL_LEG_M)))
     if abs(np.log(leg * scale / TYPICAL_LEG_M)) > np.log(1.6):
-        raise InvalidInput(f"leg length {leg:.4g} (file units) fits no unit of {sorted(UNITS_M)} "
-                           f"(expected about {TYPICAL_LEG_M} m)")
+        raise InvalidInput(
+            f"leg length {leg:.4g} (file units) fits no unit of {sorted(UNITS_M)} "
+            f"(expected about {TYPICAL_LEG_M} m)"
+        )
     log.debug("BVH unit %s (leg %.4g file units)", name, leg)
     return scale
 
@@ -194,9 +238,17 @@ def is_tpose(positions_m: np.ndarray, tol_deg: float = 20.0) -> np.ndarray:
     return ok & (np.einsum("fa,fa->f", dirs[0], dirs[1]) < -np.cos(np.radians(2 * tol_deg)))
 
 
-def mocap_from_bvh(skeleton: BvhSkeleton, motion: np.ndarray, frame_time_s: float, *, take: str = "",
-                   source: str = "", stride: int = 1, skip_tpose: bool = True,
-                   max_tpose_frames: int = 5) -> MocapSkeletons:
+def mocap_from_bvh(
+    skeleton: BvhSkeleton,
+    motion: np.ndarray,
+    frame_time_s: float,
+    *,
+    take: str = "",
+    source: str = "",
+    stride: int = 1,
+    skip_tpose: bool = True,
+    max_tpose_frames: int = 5,
+) -> MocapSkeletons:
     """Convert one parsed BVH take to :class:`MocapSkeletons` (see the module doc for every definition).
 
     ``stride`` keeps every stride-th frame; ``skip_tpose`` drops up to ``max_tpose_frames`` leading frames
@@ -223,8 +275,9 @@ def mocap_from_bvh(skeleton: BvhSkeleton, motion: np.ndarray, frame_time_s: floa
         if n_skip and n_skip < len(p15):
             log.info("take %s: dropping %d leading T-pose frame(s)", take, n_skip)
             p15 = p15[n_skip:]
-    return MocapSkeletons(p15[::stride], fps=1.0 / (frame_time_s * stride), source=source, take=take,
-                          rig=rig.name)
+    return MocapSkeletons(
+        p15[::stride], fps=1.0 / (frame_time_s * stride), source=source, take=take, rig=rig.name
+    )
 
 
 def load_mocap(
@@ -235,7 +288,14 @@ def load_mocap(
     skeleton, motion, frame_time = load_bvh(path)
     take = path.name.removesuffix(".gz").removesuffix(".bvh")
     try:
-        return mocap_from_bvh(skeleton, motion, frame_time, take=take, source=source or path.parent.name,
-                              stride=stride, skip_tpose=skip_tpose)
+        return mocap_from_bvh(
+            skeleton,
+            motion,
+            frame_time,
+            take=take,
+            source=source or path.parent.name,
+            stride=stride,
+            skip_tpose=skip_tpose,
+        )
     except InvalidInput as exc:
         raise InvalidInput(f"{path.name}: {exc}") from None

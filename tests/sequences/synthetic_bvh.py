@@ -36,8 +36,13 @@ BANDAI_NODES: list[tuple[str, str | None, tuple[float, float, float]]] = [
 ROT = "Zrotation Xrotation Yrotation"
 
 
-def bvh_text(nodes=BANDAI_NODES, frames: np.ndarray | None = None, frame_time: float = 1 / 30,
-             head_end_offset: tuple[float, float, float] = (0, 0, 0), scale: float = 1.0) -> str:
+def bvh_text(
+    nodes=BANDAI_NODES,
+    frames: np.ndarray | None = None,
+    frame_time: float = 1 / 30,
+    head_end_offset: tuple[float, float, float] = (0, 0, 0),
+    scale: float = 1.0,
+) -> str:
     """BVH text of ``nodes`` (root with 6 channels, others 3); ``frames`` (F, 6 + 3 (N-1)) or 1 rest frame.
 
     ``scale`` multiplies every length (e.g. 0.01 for a file in metres)."""
@@ -59,8 +64,14 @@ def bvh_text(nodes=BANDAI_NODES, frames: np.ndarray | None = None, frame_time: f
             emit(k, depth + 1)
         if not kids:
             end = head_end_offset if name == "Head" else (0, 0, 0)
-            out.extend([f"{pad}  End Site", pad + "  {",
-                        f"{pad}    OFFSET {' '.join(str(scale * v) for v in end)}", pad + "  }"])
+            out.extend(
+                [
+                    f"{pad}  End Site",
+                    pad + "  {",
+                    f"{pad}    OFFSET {' '.join(str(scale * v) for v in end)}",
+                    pad + "  }",
+                ]
+            )
         out.append(pad + "}")
 
     emit(children[None][0], 0)

@@ -17,11 +17,14 @@ CHAIN = DATA / "chain.bvh"
 
 # Hand-computed world positions of root, arm, arm/End, leg, leg/End for the 3 frames of chain.bvh
 # (Rz90 maps x->y, y->-x; Rx90 maps y->z; composition in channel order, intrinsic).
-EXPECTED = np.array([
-    [[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, -1, 0], [0, -4, 0]],
-    [[10, 20, 30], [10, 21, 30], [8, 21, 30], [11, 20, 30], [14, 20, 30]],
-    [[0, 0, 0], [1, 0, 0], [1, 0, 2], [0, -5, 0], [3, -5, 0]],
-], dtype=float)
+EXPECTED = np.array(
+    [
+        [[0, 0, 0], [1, 0, 0], [1, 2, 0], [0, -1, 0], [0, -4, 0]],
+        [[10, 20, 30], [10, 21, 30], [8, 21, 30], [11, 20, 30], [14, 20, 30]],
+        [[0, 0, 0], [1, 0, 0], [1, 0, 2], [0, -5, 0], [3, -5, 0]],
+    ],
+    dtype=float,
+)
 
 
 def test_hierarchy_and_channel_layout():
@@ -41,8 +44,9 @@ def test_forward_kinematics_matches_hand_computation():
 
 def test_channel_order_is_intrinsic_in_listed_order():
     """Swapping the order of the rotation channels (same values) changes the answer as intrinsic Euler."""
-    text = CHAIN.read_text().replace("CHANNELS 3 Zrotation Xrotation Yrotation",
-                                     "CHANNELS 3 Xrotation Zrotation Yrotation")
+    text = CHAIN.read_text().replace(
+        "CHANNELS 3 Zrotation Xrotation Yrotation", "CHANNELS 3 Xrotation Zrotation Yrotation"
+    )
     sk, motion, _ = parse_bvh(text)
     p = bvh_world_positions(sk, motion)
     # frame 2: arm values (90, 90, 0) now mean Rx90 . Rz90: (0,2,0) -> (-2,0,0)

@@ -130,8 +130,16 @@ def test_unknown_rig_and_gzip_file(tmp_path):
 
 
 def test_classic_cmu_names_use_the_head_end_site():
-    rename = {"UpperArm": "{s}Arm", "LowerArm": "{s}ForeArm", "Hand": "{s}Hand", "UpperLeg": "{s}UpLeg",
-              "LowerLeg": "{s}Leg", "Foot": "{s}Foot", "Toes": "{s}ToeBase", "Shoulder": "{s}Shoulder"}
+    rename = {
+        "UpperArm": "{s}Arm",
+        "LowerArm": "{s}ForeArm",
+        "Hand": "{s}Hand",
+        "UpperLeg": "{s}UpLeg",
+        "LowerLeg": "{s}Leg",
+        "Foot": "{s}Foot",
+        "Toes": "{s}ToeBase",
+        "Shoulder": "{s}Shoulder",
+    }
 
     def classic(name: str | None) -> str | None:
         if name is None or "_" not in name:

@@ -121,3 +121,10 @@ def test_send_to_faulted_plc_exits_4_even_after_reset(tmp_path):
         assert res.returncode == 4  # the injected fault persists: reset clears it, the next command re-faults
     finally:
         assert stop_sim(proc) == 0
+
+
+def test_example_script_runs():
+    cmd = [sys.executable, "examples/plc_send_pose.py"]
+    res = subprocess.run(cmd, cwd=REPO, text=True, capture_output=True, timeout=30)
+    assert res.returncode == 0, res.stderr
+    assert "delivered cmd_seq" in res.stderr and "yumi_joint_6_r   20.000°" in res.stderr

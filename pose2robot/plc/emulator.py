@@ -195,6 +195,10 @@ class PlcEmulator:
 
         self._loop.call_soon_threadsafe(_drop)
 
+    def connection_count(self) -> int:
+        """Client connections open right now."""
+        return 0 if self._server is None else len(self._server.active_connections)
+
     def q_actual_rad(self) -> np.ndarray:
         with self._lock:
             return self.logic.robot.q_rad

@@ -20,3 +20,15 @@ GOLDEN_Q = np.array(
 def frame(q, seq: int, bits: CommandBits = CommandBits.ENABLE, hb: int | None = None) -> list[int]:
     """Holding-register words of one command (heartbeat defaults to the seq)."""
     return encode_command(Command(np.asarray(q, float), seq, bits, seq if hb is None else hb))
+
+
+def wait_until(predicate, timeout_s: float = 1.0, poll_s: float = 0.002) -> bool:
+    """Poll ``predicate()`` until it is true (returns True) or ``timeout_s`` passes (returns False)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(poll_s)
+    return True

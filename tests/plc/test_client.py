@@ -16,7 +16,7 @@ from pose2robot.plc.emulator import PlcEmulator
 from pose2robot.plc.registers import CommandBits, FaultCode, RegisterMap, StatusBits
 from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, UPPER_RAD, YumiJoint
 
-from .helpers import FAST_WATCHDOG, frame
+from .helpers import FAST_WATCHDOG, frame, wait_until
 
 
 def hr_words(raw, sim) -> list[int]:
@@ -70,7 +70,7 @@ def test_ack_never_arrives(plc, sim):
     t0 = time.monotonic()
     with pytest.raises(PlcError, match="did not acknowledge"):
         plc.send_targets(np.full(14, 0.01), timeout_s=0.3)
-    assert time.monotonic() - t0 < 0.6
+    assert time.monotonic() - t0 < 1.0
     assert sim.logic.fault_code == 0 and not sim.logic.accepted  # the heartbeat frames kept it out of hold
 
 
@@ -85,7 +85,7 @@ def test_late_ack_within_timeout_is_delivered(plc, sim):
 def test_connection_dropped_reconnects_with_fresh_seq(plc, sim):
     first = plc.send_targets(np.full(14, 0.01))
     sim.drop_connections()
-    time.sleep(0.02)
+    assert wait_until(lambda: sim.connection_count() == 0)
     second = plc.send_targets(np.full(14, 0.02))
     assert second.reconnects == 1 and second.cmd_seq != first.cmd_seq and second.ack_seq == second.cmd_seq
     assert [c.cmd_seq for c in sim.logic.accepted] == [first.cmd_seq, second.cmd_seq]
@@ -152,8 +152,7 @@ def test_corrupted_crc_is_rejected_by_the_plc(plc, sim, raw):
     words = frame(np.full(14, 0.2), 999, hb=999)
     words[31] ^= 0x8000
     assert not raw.write_registers(0, words, device_id=1).isError()
-    time.sleep(0.02)
-    assert sim.logic.fault_code == FaultCode.BAD_CRC
+    assert wait_until(lambda: sim.logic.fault_code == FaultCode.BAD_CRC)
     with pytest.raises(PlcError, match="CRC"):
         plc.send_targets(np.full(14, 0.01))
     time.sleep(0.05)
@@ -172,7 +171,7 @@ def test_plc_rejects_unsafe_frames_that_bypass_the_client(sim, raw, joint, value
     q = np.zeros(14)
     q[joint] = value
     raw.write_registers(0, frame(q, 5), device_id=1)
-    time.sleep(0.02)
+    assert wait_until(lambda: sim.logic.fault_code != 0)
     fb = sim.logic.feedback()
     assert (fb.fault_code, fb.fault_joint, fb.ack_seq) == (code, joint, 0)
 

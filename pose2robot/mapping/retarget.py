@@ -128,6 +128,20 @@ def map_twin(twin_pose: TwinPose, config: MappingConfig = MappingConfig(),
     return MappingResult(twin_pose, q, acc, human, robot_arms, tuple(saturated))
 
 
+def robot_arm_bones(q_rad: np.ndarray, model: YumiModel | None = None) -> dict[str, np.ndarray]:
+    """Each robot arm's bones (3, 3) in yumi_body for a (14,) joint vector (e.g. a read-back pose)."""
+    model = model or YumiModel.default()
+    q = np.asarray(q_rad, dtype=float)
+    return {side: arm_bones(arm_geometry(side).key_points(model.arm_frames(side, q[arm_slice(side)])))
+            for side in SIDES}
+
+
+def robot_pose_accuracy(result: MappingResult, q_actual_rad: np.ndarray, model: YumiModel | None = None
+                        ) -> Accuracy:
+    """Accuracy type II of a robot pose (e.g. the PLC's read-back) against the mapped human twin."""
+    return accuracy(result.human_arms_chest, robot_arm_bones(q_actual_rad, model))
+
+
 def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit upper-arm and forearm directions of an arm (3, 3): shoulder, elbow, wrist."""
     u = arm[1] - arm[0]

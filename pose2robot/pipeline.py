@@ -1,0 +1,119 @@
+"""The composition root of one transfer: image or skeleton or hand-set twin -> YuMi targets [-> PLC].
+
+Front ends (CLI ``run`` / ``report``, the HTTP service, the viewer) build a :class:`Pipeline` once and call
+it per request; it owns the estimator (heavy: torch) and nothing else. Each call returns a frozen
+:class:`Transfer` with per-stage timings (milliseconds, ``time.perf_counter``). Delivery to a PLC is a
+separate step (:func:`deliver`) so that a transfer can be inspected, reported or edited before the robot
+moves.
+"""
+
+from __future__ import annotations
+
+import time
+import uuid
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from pose2robot.mapping.accuracy import Accuracy
+from pose2robot.mapping.retarget import (
+    MappingConfig,
+    MappingResult,
+    map_skeleton,
+    map_twin,
+    robot_pose_accuracy,
+)
+from pose2robot.twins.human.model import TwinPose
+
+
+@dataclass(frozen=True, eq=False)
+class Transfer:
+    """One transfer. ``source``: "image", "skeleton" or "twin". ``estimate``: the vision result (image
+    transfers). ``delivery``: the PLC's acknowledged read-back (plc.client.SendResult) once delivered;
+    ``robot_accuracy``: type II of the read-back pose against the human twin."""
+
+    id: str
+    source: str
+    mapping: MappingResult
+    timings_ms: dict[str, float]
+    estimate: Any = None
+    skeleton_m: np.ndarray | None = None
+    delivery: Any = None
+    robot_accuracy: Accuracy | None = None
+    created_s: float = field(default_factory=time.time)
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"id": self.id, "source": self.source}
+        if self.estimate is not None:
+            out["skeleton"] = self.estimate.to_json()
+        elif self.skeleton_m is not None:
+            from pose2robot.skeleton import Skeleton
+
+            out["skeleton"] = Skeleton(self.skeleton_m).to_json()
+        out.update(self.mapping.to_json())
+        out["timings_ms"] = {k: round(v, 3) for k, v in self.timings_ms.items()}
+        if self.delivery is not None:
+            out["plc"] = self.delivery.as_dict()
+        if self.robot_accuracy is not None:
+            out["accuracy"]["type_ii_robot_actual"] = self.robot_accuracy.to_json()
+        return out
+
+
+def _ms(t0: float) -> float:
+    return (time.perf_counter() - t0) * 1e3
+
+
+class Pipeline:
+    """``Pipeline(estimator)``: ``estimator`` is any object with ``estimate(rgb) -> PoseEstimate``
+    (vision.estimator.PoseEstimator, the MediaPipe backend) or None for skeleton/twin-only use."""
+
+    def __init__(self, estimator: Any = None, config: MappingConfig = MappingConfig()) -> None:
+        self.estimator = estimator
+        self.config = config
+
+    def from_image(self, rgb: np.ndarray, config: MappingConfig | None = None) -> Transfer:
+        if self.estimator is None:
+            raise RuntimeError("this Pipeline was built without an estimator; pass one to use images")
+        t0 = time.perf_counter()
+        estimate = self.estimator.estimate(rgb)
+        t_est = _ms(t0)
+        transfer = self.from_skeleton(estimate.joints_body_m, config)
+        timings = {"estimate": t_est, **transfer.timings_ms}
+        timings["total"] = t_est + transfer.timings_ms["total"]
+        return replace(transfer, source="image", estimate=estimate, timings_ms=timings)
+
+    def from_skeleton(self, p_m: np.ndarray, config: MappingConfig | None = None) -> Transfer:
+        t0 = time.perf_counter()
+        mapping = map_skeleton(p_m, config or self.config)
+        t_map = _ms(t0)
+        return Transfer(_new_id(), "skeleton", mapping, {"map": t_map, "total": t_map},
+                        skeleton_m=np.asarray(p_m, dtype=float))
+
+    def from_twin(self, pose: TwinPose, config: MappingConfig | None = None) -> Transfer:
+        t0 = time.perf_counter()
+        mapping = map_twin(pose, config or self.config)
+        t_map = _ms(t0)
+        return Transfer(_new_id(), "twin", mapping, {"map": t_map, "total": t_map})
+
+
+def deliver(transfer: Transfer, plc: Any, timeout_s: float = 0.5, wait: bool = False) -> Transfer:
+    """Send a transfer's targets through a connected ``plc.client.PlcClient``.
+
+    ``wait=False``: one command, returned when acknowledged (the PLC's step limit must allow it);
+    ``wait=True``: ``move_to`` — step-limited stream to the target, returned on arrival. The read-back pose's
+    accuracy type II against the human twin is attached.
+    """
+    t0 = time.perf_counter()
+    if wait:
+        result = plc.move_to(transfer.mapping.q_rad, timeout_s=None)
+    else:
+        result = plc.send_targets(transfer.mapping.q_rad, timeout_s=timeout_s)
+    t_plc = _ms(t0)
+    timings = {**transfer.timings_ms, "plc": t_plc, "total": transfer.timings_ms["total"] + t_plc}
+    acc = robot_pose_accuracy(transfer.mapping, result.q_actual_rad)
+    return replace(transfer, delivery=result, robot_accuracy=acc, timings_ms=timings)
+
+
+def _new_id() -> str:
+    return uuid.uuid4().hex[:12]

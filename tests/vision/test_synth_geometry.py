@@ -21,7 +21,9 @@ from pose2robot.vision.synth.poses import (
     take_is_validation,
 )
 from pose2robot.vision.synth.raster import Mesh, rasterise
+from pose2robot.vision.synth.twin_body import twin_body, twin_part_joints
 
+PART_NAMES_TWIN = tuple(twin_part_joints())
 REST = HumanTwin.default().rest_positions_m + np.array([0.0, 0.0, 0.93])
 
 
@@ -101,16 +103,39 @@ def test_head_top_is_on_the_head_surface():
     assert verts[:, 2].max() == pytest.approx(REST[J.HEAD, 2], abs=1e-9)
 
 
-def test_silhouette_covers_every_projected_joint():
+@pytest.mark.parametrize(
+    ("make_body", "table"), [(capsule_body, PART_JOINTS), (twin_body, twin_part_joints())]
+)
+def test_silhouette_covers_every_projected_joint(make_body, table):
     cam = front_camera()
-    parts = capsule_body(REST, 1.75)
+    parts = make_body(REST, 1.75)
+    names = [n for n, _, _ in parts]
     r = rasterise([Mesh(cam.world_to_camera(v), f) for _, v, f in parts], cam.K, 128, 128, [0, 0, 1])
     uv = np.round(cam.project(REST)).astype(int)
     for j in J:
         u, v = uv[j]
         window = r.part[v - 1 : v + 2, u - 1 : u + 2]
-        own = [i for i, n in enumerate(PART_NAMES) if j in PART_JOINTS[n]]
+        own = [i for i, n in enumerate(names) if j in table[n]]
         assert np.isin(window, own).any(), j.key
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_twin_parts_follow_reproportioned_segments(seed):
+    rng = np.random.default_rng(seed)
+    prop = random_proportions(rng)
+    p = retarget(sample_rom_pose(rng), prop.lengths_m)
+    parts = {n: v for n, v, _ in twin_body(p, prop.stature_m, thickness=1.2)}
+    for part in PART_NAMES_TWIN:
+        mesh = trimesh.Trimesh(
+            parts[part], dict((n, f) for n, _, f in twin_body(p, 1.75))[part], process=False
+        )
+        assert mesh.is_watertight and mesh.volume > 0, part
+    axis = p[J.HEAD] - p[J.NECK]
+    reach = (parts["head"] - p[J.NECK]) @ axis / np.linalg.norm(axis)
+    assert reach.max() == pytest.approx(np.linalg.norm(axis), rel=1e-6)  # head top on the head surface
+    thigh = parts["left_thigh"] - p[J.LEFT_HIP]
+    along = thigh @ (p[J.LEFT_KNEE] - p[J.LEFT_HIP]) / np.linalg.norm(p[J.LEFT_KNEE] - p[J.LEFT_HIP])
+    assert along.min() < 0 < np.linalg.norm(p[J.LEFT_KNEE] - p[J.LEFT_HIP]) < along.max()
 
 
 def test_retarget_keeps_directions_and_sets_lengths():

@@ -8,7 +8,10 @@ composited on a background, occluded and degraded (:mod:`.appearance`). Labels c
   ``kp3d_body`` (15, 3) m in the body frame of :func:`pose2robot.vision.skeleton3d.camera_to_body`.
 * ``vis`` (15,) uint8, COCO-style: 0 outside the image (or behind the camera), 1 inside but hidden (by
   another body part, or by an occluder box), 2 visible. A joint is self-visible when, within one pixel of
-  its projection, the rendered surface belongs to one of the parts touching it (:data:`.body.PART_JOINTS`).
+  its projection, the rendered surface belongs to one of the parts touching it (the body's part -> joints
+  table).
+* Bodies (``SynthConfig.body``): ``"twin"``, the human twin's shipped part meshes (:mod:`.twin_body`), or
+  ``"capsules"``, the stand-alone capsule body (:mod:`.body`).
 * ``bbox`` (4,) float32 ``x0, y0, x1, y1`` px of the rendered silhouette (before occluders).
 
 Sample ``i`` of a run with seed ``s`` is drawn from ``numpy.random.default_rng([s, i])``: reproducible and
@@ -40,8 +43,11 @@ from pose2robot.vision.synth.body import PART_JOINTS, body_frame_axes, capsule_b
 from pose2robot.vision.synth.camera import PinholeCamera, intrinsics, look_at
 from pose2robot.vision.synth.poses import MocapPool, random_proportions, retarget, sample_rom_pose
 from pose2robot.vision.synth.raster import Mesh, rasterise
+from pose2robot.vision.synth.twin_body import twin_body, twin_part_joints
 
 N_JOINTS = len(J)
+#: body model name -> (mesh function, part -> joints table)
+BODIES = {"twin": (twin_body, twin_part_joints), "capsules": (capsule_body, lambda: PART_JOINTS)}
 MAX_TRIES = 20
 
 
@@ -50,6 +56,7 @@ class SynthConfig:
     """Randomisation ranges (uniform unless stated). Lengths in metres, angles in degrees."""
 
     size: int = 128
+    body: str = "twin"  # a key of BODIES
     p_sampled_pose: float = 0.25  # share of range-of-motion poses (1.0 when there is no mocap pool)
     rom_amplitude: float = 0.7
     distance_m: tuple[float, float] = (2.0, 6.0)
@@ -59,8 +66,8 @@ class SynthConfig:
     target_jitter_m: float = 0.1
     roll_deg: float = 5.0
     tilt_deg: float = 10.0  # std of the body tilt added to sampled poses
-    thickness: tuple[float, float] = (0.8, 1.3)
-    part_jitter: float = 0.1
+    thickness: tuple[float, float] = (0.85, 1.2)
+    part_jitter: float = 0.08
     ambient: tuple[float, float] = (0.25, 0.6)
     p_real_background: float = 0.5
     p_occluder: float = 0.3
@@ -76,6 +83,8 @@ class SynthConfig:
             lo, hi = getattr(self, name)
             if not 0 <= lo <= hi:
                 raise InvalidInput(f"{name} must be a range 0 <= lo <= hi, got {(lo, hi)}")
+        if self.body not in BODIES:
+            raise InvalidInput(f"body must be one of {sorted(BODIES)}, got {self.body!r}")
         if not 0 <= self.min_joints_in_image <= N_JOINTS:
             raise InvalidInput(f"min_joints_in_image must be 0..{N_JOINTS}")
 
@@ -146,17 +155,22 @@ def _random_camera(rng: np.random.Generator, cfg: SynthConfig, p_world: np.ndarr
 
 
 def joint_visibility(
-    uv: np.ndarray, z: np.ndarray, part: np.ndarray, names: list[str], occluded: np.ndarray | None = None
+    uv: np.ndarray,
+    z: np.ndarray,
+    part: np.ndarray,
+    names: list[str],
+    occluded: np.ndarray | None = None,
+    part_joints: dict[str, tuple[J, ...]] = PART_JOINTS,
 ) -> np.ndarray:
     """(15,) uint8 flags 0/1/2 (module doc) from pixels ``uv`` (15, 2), depths ``z`` (15,), the part-index
-    image and an optional occluder mask."""
+    image (indices into ``names``), an optional occluder mask and the part -> joints table."""
     h, w = part.shape
     vis = np.zeros(N_JOINTS, dtype=np.uint8)
     for j in J:
         u, v = np.round(uv[j]).astype(int)
         if z[j] <= 0 or not (0 <= u < w and 0 <= v < h):
             continue
-        own = [i for i, n in enumerate(names) if j in PART_JOINTS[n]]
+        own = [i for i, n in enumerate(names) if j in part_joints[n]]
         window = part[max(v - 1, 0) : v + 2, max(u - 1, 0) : u + 2]
         hidden = not np.isin(window, own).any() or (occluded is not None and occluded[v, u])
         vis[j] = 1 if hidden else 2
@@ -176,12 +190,10 @@ def render_sample(
     props = random_proportions(rng)
     p = retarget(source_pose, props.lengths_m)
     thickness = rng.uniform(*cfg.thickness)
-    parts = capsule_body(
-        p,
-        props.stature_m,
-        thickness,
-        {n: float(np.clip(1 + rng.normal(0, cfg.part_jitter), 0.7, 1.4)) for n in PART_JOINTS},
-    )
+    make_body, part_joints = BODIES[cfg.body]
+    table = part_joints()
+    jitter = {n: float(np.clip(1 + rng.normal(0, cfg.part_jitter), 0.7, 1.4)) for n in table}
+    parts = make_body(p, props.stature_m, thickness, jitter)
     cam = _random_camera(rng, cfg, p)
     kp3d_cam = cam.world_to_camera(p)
     kp2d = cam.project_camera(kp3d_cam)
@@ -207,7 +219,7 @@ def render_sample(
         image[m] = np.clip(tex[m] * (raster.shade[m, None] * tint), 0, 255)
     image = image.astype(np.uint8)
     occ = add_occluders(rng, image, int(rng.integers(1, 3))) if rng.uniform() < cfg.p_occluder else None
-    vis = joint_visibility(kp2d, kp3d_cam[:, 2], raster.part, names, occ)
+    vis = joint_visibility(kp2d, kp3d_cam[:, 2], raster.part, names, occ, table)
     ys, xs = np.nonzero(raster.mask)
     bbox = np.array([xs.min(), ys.min(), xs.max(), ys.max()], dtype=np.float32)
     info = dict(

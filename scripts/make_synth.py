@@ -53,13 +53,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--split", choices=("train", "val"), default="train")
     parser.add_argument("--shard-size", type=int, default=1000)
-    parser.add_argument("--p-sampled-pose", type=float, default=0.25)
+    parser.add_argument("--p-sampled-pose", type=float, default=0.25, help="share of range-of-motion poses")
+    parser.add_argument("--p-real-background", type=float, default=0.5, help="share of LSPET backgrounds")
+    parser.add_argument("--body", choices=("twin", "capsules"), default="twin")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(message)s")
     if args.n < 1 or args.shard_size < 1:
         parser.error("--n and --shard-size must be positive")
     try:
-        cfg = SynthConfig(size=args.size, p_sampled_pose=args.p_sampled_pose if args.mocap else 1.0)
+        cfg = SynthConfig(
+            size=args.size,
+            p_sampled_pose=args.p_sampled_pose if args.mocap else 1.0,
+            p_real_background=args.p_real_background,
+            body=args.body,
+        )
         pool = MocapPool.load(args.mocap, args.split) if args.mocap else None
         bank = (
             BackgroundBank.from_lspet(args.lspet, args.split, args.size, seed=args.seed)

@@ -97,18 +97,16 @@ class Pipeline:
         return Transfer(_new_id(), "twin", mapping, {"map": t_map, "total": t_map})
 
 
-def deliver(transfer: Transfer, plc: Any, timeout_s: float = 0.5, wait: bool = False) -> Transfer:
+def deliver(transfer: Transfer, plc: Any, timeout_s: float | None = None, wait: bool = False) -> Transfer:
     """Send a transfer's targets through a connected ``plc.client.PlcClient``.
 
-    ``wait=False``: one command, returned when acknowledged (the PLC's step limit must allow it);
-    ``wait=True``: ``move_to`` — step-limited stream to the target, returned on arrival. The read-back pose's
-    accuracy type II against the human twin is attached.
+    Uses ``move_to``: a target within the PLC's step limit of the actual pose is one acknowledged command;
+    a farther one is streamed as step-limited intermediate targets first. ``wait=False`` returns once the
+    final target is acknowledged, ``wait=True`` once the robot reports it is at the target. The read-back
+    pose's accuracy type II against the human twin is attached.
     """
     t0 = time.perf_counter()
-    if wait:
-        result = plc.move_to(transfer.mapping.q_rad, timeout_s=None)
-    else:
-        result = plc.send_targets(transfer.mapping.q_rad, timeout_s=timeout_s)
+    result = plc.move_to(transfer.mapping.q_rad, timeout_s=timeout_s, wait=wait)
     t_plc = _ms(t0)
     timings = {**transfer.timings_ms, "plc": t_plc, "total": transfer.timings_ms["total"] + t_plc}
     acc = robot_pose_accuracy(transfer.mapping, result.q_actual_rad)

@@ -1,0 +1,72 @@
+"""``pose2robot run IMAGE``: image -> skeleton -> human twin -> YuMi twin -> PLC, end to end."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+
+import numpy as np
+
+from pose2robot.cli.plc_cmds import parse_host_port
+from pose2robot.mapping.retarget import MappingConfig
+from pose2robot.pipeline import Pipeline, Transfer, deliver
+from pose2robot.plc.client import PlcClient
+from pose2robot.plc.registers import RegisterMap, StatusBits
+from pose2robot.vision.image_io import read_image
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run", help="photo -> YuMi joint targets -> PLC (end to end)",
+        description="Estimate the person's skeleton, correct the human twin, map it to the YuMi twin and "
+                    "deliver the targets to the PLC, waiting for its acknowledgement. Exit codes: 0 delivered, "
+                    "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.")
+    p.add_argument("image", help="RGB photo (JPEG, PNG, ...)")
+    p.add_argument("--plc", default="127.0.0.1:502", help="HOST:PORT of the PLC (default 127.0.0.1:502)")
+    p.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
+    p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm drives right arm)")
+    p.add_argument("--wait", action="store_true", help="wait until the robot reports it is at the target")
+    p.add_argument("--dry-run", action="store_true", help="compute the targets but do not contact the PLC")
+    p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator")
+    p.add_argument("--weights", default=None, help="PoseNet weights file (default: the shipped weights/)")
+    p.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
+    p.add_argument("--json", action="store_true", help="print the whole transfer as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pose2robot.vision.estimator import make_estimator  # torch is imported only for this command
+
+    host, port = parse_host_port(args.plc)
+    rgb = read_image(args.image)
+    with make_estimator(args.backend, weights=args.weights) as estimator:
+        transfer = Pipeline(estimator, MappingConfig(mirror=args.mirror)).from_image(rgb)
+    if not args.dry_run:
+        if not args.verbose:
+            logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
+        with PlcClient(host, port, register_map=RegisterMap(unit_id=args.unit_id),
+                       reconnect_timeout_s=args.connect_timeout) as plc:
+            transfer = deliver(transfer, plc, wait=args.wait)
+    if args.json:
+        print(json.dumps(transfer.to_json(), allow_nan=False))
+    else:
+        print(_summary(transfer))
+    return 0
+
+
+def _summary(t: Transfer) -> str:
+    acc = t.mapping.accuracy
+    lines = [f"transfer {t.id}: person score {t.estimate.person_score:.2f}",
+             f"  accuracy type II (twin -> robot twin): {acc.mean_pct:.2f} %"]
+    if t.delivery is not None:
+        d = t.delivery
+        lines.append(f"  delivered: cmd_seq {d.cmd_seq} acknowledged; round trip {d.round_trip_s * 1e3:.2f} ms")
+        moving = "" if d.status & StatusBits.AT_TARGET else " (robot still moving; --wait reports the arrival pose)"
+        lines.append(f"  accuracy type II (read-back pose -> twin): {t.robot_accuracy.mean_pct:.2f} %{moving}")
+        for name, qt, qa in zip(t.mapping.robot_joints(), t.mapping.q_rad, d.q_actual_rad, strict=True):
+            lines.append(f"    {name:<16} target {np.degrees(qt):9.3f}°  actual {np.degrees(qa):9.3f}°")
+    else:
+        lines.append("  not sent (--dry-run)")
+    lines.append("  timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in t.timings_ms.items()))
+    return "\n".join(lines)

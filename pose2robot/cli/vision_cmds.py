@@ -28,10 +28,11 @@ def _train(args: argparse.Namespace) -> int:
     from pose2robot.vision.train import TrainConfig, train
 
     cfg = TrainConfig(
-        lspet_dir=Path(args.lspet), out_dir=Path(args.out), synth_dir=Path(args.synth) if args.synth else None,
-        cache_dir=Path(args.cache), epochs=args.epochs, batch_size=args.batch_size, lr=args.lr,
-        seed=args.seed, device=_device(args.device), threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
-        resume=args.resume,
+        lspet_dir=Path(args.lspet), out_dir=Path(args.out),
+        synth_dir=Path(args.synth) if args.synth else None, cache_dir=Path(args.cache),
+        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+        device=_device(args.device), threads=args.threads,
+        checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
     )  # fmt: skip
     print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
     return 0
@@ -49,7 +50,8 @@ def _evaluate(args: argparse.Namespace) -> int:
     from pose2robot.vision.evaluate import EvalConfig, run_evaluation
 
     cfg = EvalConfig(
-        lspet_dir=Path(args.lspet) if args.lspet else None, synth_dir=Path(args.synth) if args.synth else None,
+        lspet_dir=Path(args.lspet) if args.lspet else None,
+        synth_dir=Path(args.synth) if args.synth else None,
         out_dir=Path(args.out), backends=("ours", "mediapipe") if args.backend == "both" else (args.backend,),
         weights=Path(args.weights) if args.weights else None, limit=args.limit, threads=args.threads,
     )  # fmt: skip
@@ -61,8 +63,12 @@ def _evaluate(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("estimate", help="RGB image -> 3D skeleton JSON (body frame, metres)")
     p.add_argument("image", help="image file (JPEG, PNG, ...; at most 40 megapixels)")
-    p.add_argument("--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)")
-    p.add_argument("--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)")
+    p.add_argument(
+        "--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)"
+    )
+    p.add_argument(
+        "--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)"
+    )
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
@@ -72,12 +78,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--lspet", required=True, help="LSPET folder (annotations.json + images/)")
     t.add_argument("--synth", help="folder of synthetic shards (*.npz from scripts/make_synth.py)")
     t.add_argument("--out", required=True, help="run folder: last.pt, best.pt, metrics.csv")
-    t.add_argument("--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)")
+    t.add_argument(
+        "--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)"
+    )
     t.add_argument("--epochs", type=int, default=60)
     t.add_argument("--batch-size", type=int, default=32)
     t.add_argument("--lr", type=float, default=2e-3)
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present")
+    t.add_argument(
+        "--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present"
+    )
     t.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: leave a core free)")
     t.add_argument("--checkpoint-minutes", type=float, default=5.0)
     t.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
@@ -92,4 +102,3 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--threads", type=int, default=2)
     e.add_argument("--out", required=True, help="folder for summary.json, per-joint tables and plots")
     e.set_defaults(func=_evaluate)
-

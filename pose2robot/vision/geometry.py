@@ -1,6 +1,7 @@
 """Image-plane geometry shared by training and inference: square crops, letterboxing, person boxes.
 
-Pixel convention (OpenCV's): pixel ``i`` is centred on integer coordinate ``i`` and spans ``[i - 0.5, i + 0.5]``.
+Pixel convention (OpenCV's): pixel ``i`` is centred on integer coordinate ``i``, spanning
+``[i - 0.5, i + 0.5]``.
 A *crop transform* is a 2x3 affine matrix ``A`` taking source pixel coordinates to crop pixel coordinates,
 ``p_crop = A[:, :2] @ p_src + A[:, 2]``; ``cv2.warpAffine(src, A, (S, S))`` renders the crop. Network outputs
 are in *normalised crop units* ``u = (p_crop + 0.5) / S`` (0 and 1 are the crop edges).
@@ -89,7 +90,9 @@ def warp_downscale(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.n
         factor = int(1.0 / scale) // 2 * 2 or 1
         if factor > 1:
             h, w = image.shape[:2]
-            small = cv2.resize(image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA)
+            small = cv2.resize(
+                image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA
+            )
             pre = np.diag([w / max(1, w // factor), h / max(1, h // factor)])
             # small pixel centres: src = f (p + 0.5) - 0.5 -> p = (src + 0.5) / f - 0.5
             to_small = np.hstack([np.linalg.inv(pre), ((np.diag(np.linalg.inv(pre)) * 0.5) - 0.5)[:, None]])

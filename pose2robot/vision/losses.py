@@ -39,7 +39,9 @@ def gaussian_targets(coords: torch.Tensor, size: int, sigma_cells: float) -> tor
     return g / g.sum(dim=(-2, -1), keepdim=True).clamp(min=1e-12)
 
 
-def heatmap_loss(logits: torch.Tensor, coords: torch.Tensor, mask: torch.Tensor, sigma_cells: float) -> torch.Tensor:
+def heatmap_loss(
+    logits: torch.Tensor, coords: torch.Tensor, mask: torch.Tensor, sigma_cells: float
+) -> torch.Tensor:
     """Cross-entropy ``-sum_p T(p) log softmax(L)(p)`` against a Gaussian at the label (shapes as above)."""
     b, j, m, _ = logits.shape
     target = gaussian_targets(coords, m, sigma_cells)
@@ -66,7 +68,7 @@ def pose_losses(
     person: torch.Tensor,
     w: LossWeights,
 ) -> dict[str, torch.Tensor]:
-    """All terms and their weighted sum ``"total"``; labels as produced by :mod:`pose2robot.vision.augment`."""
+    """All terms and their weighted sum ``"total"``; labels as made by :mod:`pose2robot.vision.augment`."""
     m = out.heatmap_logits.shape[-1]
     vis = visible.float()
     mask_3d = (has_3d.float() * person.float()).unsqueeze(1).expand_as(vis)

@@ -30,7 +30,7 @@ VALIDATION_FRACTION = 0.1
 
 @dataclass(frozen=True)
 class LspetSet:
-    """N annotated images: ``files`` (N,) paths, ``keypoints_px`` (N, 15, 2) x, y, ``visible`` (N, 15) bool."""
+    """N annotated images: ``files`` (N,), ``keypoints_px`` (N, 15, 2) x, y, ``visible`` (N, 15) bool."""
 
     files: tuple[Path, ...]
     keypoints_px: np.ndarray
@@ -60,7 +60,9 @@ def load_lspet(root: Path | str) -> LspetSet:
     root = Path(root)
     ann_path = root / "annotations.json"
     if not ann_path.is_file():
-        raise InvalidInput(f"{ann_path} not found: --lspet must be a folder with annotations.json and images/")
+        raise InvalidInput(
+            f"{ann_path} not found: --lspet must be a folder with annotations.json and images/"
+        )
     records = json.loads(ann_path.read_text())["images"]
     records.sort(key=lambda r: r["lspet_index_1based"])
     kp14 = np.array([r["keypoints_xy"] for r in records], dtype=np.float32)

@@ -154,8 +154,12 @@ class PoseNet(nn.Module):
         f16 = self.stage16(f8)
         person_logit = self.person_head(f16.mean(dim=(2, 3))).squeeze(-1)
         y = self.reduce16(f16)
-        y = self.up8(F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip8(f8))
-        y = self.up4(F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip4(f4))
+        y = self.up8(
+            F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip8(f8)
+        )
+        y = self.up4(
+            F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip4(f4)
+        )
         logits = self.heatmap_head(y)
         prob, coords = soft_argmax(logits)
         b, nj, m, _ = logits.shape

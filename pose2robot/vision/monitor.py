@@ -32,7 +32,9 @@ def _crops(bank: ImageBank, index: np.ndarray, size: int) -> tuple[np.ndarray, n
 
 
 @torch.inference_mode()
-def predict_crops(model: PoseNet, crops: np.ndarray, device: torch.device, batch: int = 64) -> dict[str, np.ndarray]:
+def predict_crops(
+    model: PoseNet, crops: np.ndarray, device: torch.device, batch: int = 64
+) -> dict[str, np.ndarray]:
     """Run the model on (n, S, S, 3) uint8 crops; returns numpy coords (n, 15, 2), joints_3d, person prob."""
     outs: dict[str, list[np.ndarray]] = {"coords": [], "joints_3d": [], "person": [], "confidence": []}
     for k in range(0, len(crops), batch):
@@ -53,12 +55,16 @@ def quick_validation(
     size = model.config.input_size
     crops, affines = _crops(lspet, val_index, size)
     pred = predict_crops(model, crops, device)
-    label_norm = np.stack([to_normalised(apply_affine(a, lspet.keypoints_px[i]), size)
-                           for a, i in zip(affines, val_index, strict=True)])
+    label_norm = np.stack(
+        [
+            to_normalised(apply_affine(a, lspet.keypoints_px[i]), size)
+            for a, i in zip(affines, val_index, strict=True)
+        ]
+    )
     # PCK is scale-free: compare in normalised crop units against labels mapped the same way
     pck02 = pck(pred["coords"], label_norm, lspet.visible[val_index])
     rng = np.random.default_rng(1234)
-    negatives = np.stack([procedural_negative(rng, size) for _ in range(len(val_index) // 4)])
+    negatives = np.stack([procedural_negative(rng, size) for _ in range(max(8, len(val_index) // 4))])
     neg = predict_crops(model, negatives, device)
     correct = np.concatenate([pred["person"] > 0.5, neg["person"] < 0.5])
     mpjpe_mm = float("nan")

@@ -52,13 +52,15 @@ def body_rotation(joints: np.ndarray) -> np.ndarray:
     y = left - np.dot(left, z) * z
     ny = np.linalg.norm(y)
     if ny < 1e-6:
-        raise InvalidSkeleton("left-right direction (hips, shoulders) is parallel to the spine: no body frame")
+        raise InvalidSkeleton(
+            "left-right direction (hips, shoulders) is parallel to the spine: no body frame"
+        )
     y = y / ny
     x = np.cross(y, z)
     return np.stack([x, y, z], axis=1)
 
 
 def camera_to_body(joints_cam: np.ndarray) -> np.ndarray:
-    """(15, 3) camera-frame joints -> (15, 3) body-frame joints (origin pelvis, axes of :func:`body_rotation`)."""
+    """(15, 3) camera-frame joints -> (15, 3) body-frame joints (pelvis origin, body_rotation axes)."""
     r_cam_body = body_rotation(joints_cam)
     return (joints_cam - joints_cam[J.PELVIS]) @ r_cam_body

@@ -144,29 +144,64 @@ def train(cfg: TrainConfig) -> Path:
         log.info("resumed from %s at step %d (best PCK %.3f)", last, step, best)
 
     def checkpoint(path: Path) -> None:
-        save_checkpoint(path, {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                               "best_pck": best, "model_config": asdict(cfg.model), "train_config": _config_dict(cfg)})
+        save_checkpoint(
+            path,
+            {
+                "model": model.state_dict(),
+                "optimizer": opt.state_dict(),
+                "step": step,
+                "best_pck": best,
+                "model_config": asdict(cfg.model),
+                "train_config": _config_dict(cfg),
+            },
+        )
 
     metrics_path = out / "metrics.csv"
     new_file = not metrics_path.is_file()
     with metrics_path.open("a", newline="") as fh:
         writer = csv.writer(fh)
         if new_file:
-            writer.writerow(["epoch", "step", "wall_s", "lr", "loss", "heatmap", "coords", "joints_3d",
-                             "confidence", "person", "val_pck02", "val_person_acc", "val_mpjpe_mm"])
+            writer.writerow(
+                [
+                    "epoch",
+                    "step",
+                    "wall_s",
+                    "lr",
+                    "loss",
+                    "heatmap",
+                    "coords",
+                    "joints_3d",
+                    "confidence",
+                    "person",
+                    "val_pck02",
+                    "val_person_acc",
+                    "val_mpjpe_mm",
+                ]
+            )
         last_save, t_start = time.monotonic(), time.monotonic()
         while step < total:
             epoch = step // steps_per_epoch
             model.train()
             sums: dict[str, float] = {}
-            bar = tqdm(range(step % steps_per_epoch, steps_per_epoch), desc=f"epoch {epoch + 1}/{cfg.epochs}",
-                       unit="batch", mininterval=30.0)
+            bar = tqdm(
+                range(step % steps_per_epoch, steps_per_epoch),
+                desc=f"epoch {epoch + 1}/{cfg.epochs}",
+                unit="batch",
+                mininterval=30.0,
+            )
             for _ in bar:
                 for g in opt.param_groups:
                     g["lr"] = lr_at(step, total, cfg)
                 batch = collate(banks.draw_batch(rng, cfg), device)
-                terms = pose_losses(model(batch["images"]), batch["coords"], batch["visible"], batch["joints_3d"],
-                                    batch["has_3d"], batch["person"], cfg.losses)
+                terms = pose_losses(
+                    model(batch["images"]),
+                    batch["coords"],
+                    batch["visible"],
+                    batch["joints_3d"],
+                    batch["has_3d"],
+                    batch["person"],
+                    cfg.losses,
+                )
                 opt.zero_grad(set_to_none=True)
                 terms["total"].backward()
                 torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
@@ -185,11 +220,21 @@ def train(cfg: TrainConfig) -> Path:
                 checkpoint(out / "best.pt")
             checkpoint(last)
             last_save = time.monotonic()
-            writer.writerow([epoch + 1, step, round(time.monotonic() - t_start, 1), f"{lr_at(step, total, cfg):.2e}"]
-                            + [f"{sums.get(k, 0.0) / n:.4f}" for k in
-                               ("total", "heatmap", "coords", "joints_3d", "confidence", "person")]
-                            + [f"{val['pck02']:.4f}", f"{val['person_acc']:.4f}", f"{val['mpjpe_mm']:.1f}"])
+            writer.writerow(
+                [epoch + 1, step, round(time.monotonic() - t_start, 1), f"{lr_at(step, total, cfg):.2e}"]
+                + [
+                    f"{sums.get(k, 0.0) / n:.4f}"
+                    for k in ("total", "heatmap", "coords", "joints_3d", "confidence", "person")
+                ]
+                + [f"{val['pck02']:.4f}", f"{val['person_acc']:.4f}", f"{val['mpjpe_mm']:.1f}"]
+            )
             fh.flush()
-            log.info("epoch %d: loss %.3f val PCK@0.2 %.3f person acc %.3f MPJPE %.1f mm", epoch + 1,
-                     sums.get("total", 0.0) / n, val["pck02"], val["person_acc"], val["mpjpe_mm"])
+            log.info(
+                "epoch %d: loss %.3f val PCK@0.2 %.3f person acc %.3f MPJPE %.1f mm",
+                epoch + 1,
+                sums.get("total", 0.0) / n,
+                val["pck02"],
+                val["person_acc"],
+                val["mpjpe_mm"],
+            )
     return last

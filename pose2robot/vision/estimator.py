@@ -1,0 +1,141 @@
+"""PoseEstimator: any RGB image -> one person's 3D skeleton, with automatic person localisation.
+
+Two passes of PoseNet (``S`` = its input size, 128):
+
+1. *Find*: the whole image letterboxed into ``S x S`` (aspect kept, grey bars). Gives a person probability
+   ``p1`` and rough keypoints; ``p1 < min_person_score`` -> :class:`NoPersonDetected`.
+2. *Refine*: a square crop centred on the box of the confident rough keypoints, side ``CROP_SCALE x`` its
+   size (the middle of the training's tight-crop range). Gives the returned 2D keypoints (mapped back to
+   image pixels), root-relative 3D joints (camera axes) turned into the body frame, per-joint confidence and
+   ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach ``min_person_score``.
+
+Usage::
+
+    with PoseEstimator() as est:
+        result = est.estimate(rgb_uint8)      # or est.estimate_file("photo.jpg")
+        result.to_json()
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from pose2robot.errors import NoPersonDetected, Pose2RobotError
+from pose2robot.resources import asset_path
+from pose2robot.vision.geometry import (
+    apply_affine,
+    crop_transform,
+    from_normalised,
+    invert_affine,
+    letterbox_transform,
+    person_box,
+    warp_downscale,
+)
+from pose2robot.vision.image_io import check_rgb, read_image
+from pose2robot.vision.result import PoseEstimate
+from pose2robot.vision.skeleton3d import camera_to_body
+
+log = logging.getLogger(__name__)
+CROP_SCALE = 1.35
+CONFIDENT = 0.3
+WEIGHTS_FILE = "posenet.pt"
+
+
+class Estimator(Protocol):
+    """What every backend offers (ours, MediaPipe)."""
+
+    name: str
+
+    def estimate(self, rgb: np.ndarray) -> PoseEstimate: ...
+
+    def close(self) -> None: ...
+
+
+class _Lifecycle:
+    """Context-manager boilerplate shared by the backends."""
+
+    def __enter__(self):  # noqa: ANN204
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def estimate(self, rgb: np.ndarray) -> PoseEstimate:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def estimate_file(self, path: str | Path) -> PoseEstimate:
+        """Decode ``path`` (InvalidImage on bad files) and estimate."""
+        return self.estimate(read_image(path))
+
+
+class PoseEstimator(_Lifecycle):
+    """Our PoseNet backend (module docstring). ``weights`` defaults to the shipped ``weights/posenet.pt``."""
+
+    name = "ours"
+
+    def __init__(
+        self, weights: Path | str | None = None, threads: int = 2, min_person_score: float = 0.5
+    ) -> None:
+        from pose2robot.vision.runtime import PoseNetRunner  # the torch adapter
+
+        self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
+        self.min_person_score = min_person_score
+        self._runner = PoseNetRunner(self.weights, threads=threads)
+        self.input_size = self._runner.input_size
+
+    def close(self) -> None:
+        self._runner.close()
+
+    def _pass(self, rgb: np.ndarray, affine: np.ndarray):  # noqa: ANN202
+        s = self.input_size
+        crop = warp_downscale(rgb, affine, s)
+        pred = self._runner.run(crop[None])
+        kp_px = apply_affine(invert_affine(affine), from_normalised(pred.coords[0], s))
+        return pred, kp_px
+
+    def estimate(self, rgb: np.ndarray) -> PoseEstimate:
+        """(H, W, 3) uint8 RGB -> PoseEstimate; NoPersonDetected when the person score is too low."""
+        check_rgb(rgb)
+        rgb = np.ascontiguousarray(rgb)
+        h, w = rgb.shape[:2]
+        pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self.input_size))
+        p1 = float(pred1.person[0])
+        if p1 < self.min_person_score:
+            raise NoPersonDetected(
+                f"no person found in the {w}x{h} image (person score {p1:.2f} < {self.min_person_score}); "
+                "use a photo showing one person, most of the body in view"
+            )
+        conf1 = pred1.confidence[0]
+        box = person_box(kp1, conf1 if (conf1 > CONFIDENT).sum() >= 4 else None)
+        affine = crop_transform(box.centre_px, CROP_SCALE * box.size_px, self.input_size)
+        pred2, kp2 = self._pass(rgb, affine)
+        score = 0.5 * (p1 + float(pred2.person[0]))
+        if score < self.min_person_score:
+            raise NoPersonDetected(
+                f"no person confirmed in the {w}x{h} image (person score {score:.2f} < "
+                f"{self.min_person_score}); use a photo showing one person, most of the body in view"
+            )
+        j3_cam = pred2.joints_3d[0]
+        try:
+            j3_body = camera_to_body(j3_cam)
+        except Pose2RobotError as exc:
+            raise NoPersonDetected(f"the estimated skeleton is degenerate ({exc})") from None
+        return PoseEstimate(j3_body, kp2, pred2.confidence[0], score, j3_cam, self.name)
+
+
+def make_estimator(backend: str = "ours", weights: Path | str | None = None, threads: int = 2) -> _Lifecycle:
+    """The estimator of ``backend`` ("ours" or "mediapipe")."""
+    if backend == "ours":
+        return PoseEstimator(weights, threads=threads)
+    if backend == "mediapipe":
+        from pose2robot.vision.mediapipe_backend import MediaPipeEstimator
+
+        return MediaPipeEstimator()
+    raise ValueError(f"unknown backend {backend!r}; valid: 'ours', 'mediapipe'")

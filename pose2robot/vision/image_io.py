@@ -1,0 +1,90 @@
+"""Reading images safely: size checked from the header before decoding, then OpenCV decodes.
+
+``decode_image(data)`` returns an (H, W, 3) uint8 RGB array or raises :class:`InvalidImage` naming the
+problem: empty input, not an image (or corrupt), more than :data:`MAX_PIXELS` pixels (a decompression bomb:
+the pixel count is read from the header with Pillow, which decodes nothing), too small, or too many bytes.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import cv2
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from pose2robot.errors import InvalidImage
+
+MAX_PIXELS = 40_000_000
+MAX_BYTES = 200 * 1024 * 1024
+MIN_SIDE = 16
+_VALID = "a JPEG, PNG, BMP, TIFF or WebP image of at least 16x16 and at most 40 megapixels"
+
+
+def _header_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) from the header, None when Pillow does not know the format."""
+    try:
+        with Image.open(io.BytesIO(data)) as im:
+            return int(im.size[0]), int(im.size[1])
+    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError):
+        return None
+
+
+def _check_size(width: int, height: int, where: str) -> None:
+    if width * height > MAX_PIXELS:
+        raise InvalidImage(
+            f"{where}: {width}x{height} = {width * height / 1e6:.1f} megapixels is too large; "
+            f"expected {_VALID}"
+        )
+    if min(width, height) < MIN_SIDE:
+        raise InvalidImage(f"{where}: {width}x{height} is too small; expected {_VALID}")
+
+
+def decode_image(data: bytes, where: str = "image") -> np.ndarray:
+    """Encoded image bytes -> (H, W, 3) uint8 RGB (alpha dropped, grey expanded, 16-bit scaled)."""
+    if len(data) == 0:
+        raise InvalidImage(f"{where}: the file is empty; expected {_VALID}")
+    if len(data) > MAX_BYTES:
+        raise InvalidImage(f"{where}: {len(data) / 2**20:.0f} MiB is too large; expected {_VALID}")
+    size = _header_size(data)
+    if size is not None:
+        _check_size(*size, where)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    try:
+        bgr = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    except cv2.error as exc:
+        raise InvalidImage(
+            f"{where}: cannot decode ({exc.msg.strip() if hasattr(exc, 'msg') else exc}); expected {_VALID}"
+        ) from None
+    if bgr is None:
+        raise InvalidImage(f"{where}: not an image or corrupt; expected {_VALID}")
+    _check_size(bgr.shape[1], bgr.shape[0], where)
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def read_image(path: str | Path) -> np.ndarray:
+    """Decode an image file (see :func:`decode_image`); a missing or unreadable file is InvalidImage."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        if size > MAX_BYTES:
+            raise InvalidImage(f"{path}: {size / 2**20:.0f} MiB is too large; expected {_VALID}")
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise InvalidImage(f"{path}: no such file; expected {_VALID}") from None
+    except IsADirectoryError:
+        raise InvalidImage(f"{path}: is a folder, not an image file; expected {_VALID}") from None
+    except OSError as exc:
+        raise InvalidImage(f"{path}: cannot read ({exc.strerror}); expected {_VALID}") from None
+    return decode_image(data, str(path))
+
+
+def check_rgb(image: np.ndarray, where: str = "image") -> np.ndarray:
+    """Validate an in-memory (H, W, 3) uint8 RGB array (the Python API's input)."""
+    if not isinstance(image, np.ndarray) or image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
+        shape = getattr(image, "shape", None)
+        dtype = getattr(image, "dtype", type(image).__name__)
+        raise InvalidImage(f"{where}: expected an (H, W, 3) uint8 RGB array, got shape {shape} dtype {dtype}")
+    _check_size(image.shape[1], image.shape[0], where)
+    return image

@@ -1,0 +1,103 @@
+"""The torch adapter of the estimator: loads PoseNet weights and runs crops, numpy in and out.
+
+Weights files are ``torch.save`` dicts with ``model`` (state dict) and ``model_config`` (PoseNetConfig
+fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. For speed the module is traced
+and frozen (``torch.jit.freeze`` folds BatchNorm into the convolutions); outputs equal eager mode to float
+rounding.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pose2robot.errors import Pose2RobotError
+from pose2robot.vision.model import PoseNet, PoseNetConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class CropPrediction:
+    """Network outputs for n crops: normalised ``coords`` (n, 15, 2), ``joints_3d`` (n, 15, 3) camera-aligned
+    nominal-stature metres, ``confidence`` (n, 15) and ``person`` (n,) probabilities."""
+
+    coords: np.ndarray
+    joints_3d: np.ndarray
+    confidence: np.ndarray
+    person: np.ndarray
+
+
+def load_posenet(path: Path | str) -> PoseNet:
+    """PoseNet in eval mode from a weights file or training checkpoint."""
+    path = Path(path)
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        cfg = dict(state["model_config"])
+        cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}
+        model = PoseNet(PoseNetConfig(**cfg))
+        model.load_state_dict(state["model"])
+    except (OSError, KeyError, RuntimeError, TypeError) as exc:
+        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
+    return model.eval()
+
+
+class _Outputs(torch.nn.Module):
+    def __init__(self, model: PoseNet) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        o = self.model(x)
+        return o.coords_2d, o.joints_3d, torch.sigmoid(o.confidence_logits), torch.sigmoid(o.person_logit)
+
+
+class PoseNetRunner:
+    """Runs PoseNet on uint8 RGB crops of the model's input size; ``close()`` frees it."""
+
+    def __init__(self, weights: Path | str, threads: int = 2, freeze: bool = True) -> None:
+        torch.set_num_threads(max(1, threads))
+        model = load_posenet(weights)
+        self.input_size = model.config.input_size
+        wrapped = _Outputs(model).eval()
+        example = torch.zeros(1, 3, self.input_size, self.input_size)
+        self._fn: torch.nn.Module | None = wrapped
+        if freeze:
+            with torch.inference_mode(), _quiet_tracer():
+                self._fn = torch.jit.optimize_for_inference(
+                    torch.jit.freeze(torch.jit.trace(wrapped, example))
+                )
+        self.run(np.zeros((1, self.input_size, self.input_size, 3), np.uint8))  # warm up
+
+    def run(self, crops: np.ndarray) -> CropPrediction:
+        """(n, S, S, 3) uint8 RGB crops -> :class:`CropPrediction`."""
+        if self._fn is None:
+            raise Pose2RobotError("PoseNetRunner is closed")
+        s = self.input_size
+        if crops.ndim != 4 or crops.shape[1:] != (s, s, 3) or crops.dtype != np.uint8:
+            raise ValueError(f"expected (n, {s}, {s}, 3) uint8 crops, got {crops.shape} {crops.dtype}")
+        with torch.inference_mode():
+            x = torch.from_numpy(np.ascontiguousarray(crops)).permute(0, 3, 1, 2).float().div_(255.0)
+            coords, j3, conf, person = self._fn(x)
+        return CropPrediction(coords.numpy(), j3.numpy(), conf.numpy(), person.numpy())
+
+    def close(self) -> None:
+        self._fn = None
+
+
+class _quiet_tracer:
+    """Silence the tracer's warning about forward()'s shape check (the traced input has the checked shape)."""
+
+    def __enter__(self) -> None:
+        import warnings
+
+        self._ctx = warnings.catch_warnings()
+        self._ctx.__enter__()
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+
+    def __exit__(self, *exc: object) -> None:
+        self._ctx.__exit__(*exc)

@@ -74,6 +74,8 @@ class ArmGeometry:
     upper_dir_link2: np.ndarray  # joint-7 axis in the joint-2 frame
     fore_dir_link4: np.ndarray  # joint-4 axis in the joint-3 frame
     lengths_m: tuple[float, float]  # shoulder -> elbow, elbow -> wrist key-point distances
+    sp_shoulder: tuple[np.ndarray, np.ndarray]  # (2nd axis, pointed vector) of the joints 1-2 subproblem
+    sp_elbow: tuple[np.ndarray, np.ndarray]  # (2nd axis, pointed vector) of the joints 7-3 subproblem
     key_offsets: np.ndarray  # (4, 3): shoulder (link2), elbow on upper arm (link3) / forearm (link4), wrist (link5)
 
     @classmethod
@@ -94,7 +96,9 @@ class ArmGeometry:
         # wrist: the point of the forearm axis (joint-4 axis, through the link5 origin) level with joint 5
         wrist = axes[4] * (axes[4] @ t_o[5])
         key = np.stack([shoulder, elbow_upper, elbow_fore, wrist])
-        geom = cls(side, R_o, t_o, axes, upper, fore, (0.0, 0.0), key)
+        sp_shoulder = (R_o[1] @ axes[1], R_o[1] @ upper)
+        sp_elbow = (R_o[3] @ axes[3], R_o[3] @ fore)
+        geom = cls(side, R_o, t_o, axes, upper, fore, (0.0, 0.0), sp_shoulder, sp_elbow, key)
         k = geom.key_points(model.arm_frames(side, np.zeros(7)))
         lengths = (float(norm3(k[1] - k[0])), float(norm3(k[3] - k[2])))
         return replace(geom, lengths_m=lengths)
@@ -131,12 +135,10 @@ def aim_arm(geom: ArmGeometry, d_upper: np.ndarray, d_fore: np.ndarray) -> list[
     g = geom
     candidates = []
     # upper arm: R_o1 rot(a1, q1) R_o2 rot(a2, q2) u = d_upper
-    for q1, q2 in subproblem2(g.axes[0], g.R_o[1] @ g.axes[1], g.R_o[1] @ g.upper_dir_link2,
-                              g.R_o[0].T @ d_upper):
+    for q1, q2 in subproblem2(g.axes[0], g.sp_shoulder[0], g.sp_shoulder[1], g.R_o[0].T @ d_upper):
         F = g.R_o[0] @ rot(g.axes[0], q1) @ g.R_o[1] @ rot(g.axes[1], q2) @ g.R_o[2]
         # forearm: F rot(a7, q7) R_o3 rot(a3, q3) f = d_fore
-        for q7, q3 in subproblem2(g.axes[2], g.R_o[3] @ g.axes[3], g.R_o[3] @ g.fore_dir_link4,
-                                  F.T @ d_fore):
+        for q7, q3 in subproblem2(g.axes[2], g.sp_elbow[0], g.sp_elbow[1], F.T @ d_fore):
             candidates.append(_wrap(np.array([q1, q2, q7, q3])))
     return candidates
 

@@ -78,6 +78,8 @@ def limit_violations(q_rad: np.ndarray, tol_rad: float = 0.0) -> list[str]:
     q = np.asarray(q_rad, dtype=float)
     if q.shape != (14,):
         return [f"expected 14 joint values in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}"]
+    if np.all(q >= LOWER_RAD - tol_rad) and np.all(q <= UPPER_RAD + tol_rad):  # fast path (NaN fails it)
+        return []
     problems = []
     for j in YumiJoint:
         v = q[j]

@@ -14,9 +14,11 @@ Steps for one skeleton (15, 3), any rigid frame and uniform scale:
    arm's curve exactly when its upper-arm axis (joint 7) and forearm axis (joint 4) point along the
    human upper arm and forearm, so the joint angles are solved for those two directions:
 5. solve joints 1, 2, 7, 3 in closed form (``ik.py``; up to four candidates). Among candidates within
-   ABB's limits take the one with the largest margin to its limits; if none is within limits, clip each
-   candidate to its limits and take the one whose arm directions stay closest (the clipped joints are
-   reported as ``saturated``; the accuracy figures show how far the pose is from the person's). Wrist joints 4, 5, 6 carry no information in a 15-joint skeleton and are set to
+   ABB's limits take the one with the largest margin to its limits. If none is within limits (YuMi cannot
+   reach the pose), clip each candidate to its limits and refine it by a bounded minimisation of the
+   Bezier-sample distance (L-BFGS-B, joints 1, 2, 7, 3 inside their limits); the best one wins and the
+   joints left at a limit are reported as ``saturated`` (the accuracy figures show how far the pose is
+   from the person's). Wrist joints 4, 5, 6 carry no information in a 15-joint skeleton and are set to
    ``MappingConfig.wrist_rad`` (default 0, 0, 0: hand in line with the forearm).
 
 Every returned joint vector is within ABB's limits by construction and checked again before returning.
@@ -28,9 +30,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize
 
 from pose2robot.errors import InvalidInput, JointLimitError
-from pose2robot.mapping.accuracy import DEFAULT_ARM_LENGTH_CM, DEFAULT_D, Accuracy, accuracy
+from pose2robot.mapping.accuracy import (
+    DEFAULT_ARM_LENGTH_CM,
+    DEFAULT_D,
+    Accuracy,
+    accuracy,
+    normalised_samples,
+)
 from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
@@ -151,23 +160,48 @@ def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray, d_fore: np.ndarray,
             wrist: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """The closed-form candidate with the largest limit margin, or — when none is within limits — the
+    best reachable pose: each candidate clipped to the limits, then refined by a bounded minimisation of
+    the Bezier-sample distance (``_refine``); the best of those."""
     sl = arm_slice(side)
     lo, hi = LOWER_RAD[sl], UPPER_RAD[sl]
-    best, best_key, best_clipped = None, None, []
+    best, best_margin = None, -np.inf
+    clipped_starts = []
     for cand in aim_arm(geom, d_upper, d_fore):
         q = np.concatenate([cand, wrist])
-        clipped = [i for i in range(7) if not (lo[i] <= q[i] <= hi[i])]
-        if clipped:
-            q = np.clip(q, lo, hi)
-            frames = model.arm_frames(side, q)
-            err = _angle(frames[2, :3, 2], d_upper) + _angle(frames[4, :3, 2], d_fore)
-            key = (1, err)
+        if np.all(q >= lo) and np.all(q <= hi):
+            margin = float(np.min(np.minimum(q - lo, hi - q) / (hi - lo)))
+            if margin > best_margin:
+                best, best_margin = q, margin
         else:
-            margin = np.min(np.minimum(q - lo, hi - q) / (hi - lo))
-            key = (0, -margin)
-        if best_key is None or key < best_key:
-            best, best_key, best_clipped = q, key, clipped
-    return best, best_clipped
+            clipped_starts.append(np.clip(q, lo, hi))
+    if best is not None:
+        return best, []
+    refined = [_refine(geom, model, side, q0, d_upper, d_fore) for q0 in clipped_starts]
+    q, _ = min(refined, key=lambda qc: qc[1])
+    at_limit = [i for i in range(4) if q[i] <= lo[i] + 1e-6 or q[i] >= hi[i] - 1e-6]
+    return q, at_limit
+
+
+def _refine(geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_upper: np.ndarray,
+            d_fore: np.ndarray) -> tuple[np.ndarray, float]:
+    """Minimise the squared distance between the canonical Bezier samples of the robot arm and of the
+    target directions over joints 1, 2, 7, 3 within ABB's limits (L-BFGS-B, from ``q0``)."""
+    sl = arm_slice(side)
+    bounds = list(zip(LOWER_RAD[sl][:4], UPPER_RAD[sl][:4], strict=True))
+    target = normalised_samples(np.stack([np.zeros(3), d_upper, d_upper + d_fore]))
+    q = q0.copy()
+
+    def cost(x: np.ndarray) -> float:
+        q[:4] = x
+        frames = model.arm_frames(side, q)
+        u, f = frames[2, :3, 2], frames[4, :3, 2]
+        return float(np.sum((normalised_samples(np.stack([np.zeros(3), u, u + f])) - target) ** 2))
+
+    res = minimize(cost, q0[:4], method="L-BFGS-B", bounds=bounds, options={"maxiter": 60})
+    out = q0.copy()
+    out[:4] = np.clip(res.x, LOWER_RAD[sl][:4], UPPER_RAD[sl][:4])
+    return out, float(cost(out[:4]))
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> float:

@@ -1,0 +1,130 @@
+"""Transfers: photo upload (automatic mode), skeleton JSON (``/api/map``), stored transfers and reports."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Body, Depends, File, Query, Request, UploadFile
+from fastapi.responses import HTMLResponse
+from starlette.concurrency import run_in_threadpool
+
+from pose2robot.errors import PlcError
+from pose2robot.pipeline import Transfer
+from pose2robot.service.auth import send_requested
+from pose2robot.service.core import Service
+from pose2robot.service.errors import ServiceError
+from pose2robot.service.report_html import transfer_report_html
+from pose2robot.service.schemas import ErrorOut, TransferOut
+from pose2robot.service.views import transfer_json
+from pose2robot.skeleton import parse_skeleton_json
+
+router = APIRouter(prefix="/api", tags=["transfers"])
+ERRORS = {code: {"model": ErrorOut} for code in (400, 401, 403, 404, 413, 422, 503)}
+SendAsked = Annotated[bool, Depends(send_requested)]
+_FIELD = "image"
+_HOW = (
+    f'send multipart/form-data with the photo in a file field named "{_FIELD}" (curl -F {_FIELD}=@photo.jpg)'
+)
+
+
+def service_of(request: Request) -> Service:
+    return request.app.state.service
+
+
+async def send_if_asked(service: Service, transfer: Transfer, send: bool) -> Transfer:
+    """Deliver when ``send``; a PLC failure keeps the computed transfer and says how to retry."""
+    if not send:
+        return transfer
+    try:
+        return await run_in_threadpool(service.deliver, transfer)
+    except PlcError as exc:
+        raise PlcError(
+            f"{exc}. The transfer {transfer.id} was computed and kept: retry with POST "
+            f'/api/robot/send {{"transfer_id": "{transfer.id}"}}'
+        ) from None
+
+
+async def _missing_image(request: Request) -> ServiceError:
+    content_type = request.headers.get("content-type", "none").split(";")[0]
+    if not content_type.startswith("multipart/form-data"):
+        return ServiceError(
+            400, "InvalidInput", f"no image: the request's content type is {content_type}; {_HOW}"
+        )
+    form = await request.form()
+    fields = ", ".join(sorted(set(form.keys()))) or "none"
+    return ServiceError(
+        400, "InvalidInput", f'no file field "{_FIELD}" in the upload (fields sent: {fields}); {_HOW}'
+    )
+
+
+@router.post(
+    "/transfers",
+    response_model=TransferOut,
+    responses=ERRORS,
+    summary="Photo -> skeleton -> human twin -> YuMi joints (optionally sent to the robot)",
+)
+async def create_transfer(
+    request: Request,
+    send: SendAsked,
+    image: Annotated[
+        UploadFile | None, File(description="JPEG/PNG/BMP/TIFF/WebP photo of one person, at least 16x16 px")
+    ] = None,
+) -> dict[str, Any]:
+    """Upload one photo (multipart field ``image``). Answers the 3D + 2D skeleton with confidences, the
+    corrected human twin, the 14 YuMi joint targets, accuracy type II and per-stage timings. With
+    ``?send=true`` (robot token) the robot is also driven there and the read-back is attached."""
+    if image is None or not hasattr(image, "read"):
+        raise await _missing_image(request)
+    data = await image.read()
+    service = service_of(request)
+    transfer = await run_in_threadpool(service.from_image, data, f"upload {image.filename or _FIELD!r}")
+    return transfer_json(await send_if_asked(service, transfer, send))
+
+
+_SKELETON_EXAMPLE = {
+    "joints": {"pelvis": [0, 0, 1.0], "neck": [0, 0, 1.5], "...": "all 15 joints"},
+    "units": "m",
+}
+
+
+@router.post(
+    "/map",
+    response_model=TransferOut,
+    responses=ERRORS,
+    summary="Skeleton JSON -> human twin -> YuMi joints (as `pose2robot map`)",
+)
+async def map_skeleton_json(
+    request: Request,
+    skeleton: Annotated[
+        dict[str, Any], Body(examples=[_SKELETON_EXAMPLE], description="the `pose2robot map` skeleton format")
+    ],
+    send: SendAsked,
+    mirror: Annotated[bool | None, Query(description="operator faces the robot")] = None,
+) -> dict[str, Any]:
+    """The skeleton format of ``pose2robot map --skeleton`` (15 named joints, ``units`` m/cm/mm); the same
+    validation and the same numbers as the CLI and ``mapping.retarget.map_skeleton``."""
+    p_m = parse_skeleton_json(skeleton, "skeleton")
+    service = service_of(request)
+    transfer = await run_in_threadpool(service.from_skeleton, p_m, mirror)
+    return transfer_json(await send_if_asked(service, transfer, send))
+
+
+@router.get(
+    "/transfers/{transfer_id}",
+    response_model=TransferOut,
+    responses=ERRORS,
+    summary="A stored transfer as JSON",
+)
+def get_transfer(request: Request, transfer_id: str) -> dict[str, Any]:
+    return transfer_json(service_of(request).session.get(transfer_id))
+
+
+@router.get(
+    "/transfers/{transfer_id}/report",
+    response_class=HTMLResponse,
+    responses=ERRORS,
+    summary="A stored transfer as a self-contained HTML report",
+)
+def get_report(request: Request, transfer_id: str) -> HTMLResponse:
+    transfer = service_of(request).session.get(transfer_id)
+    return HTMLResponse(transfer_report_html(transfer))

@@ -1,0 +1,119 @@
+"""The service's object graph and its blocking operations (called from the threadpool, never the loop).
+
+:class:`Service` owns the :class:`~pose2robot.pipeline.Pipeline` (and with it the estimator, used under a
+lock: one inference at a time), the :class:`~pose2robot.service.session.Session` and, when a PLC is
+configured, the :class:`~pose2robot.service.robot.RobotLink`. Routes stay thin: parse, call one method
+here, shape the JSON.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+
+from pose2robot.mapping.retarget import MappingConfig
+from pose2robot.pipeline import Pipeline, Transfer, deliver
+from pose2robot.service.config import ServiceConfig
+from pose2robot.service.errors import unavailable
+from pose2robot.service.robot import RobotLink
+from pose2robot.service.session import Session
+from pose2robot.twins.human.model import TwinPose
+from pose2robot.vision.image_io import decode_image
+
+log = logging.getLogger(__name__)
+
+
+class Service:
+    """``estimator``: any object with ``estimate(rgb)`` (or None: image uploads answer 503 with
+    ``estimator_error``); ``robot``: a RobotLink (default: one for ``config.plc``, None without a PLC)."""
+
+    def __init__(
+        self,
+        config: ServiceConfig,
+        estimator: Any = None,
+        estimator_error: str | None = None,
+        robot: RobotLink | None = None,
+    ) -> None:
+        self.config = config
+        self.pipeline = Pipeline(estimator, MappingConfig(mirror=config.mirror))
+        self.estimator_error = estimator_error
+        self._estimator_lock = threading.Lock()
+        self.session = Session(config.max_transfers)
+        if robot is None and config.plc is not None:
+            robot = RobotLink(
+                *config.plc,
+                connect_timeout_s=config.plc_connect_timeout_s,
+                ack_timeout_s=config.plc_ack_timeout_s,
+            )
+        self.robot = robot
+
+    # ---- transfers -------------------------------------------------------------------------------
+    def from_image(self, data: bytes, where: str = "image") -> Transfer:
+        """Encoded image -> transfer (stored; its twin becomes the semi-automatic twin)."""
+        if self.pipeline.estimator is None:
+            raise unavailable(
+                f"no pose estimator is loaded ({self.estimator_error or 'none configured'}); "
+                "semi-automatic mode (/api/twin) and /api/map work without one"
+            )
+        t0 = time.perf_counter()
+        rgb = decode_image(data, where)
+        t_decode = (time.perf_counter() - t0) * 1e3
+        with self._estimator_lock:
+            transfer = self.pipeline.from_image(rgb)
+        timings = {"decode": t_decode, **transfer.timings_ms}
+        timings["total"] = transfer.timings_ms["total"] + t_decode
+        transfer = replace(transfer, timings_ms=timings)
+        self.session.add(transfer)
+        return transfer
+
+    def from_skeleton(self, p_m: np.ndarray, mirror: bool | None = None) -> Transfer:
+        config = replace(self.pipeline.config, mirror=self.config.mirror if mirror is None else mirror)
+        transfer = self.pipeline.from_skeleton(p_m, config)
+        self.session.add(transfer)
+        return transfer
+
+    def from_twin(self, pose: TwinPose) -> Transfer:
+        transfer = self.pipeline.from_twin(pose)
+        self.session.add(transfer)
+        return transfer
+
+    # ---- robot -----------------------------------------------------------------------------------
+    def require_robot(self) -> RobotLink:
+        if self.robot is None:
+            raise unavailable(
+                "no PLC is configured; start the service with --plc HOST:PORT "
+                "(e.g. `pose2robot plc-sim --port 5020` and --plc 127.0.0.1:5020)"
+            )
+        return self.robot
+
+    def deliver(self, transfer: Transfer) -> Transfer:
+        """Drive the robot to the transfer's targets (step-limited, waits for arrival); stores and returns
+        the transfer with the PLC's read-back and its accuracy attached."""
+        robot = self.require_robot()
+        delivered = deliver(transfer, robot, timeout_s=self.config.plc_ack_timeout_s, wait=True)
+        self.session.add(delivered)
+        return delivered
+
+    def health(self) -> dict[str, Any]:
+        est = self.pipeline.estimator
+        robot = self.robot
+        return {
+            "status": "ok",
+            "estimator": {
+                "loaded": est is not None,
+                "backend": getattr(est, "name", None),
+                "error": None if est is not None else self.estimator_error,
+            },
+            "plc": {
+                "configured": robot is not None,
+                "address": robot.address if robot else None,
+                "last_error": robot.last_error if robot else None,
+                "last_ok_s": robot.last_ok_s if robot else None,
+            },
+            "robot_control": self.config.token is not None,
+        }

@@ -1,0 +1,140 @@
+"""Request and response schemas (pydantic) of the HTTP API; they also document it at ``/docs``.
+
+Responses are the project's own JSON (``Transfer.to_json()`` and friends) described here, not rebuilt:
+the models list the keys a client can rely on and allow the extra ones. Units as everywhere in the
+project: metres, radians, quaternions ``[w, x, y, z]``; degrees only where a name says ``_deg``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class _Open(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+
+class ErrorDetail(BaseModel):
+    type: str = Field(description="what went wrong, e.g. InvalidImage, NoPersonDetected, PlcError")
+    message: str = Field(description="what was wrong and what would be valid")
+
+
+class ErrorOut(BaseModel):
+    error: ErrorDetail
+
+
+class SkeletonOut(_Open):
+    joints: dict[str, list[float]] = Field(description="15 joints [x, y, z], body frame (origin pelvis), m")
+    units: str = "m"
+    keypoints_2d: dict[str, list[float]] | None = Field(None, description="(u, v) image pixels")
+    confidence: dict[str, float] | None = None
+    person_score: float | None = None
+    backend: str | None = None
+
+
+class HumanTwinOut(_Open):
+    joints: dict[str, list[float]] = Field(description="local rotation per joint, quaternion [w, x, y, z]")
+    positions: dict[str, list[float]] = Field(description="joint positions, m")
+    euler_deg: dict[str, list[float]] = Field(
+        description="local rotations as intrinsic XYZ Euler angles, deg"
+    )
+    quaternion_order: str = "wxyz"
+    units: str = "m"
+
+
+class RobotJointsOut(_Open):
+    joints: dict[str, float] = Field(description="14 YuMi joint targets by URDF name, rad")
+    order: list[str]
+    units: str = "rad"
+
+
+class TransferOut(_Open):
+    id: str
+    source: Literal["image", "skeleton", "twin"]
+    skeleton: SkeletonOut | None = None
+    human_twin: HumanTwinOut
+    robot: RobotJointsOut
+    accuracy: dict[str, Any] = Field(
+        description="type_ii (twin vs robot twin, %) and, once delivered, "
+        "type_ii_robot_actual (twin vs the PLC's read-back)"
+    )
+    limits_ok: bool
+    saturated: list[str]
+    timings_ms: dict[str, float] = Field(description="per stage: decode, estimate, map, plc, total")
+    plc: dict[str, Any] | None = Field(None, description="the PLC's acknowledged read-back, once sent")
+    view: dict[str, Any] = Field(description="geometry for drawing (body frame / yumi_body, m)")
+    report_url: str
+
+
+class TwinOut(BaseModel):
+    twin: HumanTwinOut
+    transfer: TransferOut = Field(description="the twin mapped onto YuMi (a transfer with source 'twin')")
+    slider_ranges_deg: dict[str, list[list[float]]] = Field(
+        description="per joint, per Euler axis x, y, z: [min, max] deg reachable turning that axis alone"
+    )
+    has_recognised: bool = Field(description='whether {"from": "last"} is available')
+
+
+class JointRotation(BaseModel):
+    """Exactly one of ``euler_deg`` (intrinsic XYZ, degrees) or ``quaternion`` ([w, x, y, z], unit)."""
+
+    model_config = ConfigDict(extra="forbid")
+    euler_deg: list[float] | None = Field(None, min_length=3, max_length=3)
+    quaternion: list[float] | None = Field(None, min_length=4, max_length=4)
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> JointRotation:
+        if (self.euler_deg is None) == (self.quaternion is None):
+            raise ValueError('give exactly one of "euler_deg": [x, y, z] or "quaternion": [w, x, y, z]')
+        return self
+
+    def spec(self) -> dict[str, list[float]]:
+        return (
+            {"euler_deg": self.euler_deg} if self.euler_deg is not None else {"quaternion": self.quaternion}
+        )
+
+
+class TwinUpdate(BaseModel):
+    """Set some or all joints, starting from the current twin, the last recognised pose or neutral."""
+
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    joints: dict[str, JointRotation] = Field(
+        description="joint name -> rotation; other joints keep the start pose's rotation",
+        json_schema_extra={"example": {"left_elbow": {"euler_deg": [0, -90, 0]}}},
+    )
+    start: Literal["current", "last", "neutral"] = Field("current", alias="from")
+
+
+class TwinReset(BaseModel):
+    model_config = ConfigDict(extra="forbid", populate_by_name=True)
+    start: Literal["last", "neutral"] = Field(alias="from")
+
+
+class RobotSend(BaseModel):
+    """Either 14 joint values by URDF name (rad) or the id of a stored transfer."""
+
+    model_config = ConfigDict(extra="forbid")
+    joints: dict[str, float] | None = Field(None, description="all 14 YuMi joints by URDF name, rad")
+    transfer_id: str | None = None
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> RobotSend:
+        if (self.joints is None) == (self.transfer_id is None):
+            raise ValueError('give exactly one of "joints": {urdf_name: rad} or "transfer_id": "..."')
+        return self
+
+
+class RobotStateOut(_Open):
+    actual: dict[str, float] = Field(description="actual joint positions by URDF name, rad")
+    status: list[str] = Field(description="status bits set: READY, IN_MOTION, AT_TARGET, FAULT, WATCHDOG")
+    fault: dict[str, Any] | None
+    plc: str
+
+
+class HealthOut(_Open):
+    status: Literal["ok"]
+    estimator: dict[str, Any]
+    plc: dict[str, Any]
+    robot_control: bool = Field(description="whether a token is configured (robot endpoints usable)")

@@ -1,0 +1,96 @@
+"""What the service remembers between requests: recent transfers and the semi-automatic twin.
+
+One robot cell has one operator twin: ``twin`` is the pose the semi-automatic mode edits (it starts
+neutral and becomes the recognised twin after every image transfer); ``last_recognised`` is the twin of
+the latest image transfer, the starting point of ``POST /api/twin/reset {"from": "last"}``. Transfers are
+kept in arrival order, at most ``max_transfers`` (oldest dropped). Every read-modify-write holds the lock.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
+
+from pose2robot.pipeline import Transfer
+from pose2robot.service.errors import ServiceError
+from pose2robot.twins.human.model import HumanTwin, TwinPose
+
+STARTS = ("current", "last", "neutral")
+
+
+class Session:
+    def __init__(self, max_transfers: int = 256) -> None:
+        self.max_transfers = max_transfers
+        self._lock = threading.Lock()
+        self._transfers: OrderedDict[str, Transfer] = OrderedDict()
+        self._twin = HumanTwin.default().rest_pose()
+        self._last_recognised: TwinPose | None = None
+
+    # ---- transfers -------------------------------------------------------------------------------
+    def add(self, transfer: Transfer) -> None:
+        """Store (or replace, after delivery) a transfer; an image transfer also becomes the twin."""
+        with self._lock:
+            self._transfers[transfer.id] = transfer
+            self._transfers.move_to_end(transfer.id)
+            while len(self._transfers) > self.max_transfers:
+                self._transfers.popitem(last=False)
+            if transfer.source == "image":
+                self._last_recognised = self._twin = transfer.mapping.twin
+
+    def get(self, transfer_id: str) -> Transfer:
+        with self._lock:
+            transfer = self._transfers.get(transfer_id)
+            kept = len(self._transfers)
+        if transfer is None:
+            raise ServiceError(
+                404,
+                "NotFound",
+                f"no transfer {transfer_id!r}; the service keeps the last "
+                f"{self.max_transfers} transfers ({kept} now) until it restarts",
+            )
+        return transfer
+
+    def latest(self, delivered: bool = False) -> Transfer | None:
+        with self._lock:
+            for transfer in reversed(self._transfers.values()):
+                if not delivered or transfer.delivery is not None:
+                    return transfer
+        return None
+
+    # ---- the semi-automatic twin -----------------------------------------------------------------
+    @property
+    def twin(self) -> TwinPose:
+        with self._lock:
+            return self._twin
+
+    @property
+    def has_recognised(self) -> bool:
+        with self._lock:
+            return self._last_recognised is not None
+
+    def _start(self, start: str) -> TwinPose:
+        if start == "current":
+            return self._twin
+        if start == "neutral":
+            return HumanTwin.default().rest_pose()
+        if start == "last":
+            if self._last_recognised is None:
+                raise ServiceError(
+                    409,
+                    "NoRecognisedPose",
+                    "no image has been recognised yet, so there is no "
+                    '"last" pose; upload a photo first or use "neutral"',
+                )
+            return self._last_recognised
+        raise ServiceError(400, "InvalidInput", f"unknown start {start!r}; valid: {', '.join(STARTS)}")
+
+    def update_twin(self, start: str, edit: Callable[[TwinPose], TwinPose] | None = None) -> TwinPose:
+        """Atomically: take the ``start`` pose ("current", "last", "neutral"), apply ``edit`` (which may
+        raise; then nothing changes) and make the result the twin."""
+        with self._lock:
+            pose = self._start(start)
+            if edit is not None:
+                pose = edit(pose)
+            self._twin = pose
+            return pose

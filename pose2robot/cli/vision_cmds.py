@@ -33,6 +33,7 @@ def _train(args: argparse.Namespace) -> int:
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
         device=_device(args.device), threads=args.threads,
         checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
+        synth_fraction=args.synth_fraction,
     )  # fmt: skip
     print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
     return 0
@@ -84,6 +85,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--epochs", type=int, default=60)
     t.add_argument("--batch-size", type=int, default=32)
     t.add_argument("--lr", type=float, default=2e-3)
+    t.add_argument("--synth-fraction", type=float, default=0.25, help="share of synthetic samples per batch")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument(
         "--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present"

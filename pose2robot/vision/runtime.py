@@ -101,3 +101,19 @@ class _quiet_tracer:
 
     def __exit__(self, *exc: object) -> None:
         self._ctx.__exit__(*exc)
+
+
+def export_weights(checkpoint: Path | str, out: Path | str, note: str = "") -> dict:
+    """Write the shippable weights (state dict + config + provenance, no optimizer) from a checkpoint."""
+    state = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
+    shipped = {
+        "model": {k: v.contiguous() for k, v in state["model"].items()},
+        "model_config": state["model_config"],
+        "step": state.get("step"),
+        "train_config": state.get("train_config"),
+        "note": note,
+    }
+    tmp = Path(out).with_suffix(".tmp")
+    torch.save(shipped, tmp)
+    tmp.replace(out)
+    return shipped

@@ -42,7 +42,7 @@ class TrainConfig:
     lr: float = 2e-3
     weight_decay: float = 1e-4
     warmup_steps: int = 500
-    synth_fraction: float = 0.35
+    synth_fraction: float = 0.25
     seed: int = 0
     device: str = "cpu"
     threads: int = 1

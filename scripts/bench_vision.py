@@ -1,0 +1,62 @@
+"""Latency of the estimate path (decoded image in, skeleton out; both PoseNet passes) per backend.
+
+    .venv/bin/python scripts/bench_vision.py [IMAGES...] [--backend ours mediapipe] [--threads 1] [--repeat 5]
+
+Without IMAGES it uses the committed test images (tests/data/vision/person_*.png). Prints the median and
+90th percentile per backend, all measured in this one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from pose2robot.errors import NoPersonDetected  # noqa: E402
+from pose2robot.vision.estimator import make_estimator  # noqa: E402
+from pose2robot.vision.image_io import read_image  # noqa: E402
+
+
+def bench(backend: str, images: list[np.ndarray], repeat: int, threads: int) -> dict[str, float]:
+    with make_estimator(backend, threads=threads) as est:
+        for img in images[:3]:  # warm up
+            try:
+                est.estimate(img)
+            except NoPersonDetected:
+                pass
+        times = []
+        for _ in range(repeat):
+            for img in images:
+                t0 = time.perf_counter()
+                try:
+                    est.estimate(img)
+                except NoPersonDetected:
+                    pass
+                times.append(time.perf_counter() - t0)
+    t = 1000.0 * np.array(times)
+    return {"n": len(t), "median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90))}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("images", nargs="*", type=Path)
+    parser.add_argument("--backend", nargs="+", default=["ours"], choices=("ours", "mediapipe"))
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args(argv)
+    paths = args.images or sorted((ROOT / "tests" / "data" / "vision").glob("person_*.png"))
+    images = [read_image(p) for p in paths]
+    result = {b: bench(b, images, args.repeat, args.threads) for b in args.backend}
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Copy a training checkpoint's model into the shipped weights file (no optimizer state).
+
+    .venv/bin/python scripts/train_export_weights.py runs/posenet_v1/best.pt weights/posenet.pt --note "..."
+
+After exporting, regenerate the golden test data deliberately: ``python tests/vision/make_golden.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pose2robot.vision.runtime import export_weights  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("checkpoint", type=Path)
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--note", default="", help="provenance note stored in the file")
+    args = parser.parse_args(argv)
+    shipped = export_weights(args.checkpoint, args.out, args.note)
+    print(f"wrote {args.out} ({args.out.stat().st_size / 1e6:.2f} MB, step {shipped['step']})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -27,8 +27,12 @@ from pose2robot.vision.synth.generate import SynthConfig, SynthGenerator  # noqa
 
 OUT = ROOT / "tests" / "data" / "vision"
 #: (name, sample index, canvas (h, w) or None, paste offset (x, y))
-PEOPLE = [("person_a", 3, None, (0, 0)), ("person_b", 11, None, (0, 0)), ("person_c", 25, (200, 320), (170, 40)),
-          ("person_d", 42, (300, 220), (20, 150))]  # fmt: skip
+PEOPLE = [
+    ("person_a", 3, None, (0, 0)),
+    ("person_b", 11, None, (0, 0)),
+    ("person_c", 25, (200, 320), (170, 40)),
+    ("person_d", 42, (300, 220), (20, 150)),
+]
 
 
 def _people() -> dict[str, tuple[np.ndarray, np.ndarray]]:

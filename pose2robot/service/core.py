@@ -95,7 +95,7 @@ class Service:
         """Drive the robot to the transfer's targets (step-limited, waits for arrival); stores and returns
         the transfer with the PLC's read-back and its accuracy attached."""
         robot = self.require_robot()
-        delivered = deliver(transfer, robot, timeout_s=self.config.plc_ack_timeout_s, wait=True)
+        delivered = deliver(transfer, robot, timeout_s=None, wait=True)
         self.session.add(delivered)
         return delivered
 

@@ -23,13 +23,13 @@ from typing import Any
 
 import numpy as np
 
-from pose2robot.errors import PlcError
+from pose2robot.errors import InvalidInput, JointLimitError, PlcError
 from pose2robot.plc.client import PlcClient, SendResult
 from pose2robot.plc.codec import Feedback
 from pose2robot.plc.registers import StatusBits
-from pose2robot.plc.safety import step_toward
+from pose2robot.plc.safety import SafetyConfig, step_toward
 from pose2robot.service.errors import ServiceError
-from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S
+from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, URDF_JOINT_NAMES, limit_violations
 
 log = logging.getLogger(__name__)
 #: Period of the command stream of a move (s), as PlcClient.move_to.
@@ -108,12 +108,16 @@ class RobotLink:
         if self._generation_now() != generation:
             raise MotionStopped()
 
-    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None) -> SendResult:
+    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> SendResult:
         """Drive to a (14,) target (rad, YumiJoint order) and wait until the PLC reports AT_TARGET.
         ``timeout_s`` defaults to 1.5 x the move time at full speed + 1 s. Raises PlcError (unreachable,
-        faulted, no ack, timeout), JointLimitError (unsafe target, nothing written) or MotionStopped."""
+        faulted, no ack, timeout), JointLimitError (unsafe target, nothing written) or MotionStopped.
+        ``wait`` must be True (PlcClient's signature): the connection is closed after the move, and
+        releasing control before arrival would stop the robot short."""
+        if not wait:
+            raise ValueError("RobotLink.move_to always waits for arrival (wait=True)")
         generation = self._generation_now()
-        q = np.asarray(q_rad, dtype=float)
+        q = _checked(q_rad)
         with self._command_lock:
             self._check(generation)
             return self._record(lambda: self._move(q, generation, timeout_s))
@@ -172,10 +176,23 @@ class RobotLink:
             return self._record(reset)
 
 
+def _checked(q_rad: np.ndarray) -> np.ndarray:
+    """The (14,) target as it will travel (float32), refused whole before any intermediate step is sent."""
+    q = np.asarray(q_rad, dtype=float)
+    if q.shape != (len(URDF_JOINT_NAMES),):
+        raise InvalidInput(
+            f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}"
+        )
+    q32 = q.astype(np.float32).astype(float)
+    problems = limit_violations(q32, tol_rad=SafetyConfig().limit_tol_rad)
+    if problems:
+        cls = InvalidInput if not np.all(np.isfinite(q)) else JointLimitError
+        raise cls("refusing to send joint targets: " + "; ".join(problems))
+    return q32
+
+
 def feedback_json(fb: Feedback) -> dict[str, Any]:
     """JSON view of a read-back: actual joints by URDF name (rad), status bit names, fault."""
-    from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
-
     return {
         "actual": dict(zip(URDF_JOINT_NAMES, map(float, fb.q_actual_rad), strict=True)),
         "units": "rad",

@@ -1,0 +1,72 @@
+"""``pose2robot view``: both twins, the skeleton and the arm curves in a browser (meshcat, loopback)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from pathlib import Path
+
+from pose2robot.cli.report_cmd import add_input_arguments, load_transfers
+from pose2robot.errors import InvalidInput
+from pose2robot.mapping.retarget import MappingConfig
+
+log = logging.getLogger(__name__)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "view", help="show the human twin and the YuMi twin side by side in a browser (meshcat)",
+        description="Map an image or skeleton and show the human twin, the mapped skeleton, the YuMi twin "
+                    "and both arms' Bezier curves. Starts meshcat's server on 127.0.0.1, prints its URL and "
+                    "serves until Ctrl-C; a JSON-lines --skeleton file is played pose by pose. With --html "
+                    "it writes a self-contained snapshot instead and exits. Exit 0 ok, 2 bad input or port "
+                    "in use, 3 no person.")
+    add_input_arguments(p)
+    p.add_argument("--port", type=int, default=None,
+                   help="browser port on 127.0.0.1 (default: the first free port from 7000)")
+    p.add_argument("--html", metavar="OUT.html", help="write a static HTML snapshot and exit")
+    p.add_argument("--interval", type=float, default=1.0,
+                   help="seconds between the poses of a JSON-lines skeleton file (default 1)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from pose2robot.viewer.build import build_scene
+
+    config = MappingConfig(mirror=args.mirror)
+    if not args.interval > 0:
+        raise InvalidInput(f"--interval must be > 0 seconds, got {args.interval}")
+    loaded = load_transfers(args, config)
+    scenes = [build_scene(transfer, mirror=config.mirror) for transfer, _, _ in loaded]
+    if args.html:
+        return _write_html(scenes, Path(args.html))
+    from pose2robot.viewer.meshcat_view import MeshcatView
+
+    with MeshcatView(port=args.port) as view:
+        print(f"open {view.url()} in a browser; Ctrl-C to stop", flush=True)
+        try:
+            for k, scene in enumerate(scenes):
+                view.show(scene)
+                log.info("showing pose %d of %d (%s)", k + 1, len(scenes), scene.info["transfer_id"])
+                if k + 1 < len(scenes):
+                    time.sleep(args.interval)
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            print("viewer stopped", file=sys.stderr)
+    return 0
+
+
+def _write_html(scenes: list, out: Path) -> int:
+    from pose2robot.viewer.meshcat_view import static_html
+
+    if len(scenes) != 1:
+        raise InvalidInput(f"--html writes one pose; the input holds {len(scenes)} (split the file)")
+    if out.is_dir():
+        raise InvalidInput(f"--html {out} is a folder; give a file name such as scene.html")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(static_html(scenes[0]), encoding="utf-8")
+    print(f"scene written to {out}")
+    return 0

@@ -1,0 +1,146 @@
+"""One transfer's report: JSON, PNG figures and a self-contained HTML page (docs/reports.md).
+
+:func:`build_report` computes everything in memory (a :class:`Report`: JSON document, HTML text and the
+files by name) so the HTTP service can serve it without touching the disk; :func:`write_report` writes
+it to a folder::
+
+    report.json   report.html   curves.png   twins.png   [input.png]   [scene.html]
+
+``scene.html`` is the interactive meshcat snapshot (``viewer.meshcat_view.static_html``, ~1.2 MB; it
+carries meshcat's viewer script, so it is a separate file linked from the report, not embedded).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pose2robot.errors import InvalidInput
+from pose2robot.mapping.retarget import MappingConfig
+from pose2robot.reports import html as H
+from pose2robot.reports.figures import curves_figure, input_picture, twins_picture
+from pose2robot.reports.metrics import Evaluation, evaluate
+from pose2robot.viewer.build import build_scene
+from pose2robot.viewer.meshcat_view import static_html
+
+REPORT_VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Report:
+    json: dict[str, Any]
+    html: str
+    files: dict[str, bytes] = field(default_factory=dict)  # name -> content, report.* included
+    evaluation: Evaluation | None = None
+
+
+def _round(x: Any) -> Any:
+    if isinstance(x, float):
+        return round(x, 4)
+    if isinstance(x, dict):
+        return {k: _round(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_round(v) for v in x]
+    return x
+
+
+def build_report(transfer: Any, config: MappingConfig | None = None, ground_truth_m: np.ndarray | None = None,
+                 rgb: np.ndarray | None = None, source: dict[str, Any] | None = None,
+                 scene_html: bool = True) -> Report:
+    """Report of a ``pipeline.Transfer`` mapped with ``config``. ``rgb``: the input image (image
+    transfers) for the keypoint picture; ``source``: facts about the input shown as given (paths...)."""
+    config = config or MappingConfig()
+    t_all = time.perf_counter()
+    timings: dict[str, float] = {}
+
+    def timed(name: str, fn: Any, *args: Any) -> Any:
+        t0 = time.perf_counter()
+        out = fn(*args)
+        timings[name] = (time.perf_counter() - t0) * 1e3
+        return out
+
+    ev = timed("evaluate", evaluate, transfer, ground_truth_m, config)
+    scene = timed("scene", lambda: build_scene(transfer, mirror=config.mirror, ground_truth_m=ground_truth_m))
+    files = {"curves.png": timed("curves_figure", curves_figure, ev),
+             "twins.png": timed("twins_picture", twins_picture, scene)}
+    if rgb is not None:
+        kp = None if transfer.estimate is None else transfer.estimate.keypoints_2d_px
+        files["input.png"] = timed("input_picture", input_picture, rgb, kp, 800)
+    if scene_html:
+        files["scene.html"] = timed("scene_html", static_html, scene).encode("utf-8")
+    doc: dict[str, Any] = {
+        "pose2robot_report": REPORT_VERSION,
+        "input": {"source": transfer.source, "mirror": config.mirror, **(source or {})},
+        **ev.to_json(),
+        "transfer": transfer.to_json(),
+        "timings_ms": dict(transfer.timings_ms),
+        "files": sorted(files),
+    }
+    t0 = time.perf_counter()
+    page = report_html(doc, files)
+    timings["html"] = (time.perf_counter() - t0) * 1e3
+    timings["total"] = (time.perf_counter() - t_all) * 1e3
+    doc["report_timings_ms"] = timings
+    doc = _round(doc)
+    files["report.json"] = (json.dumps(doc, indent=1, allow_nan=False) + "\n").encode("utf-8")
+    files["report.html"] = page.encode("utf-8")
+    return Report(doc, page, files, ev)
+
+
+def write_report(report: Report, out_dir: str | Path) -> list[Path]:
+    """Write every file of the report into ``out_dir`` (created); returns the paths."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InvalidInput(f"--out {out} is a file; give a folder for the report")
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, content in report.files.items():
+        (out / name).write_bytes(content)
+        paths.append(out / name)
+    return paths
+
+
+def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
+    """The HTML page of a report document (images embedded)."""
+    tr = doc["transfer"]
+    inp = doc["input"]
+    parts = ["<p>" + " · ".join(f"<b>{H.fmt(k)}</b>: {H.fmt(v)}" for k, v in inp.items()) +
+             f" · <b>transfer</b>: {H.fmt(tr['id'])}</p>"]
+    pics = []
+    if "input.png" in files:
+        pics.append(f"<td>{H.img(files['input.png'], 'input image with estimated 2D keypoints')}<br>"
+                    "input image, estimated 2D keypoints</td>")
+    pics.append(f"<td>{H.img(files['twins.png'], 'human twin and YuMi twin')}<br>human twin (left, with the "
+                "mapped skeleton in blue and the ground truth in green) and YuMi twin (right); arm Bezier "
+                "curves: orange (human), magenta (robot)</td>")
+    parts.append(f"<table><tr>{''.join(pics)}</tr></table>")
+    parts.append("<h2>Accuracy</h2>" + H.accuracy_table(doc["accuracy"]))
+    acc = doc["accuracy"]
+    parts.append('<p class="note">Eq. 20–22 of paper 001 with d = '
+                 f"{H.fmt(acc['d'], 0)}, arms normalised to {H.fmt(acc['arm_length_cm'], 0)} cm;"
+                 " mm = mean distance of the 7 sample points; ° = upper arm / forearm direction error. "
+                 "Definitions: docs/reports.md and docs/mapping.md.</p>")
+    if doc.get("errors_vs_ground_truth"):
+        errs = doc["errors_vs_ground_truth"]
+        parts.append("<h2>Errors against the ground truth</h2>" + H.joint_error_table(errs))
+        parts.append(f'<p class="note">{H.fmt(errs["alignment"])}; “skeleton” = the mapped input skeleton '
+                     "(estimate), “twin” = the corrected human twin; angle = interior joint angle.</p>")
+    parts.append("<h2>Arm curves</h2>" + H.img(files["curves.png"], "normalised arm Bezier curves"))
+    joints = tr["robot"]["joints"]
+    rows = [[H.fmt(n), H.fmt(float(np.degrees(v)), 2)] for n, v in joints.items()]
+    parts.append("<h2>YuMi joint targets</h2>" + H.table(["joint", "deg"], rows))
+    if tr.get("saturated"):
+        parts.append("<p>At joint limits (pose not fully reachable): "
+                     f"{H.fmt(', '.join(tr['saturated']))}</p>")
+    trows = [[H.fmt(k), H.fmt(v, 1)] for k, v in doc["timings_ms"].items()]
+    parts.append("<h2>Timings (ms)</h2>" + H.table(["transfer stage", "ms"], trows))
+    links = ['<a href="report.json">report.json</a>']
+    if "scene.html" in files:
+        links.append('<a href="scene.html">scene.html</a> (interactive 3D view, opens offline)')
+    parts.append("<p>Files beside this page: " + ", ".join(links) + "</p>")
+    return H.page("pose2robot transfer report", "\n".join(parts))

@@ -290,8 +290,9 @@ def _start_server(host: str, port: int | None, timeout_s: float) -> tuple[subpro
             raise ViewerError(f"port must be in 1..65535, got {port}")
         args += ["--port", str(int(port))]
     stderr = tempfile.TemporaryFile()
+    # bufsize=0: readline() on the raw pipe never reads past one line, so select() sees the next one
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=stderr, env=dict(os.environ),
-                            start_new_session=True)
+                            start_new_session=True, bufsize=0)
     urls: dict[str, str] = {}
     deadline = time.monotonic() + timeout_s
     with selectors.DefaultSelector() as sel:

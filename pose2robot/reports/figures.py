@@ -56,11 +56,11 @@ def curves_figure(ev: Evaluation, dpi: int = 90) -> bytes:
     """PNG of the normalised arm curves of twin, robot and ground truth (module docstring)."""
     mapping = ev.transfer.mapping
     L = ev.config.arm_length_cm
-    sets = {"human twin": _arm_curves(mapping.human_arms_chest, L),
-            "robot": _arm_curves(mapping.robot_arms_body, L)}
+    sets = {"human twin": _arm_curves(mapping.human_arms_chest, L)}
     if ev.ground_truth_m is not None:
         gt = mirror_skeleton(ev.ground_truth_m) if ev.config.mirror else ev.ground_truth_m
         sets["ground truth"] = _arm_curves(skeleton_chest_arms(gt), L)
+    sets["robot"] = _arm_curves(mapping.robot_arms_body, L)  # last: thin and dashed on top
     fig = Figure(figsize=(9, 8.4), dpi=dpi)  # no pyplot: no global state, safe in a server thread
     axes = fig.subplots(2, 2)
     for row, side in enumerate(SIDES):
@@ -86,7 +86,8 @@ def curves_figure(ev: Evaluation, dpi: int = 90) -> bytes:
     fig.legend(handles, names, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(f"Normalised arm curves (arm length {L:g} cm; + = shoulder; dots = samples C(k/6))",
                  fontsize=10)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.97))
+    # fixed margins: tight_layout would cost ~0.8 s (it draws the figure once more to measure it)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.9, wspace=0.25, hspace=0.42)
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     return buf.getvalue()

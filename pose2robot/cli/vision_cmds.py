@@ -10,9 +10,11 @@ from pathlib import Path
 
 def _estimate(args: argparse.Namespace) -> int:
     from pose2robot.vision.estimator import make_estimator
+    from pose2robot.vision.image_io import read_image
 
+    rgb = read_image(args.image)  # bad files fail before the model loads
     with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
-        result = est.estimate_file(args.image)
+        result = est.estimate(rgb)
     doc = result.to_json()
     text = json.dumps(doc, indent=2)
     if args.out:
@@ -72,7 +74,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
-    p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     p.set_defaults(func=_estimate)
 
     t = subparsers.add_parser("train", help="train PoseNet on LSPET (2D) and synthetic renders (3D)")
@@ -101,6 +103,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--backend", choices=("ours", "mediapipe", "both"), default="ours")
     e.add_argument("--weights", help="PoseNet weights (default: shipped)")
     e.add_argument("--limit", type=int, help="evaluate at most this many images per set")
-    e.add_argument("--threads", type=int, default=2)
+    e.add_argument("--threads", type=int, default=1)
     e.add_argument("--out", required=True, help="folder for summary.json, per-joint tables and plots")
     e.set_defaults(func=_evaluate)

@@ -7,7 +7,9 @@ Two passes of PoseNet (``S`` = its input size, 128):
 2. *Refine*: a square crop centred on the box of the confident rough keypoints, side ``CROP_SCALE x`` its
    size (the middle of the training's tight-crop range). Gives the returned 2D keypoints (mapped back to
    image pixels), root-relative 3D joints (camera axes) turned into the body frame, per-joint confidence and
-   ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach ``min_person_score``.
+   ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach ``min_person_score``. With
+   ``flip_test`` the refine pass also runs on the mirrored crop (one batch of two) and the two answers
+   are averaged (mirrored back: ``x -> 1 - x``, left/right swapped, 3D ``x -> -x``).
 
 Usage::
 
@@ -26,6 +28,7 @@ import numpy as np
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
+from pose2robot.vision.augment import SWAP
 from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,
@@ -37,6 +40,7 @@ from pose2robot.vision.geometry import (
 )
 from pose2robot.vision.image_io import check_rgb, read_image
 from pose2robot.vision.result import PoseEstimate
+from pose2robot.vision.runtime import CropPrediction, PoseNetRunner
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
@@ -81,22 +85,38 @@ class PoseEstimator(_Lifecycle):
     name = "ours"
 
     def __init__(
-        self, weights: Path | str | None = None, threads: int = 2, min_person_score: float = 0.5
+        self,
+        weights: Path | str | None = None,
+        threads: int = 1,
+        min_person_score: float = 0.5,
+        flip_test: bool = True,
     ) -> None:
-        from pose2robot.vision.runtime import PoseNetRunner  # the torch adapter
-
         self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
         self.min_person_score = min_person_score
+        self.flip_test = flip_test
         self._runner = PoseNetRunner(self.weights, threads=threads)
         self.input_size = self._runner.input_size
 
     def close(self) -> None:
         self._runner.close()
 
-    def _pass(self, rgb: np.ndarray, affine: np.ndarray):  # noqa: ANN202
+    def _pass(
+        self, rgb: np.ndarray, affine: np.ndarray, flip: bool = False
+    ) -> tuple[CropPrediction, np.ndarray]:
+        """One network pass on the crop ``affine`` of ``rgb``: the prediction and its 2D in image px."""
         s = self.input_size
         crop = warp_downscale(rgb, affine, s)
-        pred = self._runner.run(crop[None])
+        if not flip:
+            pred = self._runner.run(crop[None])
+        else:
+            both = self._runner.run(np.stack([crop, crop[:, ::-1]]))
+            mirrored_coords = both.coords[1][SWAP] * [-1.0, 1.0] + [1.0, 0.0]
+            pred = CropPrediction(
+                0.5 * (both.coords[0] + mirrored_coords)[None],
+                0.5 * (both.joints_3d[0] + both.joints_3d[1][SWAP] * [-1.0, 1.0, 1.0])[None],
+                0.5 * (both.confidence[0] + both.confidence[1][SWAP])[None],
+                both.person.mean(keepdims=True),
+            )
         kp_px = apply_affine(invert_affine(affine), from_normalised(pred.coords[0], s))
         return pred, kp_px
 
@@ -115,7 +135,7 @@ class PoseEstimator(_Lifecycle):
         conf1 = pred1.confidence[0]
         box = person_box(kp1, conf1 if (conf1 > CONFIDENT).sum() >= 4 else None)
         affine = crop_transform(box.centre_px, CROP_SCALE * box.size_px, self.input_size)
-        pred2, kp2 = self._pass(rgb, affine)
+        pred2, kp2 = self._pass(rgb, affine, self.flip_test)
         score = 0.5 * (p1 + float(pred2.person[0]))
         if score < self.min_person_score:
             raise NoPersonDetected(
@@ -130,7 +150,7 @@ class PoseEstimator(_Lifecycle):
         return PoseEstimate(j3_body, kp2, pred2.confidence[0], score, j3_cam, self.name)
 
 
-def make_estimator(backend: str = "ours", weights: Path | str | None = None, threads: int = 2) -> _Lifecycle:
+def make_estimator(backend: str = "ours", weights: Path | str | None = None, threads: int = 1) -> _Lifecycle:
     """The estimator of ``backend`` ("ours" or "mediapipe")."""
     if backend == "ours":
         return PoseEstimator(weights, threads=threads)

@@ -5,7 +5,9 @@
   An image where the backend finds no person counts every joint as missed.
 * 3D: MPJPE and PA-MPJPE (mm) on renders of held-out mocap takes (``synth_val_*.npz``): predicted
   root-relative camera-axis joints against the labels, both at the nominal stature (the network's output
-  scale, :mod:`.skeleton3d`); plus MPJPE in the body frame (the product's output).
+  scale, :mod:`.skeleton3d`); plus MPJPE in the body frame (the product's output) and accuracy type I
+  (:mod:`pose2robot.mapping.accuracy`: the twin corrected to the label vs the twin corrected to the
+  estimate, arms compared in the chest frame, mean over renders).
 * Latency: median wall time of ``estimate()`` (decoded image in, result out; both passes) per image, and
   of decode + estimate, in the same run for every backend.
 
@@ -25,7 +27,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from pose2robot.errors import NoPersonDetected
+from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.twins.human.joints import JOINT_NAMES, HumanJoint
 from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.image_io import read_image
@@ -104,13 +106,30 @@ def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
         return {"renders": n, "detected": 0.0}
     pc, pb, gc = np.stack(pred_cam), np.stack(pred_body), np.stack(gt_cam)
     gb = np.stack([camera_to_body(g) for g in gc])
+    type_i = _type_i(pb, gb)
     return {
         "renders": n,
         "detected": found / n,
         "mpjpe_mm": 1000.0 * mpjpe(pc, gc),
         "pa_mpjpe_mm": 1000.0 * pa_mpjpe(pc, gc),
         "mpjpe_body_frame_mm": 1000.0 * mpjpe(pb, gb),
+        "accuracy_type_i_pct_mean": type_i,
     }
+
+
+def _type_i(pred_body: np.ndarray, gt_body: np.ndarray) -> float:
+    """Mean accuracy type I (%) of estimated vs label skeletons (twin corrected to each)."""
+    from pose2robot.mapping.accuracy import accuracy
+    from pose2robot.mapping.retarget import chest_arms
+    from pose2robot.twins.human.correction import correct_twin
+
+    values = []
+    for p, g in zip(pred_body, gt_body, strict=True):
+        try:
+            values.append(accuracy(chest_arms(correct_twin(g)), chest_arms(correct_twin(p))).mean_pct)
+        except Pose2RobotError:
+            values.append(float("nan"))
+    return float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")
 
 
 def _plot(summary: dict[str, Any], path: Path) -> None:

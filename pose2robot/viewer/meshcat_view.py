@@ -105,7 +105,7 @@ def _meshcat_path(path: str) -> MeshcatPath:
     return MeshcatPath(tuple(p for p in path.split("/") if p))
 
 
-def _view_commands(scene: Scene) -> list[dict[str, Any]]:
+def view_commands(scene: Scene) -> list[dict[str, Any]]:
     """The camera view: meshcat's orbit controls always look at the world origin, so the scene (and the
     floor grid) are shifted by −target and the camera is put at eye − target (in three.js's y-up axes of
     ``/Cameras/default/rotated``: world (x, y, z) -> (x, z, −y)). Then meshcat's axes triad is hidden."""
@@ -122,7 +122,7 @@ def _view_commands(scene: Scene) -> list[dict[str, Any]]:
 
 def lower_scene(scene: Scene) -> list[dict[str, Any]]:
     """All commands of a scene, in order: nodes, then the camera view."""
-    return [c for node in scene.nodes for c in lower_node(node)] + _view_commands(scene)
+    return [c for node in scene.nodes for c in lower_node(node)] + view_commands(scene)
 
 
 def _data_url_command(data: bytes) -> str:
@@ -244,7 +244,7 @@ class MeshcatView:
             for cmd in cmds[1:]:
                 self._send(cmd)
                 sent += 1
-        view = _view_commands(scene)
+        view = view_commands(scene)
         packed_view = umsgpack.packb(view)
         if packed_view != self._view_shown:  # meshcat's server appends every property: send on change only
             for cmd in view:

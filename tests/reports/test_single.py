@@ -101,3 +101,11 @@ def test_json_has_no_nan(skeleton) -> None:
     text = rep.files["report.json"].decode()
     assert "NaN" not in text and "Infinity" not in text
     assert np.isfinite(rep.json["accuracy"]["type_ii"]["mean"])
+
+
+def test_hand_set_twin_has_only_twin_errors(skeleton) -> None:
+    twin = Pipeline().from_skeleton(skeleton).mapping.twin
+    rep = build_report(Pipeline().from_twin(twin), ground_truth_m=moved(skeleton, 5), scene_html=False)
+    errs = rep.json["errors_vs_ground_truth"]
+    assert errs["skeleton"] is None and errs["twin"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert rep.json["input"]["source"] == "twin" and "twin mm" in rep.html and "skeleton mm" not in rep.html

@@ -68,13 +68,13 @@ class Service:
         timings = {"decode": t_decode, **transfer.timings_ms}
         timings["total"] = transfer.timings_ms["total"] + t_decode
         transfer = replace(transfer, timings_ms=timings)
-        self.session.add(transfer)
+        self.session.add(transfer, self.config.mirror)
         return transfer
 
     def from_skeleton(self, p_m: np.ndarray, mirror: bool | None = None) -> Transfer:
         config = replace(self.pipeline.config, mirror=self.config.mirror if mirror is None else mirror)
         transfer = self.pipeline.from_skeleton(p_m, config)
-        self.session.add(transfer)
+        self.session.add(transfer, config.mirror)
         return transfer
 
     def from_twin(self, pose: TwinPose) -> Transfer:

@@ -24,17 +24,22 @@ class Session:
         self.max_transfers = max_transfers
         self._lock = threading.Lock()
         self._transfers: OrderedDict[str, Transfer] = OrderedDict()
+        self._mirrored: set[str] = set()  # transfers mapped with MappingConfig(mirror=True)
         self._twin = HumanTwin.default().rest_pose()
         self._last_recognised: TwinPose | None = None
 
     # ---- transfers -------------------------------------------------------------------------------
-    def add(self, transfer: Transfer) -> None:
-        """Store (or replace, after delivery) a transfer; an image transfer also becomes the twin."""
+    def add(self, transfer: Transfer, mirror: bool | None = None) -> None:
+        """Store (or replace, after delivery) a transfer; an image transfer also becomes the twin.
+        ``mirror``: whether it was mapped mirrored (None: keep what is known)."""
         with self._lock:
             self._transfers[transfer.id] = transfer
             self._transfers.move_to_end(transfer.id)
+            if mirror is not None:
+                (self._mirrored.add if mirror else self._mirrored.discard)(transfer.id)
             while len(self._transfers) > self.max_transfers:
-                self._transfers.popitem(last=False)
+                old, _ = self._transfers.popitem(last=False)
+                self._mirrored.discard(old)
             if transfer.source == "image":
                 self._last_recognised = self._twin = transfer.mapping.twin
 
@@ -50,6 +55,10 @@ class Session:
                 f"{self.max_transfers} transfers ({kept} now) until it restarts",
             )
         return transfer
+
+    def is_mirrored(self, transfer_id: str) -> bool:
+        with self._lock:
+            return transfer_id in self._mirrored
 
     def latest(self, delivered: bool = False) -> Transfer | None:
         with self._lock:

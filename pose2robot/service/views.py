@@ -25,7 +25,7 @@ BONES = [[parent.key, child.key] for child, parent in PARENT.items() if parent i
 
 
 def _r(v: np.ndarray, nd: int = 5) -> list[float]:
-    return [round(float(x), nd) for x in v]
+    return [round(float(x), nd) + 0.0 for x in v]  # + 0.0: no -0.0 in the JSON
 
 
 def view_json(twin: TwinPose, q_rad: np.ndarray) -> dict[str, Any]:
@@ -43,10 +43,38 @@ def view_json(twin: TwinPose, q_rad: np.ndarray) -> dict[str, Any]:
 
 
 def twin_json(twin: TwinPose) -> dict[str, Any]:
-    """The twin's JSON (quaternions wxyz, positions) plus each joint's intrinsic XYZ Euler angles (deg)."""
+    """The twin's JSON (quaternions wxyz, positions) plus each joint's intrinsic XYZ Euler angles (deg,
+    :func:`slider_euler_deg`)."""
     out = twin.to_json()
-    out["euler_deg"] = {k: _r(v, 4) for k, v in euler_deg(twin).items()}
+    out["euler_deg"] = {k: _r(v, 4) for k, v in slider_euler_deg(twin).items()}
     out["euler_sequence"] = EULER_SEQ
+    return out
+
+
+def _wrap_deg(a: np.ndarray) -> np.ndarray:
+    return (np.asarray(a) + 180.0) % 360.0 - 180.0
+
+
+def slider_euler_deg(twin: TwinPose) -> dict[str, list[float]]:
+    """Each joint's rotation as intrinsic XYZ Euler angles that a slider can show.
+
+    Every rotation has two XYZ solutions, ``(x, y, z)`` and ``(x + 180, 180 - y, z + 180)`` (wrapped to
+    [-180, 180)); scipy returns the one with |y| <= 90, which shows e.g. a 120° flexion of the upper arm
+    (y = -120) as (180, -60, 180). Taken here: the solution with fewer angles outside the joint's slider
+    ranges (:func:`slider_ranges_deg`), then the one with the smaller sum of |angles|.
+    """
+    ranges = slider_ranges_deg()
+    out = {}
+    for name, e in euler_deg(twin).items():
+        a = np.asarray(e)
+        b = _wrap_deg([a[0] + 180.0, 180.0 - a[1], a[2] + 180.0])
+        lim = np.asarray(ranges.get(name, [[-180.0, 180.0]] * 3))
+
+        def cost(v: np.ndarray, lim: np.ndarray = lim) -> tuple[int, float]:
+            outside = int(np.sum((v < lim[:, 0] - 1e-6) | (v > lim[:, 1] + 1e-6)))
+            return outside, float(np.sum(np.abs(v)))
+
+        out[name] = [float(v) for v in (a if cost(a) <= cost(b) else b)]
     return out
 
 

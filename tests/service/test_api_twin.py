@@ -131,3 +131,18 @@ def test_bad_start_and_send_without_token(client):
     r = put(client, {"left_elbow": {"euler_deg": [0, -10, 0]}}, send="true")
     assert_error(r, 401, "Unauthorized", "Bearer")
     assert client.get("/api/twin").json()["twin"]["joints"]["left_elbow"] == [1.0, 0.0, 0.0, 0.0]
+
+
+@pytest.mark.parametrize("euler", [[0, -120, 0], [0, -170, 0], [30, -100, 20], [-40, 0, 0], [10, 40, -60]])
+def test_euler_angles_round_trip_for_the_sliders(client, euler):
+    """What a slider sets comes back as the same three angles (not scipy's other XYZ solution), and the
+    angles describe the same rotation as the quaternion."""
+    out = put(client, {"left_elbow": {"euler_deg": euler}})
+    assert out.status_code == 200, out.text
+    twin = out.json()["twin"]
+    np.testing.assert_allclose(twin["euler_deg"]["left_elbow"], euler, atol=1e-3)
+    for name in JOINT_NAMES:
+        w, x, y, z = twin["joints"][name]
+        r_q = Rotation.from_quat([x, y, z, w])
+        r_e = Rotation.from_euler("XYZ", twin["euler_deg"][name], degrees=True)
+        assert (r_q.inv() * r_e).magnitude() < 1e-5

@@ -1,0 +1,312 @@
+// pose2robot operator page: plain JavaScript, no build step, nothing loaded from outside this server.
+// Query parameters (for demos and the browser test):
+//   ?demo=1                      upload the bundled demo photo on load
+//   &slider=left_elbow.y:-60     then move that slider (joint.axis:degrees; several separated by commas)
+"use strict";
+
+const $ = (id) => document.getElementById(id);
+const AXES = ["x", "y", "z"];
+const SIDE_COLOUR = { left: "#c0392b", right: "#2471a3" };
+const state = { transfer: null, twin: null, photo: null, health: null, viewerReady: false };
+
+// ---- API ----------------------------------------------------------------------------------------
+async function api(method, path, { json, form, auth = false } = {}) {
+  const headers = {};
+  let body;
+  if (form) body = form;
+  else if (json !== undefined) { headers["Content-Type"] = "application/json"; body = JSON.stringify(json); }
+  if (auth) {
+    const token = $("token").value.trim();
+    if (token) headers["Authorization"] = "Bearer " + token;
+  }
+  const response = await fetch(path, { method, headers, body });
+  let data = null;
+  try { data = await response.json(); } catch (_) { /* not JSON */ }
+  if (!response.ok) {
+    const err = (data && data.error) || { type: "HTTP " + response.status, message: response.statusText };
+    throw Object.assign(new Error(err.message), { type: err.type, status: response.status });
+  }
+  return data;
+}
+
+function showError(e) {
+  const box = $("errors");
+  box.textContent = (e.type || "Error") + ": " + e.message;
+  box.hidden = false;
+}
+function clearError() { $("errors").hidden = true; $("errors").textContent = ""; }
+const fmt = (v, nd = 2) => (v === undefined || v === null ? "–" : Number(v).toFixed(nd));
+const deg = (rad) => rad * 180 / Math.PI;
+
+// ---- health -------------------------------------------------------------------------------------
+async function loadHealth() {
+  const h = await api("GET", "/api/health");
+  state.health = h;
+  const est = h.estimator.loaded ? `estimator ${h.estimator.backend}` : "no estimator (photo upload off)";
+  const plc = h.plc.configured ? `PLC ${h.plc.address}` : "no PLC";
+  const ctl = h.robot_control ? "robot control on (token)" : "robot control off";
+  $("health").textContent = `${est} · ${plc} · ${ctl}`;
+  for (const id of ["stop-btn", "fault-reset-btn", "state-btn"]) $(id).disabled = !h.plc.configured;
+  $("follow").disabled = !(h.plc.configured && h.robot_control);
+}
+
+// ---- photo and keypoints ------------------------------------------------------------------------
+async function uploadBlob(blob, name) {
+  clearError();
+  $("photo-info").textContent = "recognising…";
+  const form = new FormData();
+  form.append("image", blob, name);
+  try {
+    const t = await api("POST", "/api/transfers", { form });
+    state.photo = await createImageBitmap(blob);
+    showTransfer(t);
+    drawPhoto(t.skeleton);
+    await loadTwin(null, false); // sliders start from the recognised pose; the result stays the photo's
+  } catch (e) {
+    $("photo-info").textContent = "no result";
+    showError(e);
+    throw e;
+  }
+}
+
+function drawPhoto(skeleton) {
+  const canvas = $("photo");
+  const img = state.photo;
+  const scale = Math.min(480 / img.width, 360 / img.height, 4);
+  canvas.width = Math.round(img.width * scale);
+  canvas.height = Math.round(img.height * scale);
+  const ctx = canvas.getContext("2d");
+  ctx.drawImage(img, 0, 0, canvas.width, canvas.height);
+  const kp = skeleton.keypoints_2d, conf = skeleton.confidence;
+  const at = (n) => [kp[n][0] * scale, kp[n][1] * scale];
+  ctx.lineWidth = 3;
+  for (const [a, b] of state.transfer.view.human.bones) {
+    ctx.strokeStyle = SIDE_COLOUR[b.split("_")[0]] || "#f1c40f";
+    ctx.beginPath(); ctx.moveTo(...at(a)); ctx.lineTo(...at(b)); ctx.stroke();
+  }
+  let drawn = 0;
+  for (const n of Object.keys(kp)) {
+    ctx.fillStyle = "#fff"; ctx.strokeStyle = "#000"; ctx.lineWidth = 1;
+    ctx.beginPath(); ctx.arc(...at(n), 2 + 4 * conf[n], 0, 2 * Math.PI); ctx.fill(); ctx.stroke();
+    drawn += 1;
+  }
+  canvas.dataset.keypoints = String(drawn);
+  $("photo-info").textContent = `${img.width}×${img.height} px · person score ${fmt(skeleton.person_score)} · ` +
+    `mean keypoint confidence ${fmt(Object.values(conf).reduce((s, c) => s + c, 0) / drawn)}`;
+}
+
+// ---- result -------------------------------------------------------------------------------------
+function showTransfer(t) {
+  state.transfer = t;
+  $("result-id").textContent = t.id;
+  $("result-source").textContent = t.source;
+  for (const [id, url] of [["report-link", t.report_url], ["viewer-link", `/api/transfers/${t.id}/viewer`]]) {
+    $(id).href = url; $(id).hidden = false;
+  }
+  const acc = t.accuracy.type_ii;
+  $("acc-left").textContent = fmt(acc.left) + " %";
+  $("acc-right").textContent = fmt(acc.right) + " %";
+  $("acc-mean").textContent = fmt(acc.mean) + " %";
+  const actual = t.accuracy.type_ii_robot_actual;
+  for (const k of ["left", "right", "mean"]) $(`acc-actual-${k}`).textContent = actual ? fmt(actual[k]) + " %" : "–";
+  $("timings").textContent = Object.entries(t.timings_ms).map(([k, v]) => `${k} ${fmt(v, 1)} ms`).join(", ");
+  $("saturated").textContent = t.saturated.length ? t.saturated.join(", ") : "none";
+  fillJoints(t.robot.joints, t.plc ? t.plc.actual : null);
+  $("send-btn").disabled = !(state.health && state.health.plc.configured);
+  drawViews(t.view);
+  showScene(t.id);
+}
+
+function fillJoints(target, actual) {
+  const body = $("robot-joints").tBodies[0];
+  body.innerHTML = "";
+  for (const [name, q] of Object.entries(target)) {
+    const row = body.insertRow();
+    row.dataset.joint = name;
+    row.insertCell().textContent = name;
+    const cell = row.insertCell(); cell.textContent = fmt(deg(q)); cell.dataset.rad = String(q);
+    row.insertCell().textContent = actual && name in actual ? fmt(deg(actual[name])) : "–";
+  }
+}
+
+// ---- 2D views (orthographic SVG): front = seen from +x (screen right = +y), side = seen from -y ------
+function svgLines(svg, lines, view) {
+  const ax = view === "front" ? 1 : 0;
+  const pts = lines.flatMap((l) => l.points);
+  const lo = [0, 1, 2].map((i) => Math.min(...pts.map((p) => p[i])));
+  const hi = [0, 1, 2].map((i) => Math.max(...pts.map((p) => p[i])));
+  const span = Math.max(hi[ax] - lo[ax], hi[2] - lo[2], 1e-6) * 1.15;
+  const c = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + hi[2]) / 2];
+  const xy = (p) => `${(100 + (p[ax] - c[ax]) * 200 / span).toFixed(1)},${(100 - (p[2] - c[2]) * 200 / span).toFixed(1)}`;
+  svg.innerHTML = lines.map((l) => `<polyline points="${l.points.map(xy).join(" ")}" fill="none" ` +
+    `stroke="${l.colour}" stroke-width="4" stroke-linecap="round" stroke-linejoin="round"/>`).join("");
+}
+
+function drawViews(view) {
+  const pts = view.human.points_body_m;
+  const human = view.human.bones.map(([a, b]) => ({ points: [pts[a], pts[b]],
+    colour: SIDE_COLOUR[b.split("_")[0]] || "#555" }));
+  const arms = view.robot.arms_yumi_body_m;
+  const robot = [{ points: [arms.left[0], [0, 0, 0], arms.right[0]], colour: "#777" },
+    { points: arms.left, colour: SIDE_COLOUR.left }, { points: arms.right, colour: SIDE_COLOUR.right }];
+  for (const v of ["front", "side"]) {
+    svgLines($(`human-${v}`), human, v);
+    svgLines($(`robot-${v}`), robot, v);
+  }
+}
+
+// ---- 3D view: the project's meshcat scene in an iframe (static/viewer.html) ------------------------
+function showScene(id) {
+  if (state.viewerReady) $("meshcat-frame").contentWindow.showTransferScene(id);
+}
+
+window.onViewerEvent = (msg) => { // called by the frame (static/viewer.js)
+  if (msg.type === "viewer-ready") {
+    state.viewerReady = true;
+    if (state.transfer) showScene(state.transfer.id);
+  } else if (msg.type === "scene-shown") {
+    $("meshcat-frame").dataset.scene = msg.id;
+    $("meshcat-info").textContent = `3D: ${msg.nodes} nodes (drag to orbit, scroll to zoom)`;
+  } else if (msg.type === "scene-error") {
+    $("meshcat-info").textContent = "3D view: " + msg.message;
+  }
+};
+
+// ---- semi-automatic mode ------------------------------------------------------------------------
+async function loadTwin(out, show = true) {
+  out = out || await api("GET", "/api/twin");
+  state.twin = out;
+  buildSliders(out.slider_ranges_deg, out.twin.euler_deg);
+  $("reset-last").disabled = !out.has_recognised;
+  if (show) showTransfer(out.transfer);
+}
+
+function buildSliders(ranges, euler) {
+  const box = $("sliders");
+  box.innerHTML = "";
+  for (const [joint, axes] of Object.entries(ranges)) {
+    const fs = document.createElement("fieldset");
+    fs.innerHTML = `<legend>${joint.replace("_", " ")}</legend>`;
+    axes.forEach(([lo, hi], i) => {
+      const value = euler[joint][i];
+      const label = document.createElement("label");
+      const id = `s-${joint}-${AXES[i]}`;
+      label.innerHTML = `<span>${AXES[i]}</span><input type="range" id="${id}" step="1"` +
+        ` min="${Math.floor(Math.min(lo, value))}" max="${Math.ceil(Math.max(hi, value))}"` +
+        ` value="${value}" data-joint="${joint}"><output id="o-${joint}-${AXES[i]}" for="${id}">` +
+        `${fmt(value, 0)}</output>`;
+      fs.appendChild(label);
+    });
+    box.appendChild(fs);
+  }
+  box.querySelectorAll("input[type=range]").forEach((el) => el.addEventListener("input", () => {
+    el.nextElementSibling.textContent = fmt(el.value, 0);
+    queueJoint(el.dataset.joint);
+  }));
+}
+
+const sliderValues = (joint) => AXES.map((a) => Number($(`s-${joint}-${a}`).value));
+let pending = null, inflight = false;
+
+function queueJoint(joint) {
+  pending = pending || {};
+  pending[joint] = { euler_deg: sliderValues(joint) };
+  if (!inflight) flushTwin();
+}
+
+async function flushTwin() {
+  if (!pending) return;
+  const joints = pending;
+  pending = null;
+  inflight = true;
+  const send = $("follow").checked;
+  try {
+    const out = await api("PUT", "/api/twin" + (send ? "?send=true" : ""), { json: { joints }, auth: send });
+    state.twin = out;
+    clearError();
+    showTransfer(out.transfer);
+    const box = $("sliders");
+    box.dataset.updates = String(Number(box.dataset.updates) + 1);
+  } catch (e) {
+    showError(e);
+    for (const joint of Object.keys(joints)) { // back to the last accepted angles
+      AXES.forEach((a, i) => {
+        const el = $(`s-${joint}-${a}`);
+        el.value = state.twin.twin.euler_deg[joint][i];
+        el.nextElementSibling.textContent = fmt(el.value, 0);
+      });
+    }
+  } finally {
+    inflight = false;
+    if (pending) flushTwin();
+  }
+}
+
+async function resetTwin(from) {
+  clearError();
+  try { await loadTwin(await api("POST", "/api/twin/reset", { json: { from } })); } catch (e) { showError(e); }
+}
+
+// ---- robot --------------------------------------------------------------------------------------
+function showRobotState(s) {
+  const fault = s.fault ? ` · fault: ${s.fault.text}` : "";
+  $("robot-status").textContent = `${s.plc}: ${s.status.join(", ") || "no status bits"}${fault}`;
+  const rows = $("robot-joints").tBodies[0].rows;
+  for (const row of rows) if (row.dataset.joint in s.actual) row.cells[2].textContent = fmt(deg(s.actual[row.dataset.joint]));
+}
+
+async function robotCall(method, path, json) {
+  clearError();
+  try {
+    const out = await api(method, path, { json, auth: method !== "GET" });
+    if (out.human_twin) { showTransfer(out); showRobotState({ ...out.plc, plc: state.health.plc.address }); }
+    else showRobotState(out);
+  } catch (e) { showError(e); }
+}
+
+// ---- start --------------------------------------------------------------------------------------
+async function demo(params) {
+  const blob = await (await fetch("/static/demo.jpg")).blob();
+  await uploadBlob(blob, "demo.jpg");
+  document.body.dataset.demo = "done";
+  for (const item of (params.get("slider") || "").split(",").filter(Boolean)) {
+    const [key, value] = item.split(":");
+    const [joint, axis] = key.split(".");
+    const el = $(`s-${joint}-${axis}`);
+    if (!el) throw new Error(`no slider ${key}`);
+    const before = $("sliders").dataset.updates;
+    el.value = value;
+    el.dispatchEvent(new Event("input"));
+    while ($("sliders").dataset.updates === before && $("errors").hidden) await new Promise((r) => setTimeout(r, 20));
+    document.body.dataset.slider = key + ":" + $(`s-${joint}-${axis}`).value;
+  }
+}
+
+async function main() {
+  $("file").addEventListener("change", (ev) => {
+    const f = ev.target.files[0];
+    if (f) uploadBlob(f, f.name).catch(() => {});
+  });
+  $("demo-btn").addEventListener("click", () => fetch("/static/demo.jpg").then((r) => r.blob())
+    .then((b) => uploadBlob(b, "demo.jpg")).catch(() => {}));
+  $("reset-last").addEventListener("click", () => resetTwin("last"));
+  $("reset-neutral").addEventListener("click", () => resetTwin("neutral"));
+  $("send-btn").addEventListener("click", () => robotCall("POST", "/api/robot/send", { transfer_id: state.transfer.id }));
+  $("stop-btn").addEventListener("click", () => robotCall("POST", "/api/robot/stop"));
+  $("fault-reset-btn").addEventListener("click", () => robotCall("POST", "/api/robot/reset"));
+  $("state-btn").addEventListener("click", () => robotCall("GET", "/api/robot/state"));
+  const frame = $("meshcat-frame").contentWindow;
+  if (frame && frame.showTransferScene) state.viewerReady = true; // the frame was ready before this script
+  try {
+    await loadHealth();
+    await loadTwin();
+    const params = new URLSearchParams(location.search);
+    if (params.get("demo") === "1") await demo(params);
+    document.body.dataset.state = "ready";
+  } catch (e) {
+    showError(e);
+    document.body.dataset.state = "error";
+  }
+}
+
+main();

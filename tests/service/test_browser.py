@@ -1,0 +1,83 @@
+"""The operator page in a real browser: headless Chromium against a real uvicorn server.
+
+``/?demo=1&slider=left_elbow.y:-120`` makes the page upload its demo photo, draw the keypoints, fill the
+results, load the 3D scene and then move one slider, which sends ``PUT /api/twin``. The test reads the DOM
+after the scripts ran and checks every result element against what the Python API computes for the same
+pose, so a broken page (script error, wrong element, stale numbers) fails it. A screenshot is saved to
+tests/artifacts/service_page.png.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from pose2robot.mapping.retarget import map_skeleton, map_twin
+from pose2robot.service.app import create_app
+from pose2robot.service.config import ServiceConfig
+from pose2robot.twins.human.manual import set_joints
+from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
+
+from .browser import CHROMIUM, Dom, ServerThread, artifacts_dir, chromium
+from .helpers import TOKEN, FakeEstimator
+
+pytestmark = [
+    pytest.mark.browser,
+    pytest.mark.skipif(
+        CHROMIUM is None, reason="headless Chromium not installed: apt-get install -y chromium"
+    ),
+]
+DEMO = "/?demo=1&slider=left_elbow.y:-120"
+
+
+@pytest.fixture(scope="module")
+def server():
+    estimator = FakeEstimator()
+    app = create_app(ServiceConfig(token=TOKEN), estimator=estimator)
+    with ServerThread(app) as url:
+        yield url, app, estimator
+
+
+def test_page_runs_the_demo_and_the_slider_moves_the_robot(server):
+    url, app, estimator = server
+    calls = estimator.calls
+    dom = Dom(chromium(url + DEMO, "--dump-dom"))
+    assert dom.title == "pose2robot operator"
+    assert "hidden" in dom.by_id["errors"], f"the page shows an error: {dom.text['errors']!r}"
+    assert dom.body.get("data-state") == "ready" and dom.body.get("data-demo") == "done"
+    assert dom.body.get("data-slider") == "left_elbow.y:-120"
+    assert dom.by_id["photo"]["data-keypoints"] == "15"
+    assert estimator.calls == calls + 1  # the demo photo went through the estimator
+
+    session = app.state.service.session
+    shown = session.get(dom.text["result-id"].strip())
+    assert shown.source == "twin" and dom.text["result-source"] == "twin"
+    # independent expectation: the recognised twin with the left upper arm at y = -120° (the slider)
+    recognised = map_skeleton(estimator.p_body_m).twin
+    slider = set_joints(recognised, {"left_elbow": {"euler_deg": _slider_euler(dom, "left_elbow")}})
+    expected = map_twin(slider).q_rad
+    assert _slider_euler(dom, "left_elbow")[1] == -120
+    shown_rad = np.array([float(dom.rows[n][1]["data-rad"]) for n in URDF_JOINT_NAMES])
+    np.testing.assert_allclose(shown_rad, expected, atol=1e-9)
+    np.testing.assert_allclose(shown_rad, shown.mapping.q_rad, atol=1e-12)
+    before = map_skeleton(estimator.p_body_m).q_rad
+    assert np.max(np.abs(shown_rad - before)) > np.deg2rad(5)  # the slider really moved the robot
+    assert dom.text["acc-mean"] == f"{shown.mapping.accuracy.mean_pct:.2f} %"
+    assert dom.by_id["meshcat-frame"]["data-scene"] == shown.id  # the 3D view shows the latest transfer
+    assert dom.by_id["sliders"]["data-updates"] == "1"
+    assert dom.counts.get("polyline", 0) == 2 * 14 + 2 * 3  # front and side: 14 human bones, 3 robot lines
+
+
+def _slider_euler(dom: Dom, joint: str) -> list[float]:
+    return [float(dom.text[f"o-{joint}-{a}"]) for a in "xyz"]  # the slider's shown value
+
+
+def test_screenshot_shows_the_page(server):
+    url, _, _ = server
+    out = artifacts_dir() / "service_page.png"
+    out.unlink(missing_ok=True)
+    chromium(url + DEMO, f"--screenshot={out}")
+    img = np.asarray(Image.open(out).convert("RGB"))
+    assert img.shape == (1250, 1300, 3)
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 500  # photo, 3D render, text: not a blank page

@@ -13,7 +13,6 @@ from pose2robot.pipeline import Transfer
 from pose2robot.service.auth import send_requested
 from pose2robot.service.core import Service
 from pose2robot.service.errors import ServiceError
-from pose2robot.service.report_html import transfer_report_html
 from pose2robot.service.schemas import ErrorOut, TransferOut
 from pose2robot.service.views import transfer_json
 from pose2robot.skeleton import parse_skeleton_json
@@ -123,8 +122,18 @@ def get_transfer(request: Request, transfer_id: str) -> dict[str, Any]:
     "/transfers/{transfer_id}/report",
     response_class=HTMLResponse,
     responses=ERRORS,
-    summary="A stored transfer as a self-contained HTML report",
+    summary="A stored transfer's accuracy report as a self-contained HTML page (pose2robot.reports)",
 )
-def get_report(request: Request, transfer_id: str) -> HTMLResponse:
-    transfer = service_of(request).session.get(transfer_id)
-    return HTMLResponse(transfer_report_html(transfer))
+async def get_report(request: Request, transfer_id: str) -> HTMLResponse:
+    report = await run_in_threadpool(service_of(request).report, transfer_id)
+    return HTMLResponse(report.html)
+
+
+@router.get(
+    "/transfers/{transfer_id}/report.json",
+    responses=ERRORS,
+    summary="A stored transfer's accuracy report as JSON (the report page links it)",
+)
+async def get_report_json(request: Request, transfer_id: str) -> dict[str, Any]:
+    report = await run_in_threadpool(service_of(request).report, transfer_id)
+    return report.json

@@ -69,6 +69,7 @@ class Service:
         timings["total"] = transfer.timings_ms["total"] + t_decode
         transfer = replace(transfer, timings_ms=timings)
         self.session.add(transfer, self.config.mirror)
+        self.session.keep_image(transfer.id, rgb)
         return transfer
 
     def from_skeleton(self, p_m: np.ndarray, mirror: bool | None = None) -> Transfer:
@@ -81,6 +82,21 @@ class Service:
         transfer = self.pipeline.from_twin(pose)
         self.session.add(transfer)
         return transfer
+
+    def report(self, transfer_id: str) -> Any:
+        """The transfer's report (``reports.single.build_report``: HTML, JSON; input picture while the
+        image is still kept). Blocking: matplotlib figure and a CPU render, a few hundred ms."""
+        from pose2robot.reports.single import build_report
+
+        transfer = self.session.get(transfer_id)
+        config = replace(self.pipeline.config, mirror=self.session.is_mirrored(transfer_id))
+        return build_report(
+            transfer,
+            config,
+            rgb=self.session.image(transfer_id),
+            source={"via": "pose2robot serve"},
+            scene_html=False,
+        )
 
     # ---- robot -----------------------------------------------------------------------------------
     def require_robot(self) -> RobotLink:

@@ -12,16 +12,22 @@ import threading
 from collections import OrderedDict
 from collections.abc import Callable
 
+import numpy as np
+
 from pose2robot.pipeline import Transfer
 from pose2robot.service.errors import ServiceError
 from pose2robot.twins.human.model import HumanTwin, TwinPose
 
 STARTS = ("current", "last", "neutral")
+#: Decoded input images kept for reports, newest first, at most this many pixels in all (~150 MB).
+MAX_KEPT_PIXELS = 50_000_000
 
 
 class Session:
-    def __init__(self, max_transfers: int = 256) -> None:
+    def __init__(self, max_transfers: int = 256, max_kept_pixels: int = MAX_KEPT_PIXELS) -> None:
         self.max_transfers = max_transfers
+        self.max_kept_pixels = max_kept_pixels
+        self._images: OrderedDict[str, np.ndarray] = OrderedDict()  # transfer id -> (H, W, 3) uint8 RGB
         self._lock = threading.Lock()
         self._transfers: OrderedDict[str, Transfer] = OrderedDict()
         self._mirrored: set[str] = set()  # transfers mapped with MappingConfig(mirror=True)
@@ -40,6 +46,7 @@ class Session:
             while len(self._transfers) > self.max_transfers:
                 old, _ = self._transfers.popitem(last=False)
                 self._mirrored.discard(old)
+                self._images.pop(old, None)
             if transfer.source == "image":
                 self._last_recognised = self._twin = transfer.mapping.twin
 
@@ -55,6 +62,20 @@ class Session:
                 f"{self.max_transfers} transfers ({kept} now) until it restarts",
             )
         return transfer
+
+    def keep_image(self, transfer_id: str, rgb: np.ndarray) -> None:
+        """Keep an image transfer's input for its report, dropping the oldest beyond the pixel budget."""
+        with self._lock:
+            self._images[transfer_id] = rgb
+            while (
+                len(self._images) > 1
+                and sum(im.shape[0] * im.shape[1] for im in self._images.values()) > self.max_kept_pixels
+            ):
+                self._images.popitem(last=False)
+
+    def image(self, transfer_id: str) -> np.ndarray | None:
+        with self._lock:
+            return self._images.get(transfer_id)
 
     def is_mirrored(self, transfer_id: str) -> bool:
         with self._lock:

@@ -72,10 +72,27 @@ def test_stored_transfer_json_and_report(client, photo_jpg):
     assert again.status_code == 200 and again.json()["robot"] == out["robot"]
     report = client.get(out["report_url"])
     assert report.status_code == 200 and report.headers["content-type"].startswith("text/html")
-    assert out["id"] in report.text and f"{out['accuracy']['type_ii']['mean']:.2f} %" in report.text
-    assert report.text.count("<svg") == 4
+    assert out["id"] in report.text and f"{out['accuracy']['type_ii']['mean']:.2f}" in report.text
+    assert "input image with estimated 2D keypoints" in report.text  # the upload is kept for its report
+    doc = client.get(out["report_url"] + ".json").json()
+    assert doc["transfer"]["id"] == out["id"] and doc["input"]["source"] == "image"
+    assert doc["accuracy"]["type_ii"]["mean"] == pytest.approx(out["accuracy"]["type_ii"]["mean"], abs=1e-4)
+    twin = client.get("/api/twin").json()["transfer"]
+    twin_report = client.get(twin["report_url"])
+    assert twin_report.status_code == 200 and "input image" not in twin_report.text
     assert_error(client.get("/api/transfers/0123456789ab"), 404, "NotFound", "no transfer", "0123456789ab")
     assert_error(client.get("/api/transfers/0123456789ab/report"), 404, "NotFound", "no transfer")
+
+
+def test_session_keeps_input_images_within_a_pixel_budget():
+    from pose2robot.service.session import Session
+
+    session = Session(max_kept_pixels=3 * 100 * 100)
+    for i in range(5):
+        session.keep_image(f"t{i}", np.zeros((100, 100, 3), np.uint8))
+    assert [session.image(f"t{i}") is not None for i in range(5)] == [False, False, True, True, True]
+    session.keep_image("huge", np.zeros((1000, 1000, 3), np.uint8))  # alone above the budget: still kept
+    assert session.image("huge") is not None and session.image("t4") is None
 
 
 def test_upload_makes_the_recognised_pose_the_semi_automatic_twin(client, photo_jpg):

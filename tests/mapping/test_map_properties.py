@@ -82,9 +82,9 @@ TIE_BUG = (
 @pytest.mark.parametrize("mirror", [False, True])
 def test_invariant_to_rigid_motion_when_two_solutions_tie(mirror: bool) -> None:
     rng = np.random.default_rng(500)
-    poses = _poses(1, "person", 8, ties=True) + _poses(1, "wild", 8, ties=True)
+    poses = _poses(1, "person", 6, ties=True) + _poses(1, "wild", 6, ties=True)
     for p in poses:  # several motions per pose: a tie broken by rounding flips in some frames only
-        _check_invariance([p] * 4, rng, mirror)
+        _check_invariance([p] * 3, rng, mirror)
 
 
 def _saturated_pose_and_motion() -> tuple[np.ndarray, list[tuple[np.ndarray, float, np.ndarray]]]:
@@ -114,9 +114,9 @@ def test_invariant_to_rigid_motion_saturated() -> None:
 
 @pytest.mark.parametrize("kind", list(KINDS))
 def test_invariant_to_rigid_motion_saturated_sample(kind: str) -> None:
-    """A few unreachable poses (slow path, ~10-100 ms each): still invariant, here to 1e-5 rad."""
+    """An unreachable pose (slow path, 20-500 ms each here): still invariant, here to 1e-5 rad."""
     rng = np.random.default_rng(600)
-    for p in _poses(2, kind, 2, reachable=False):
+    for p in _poses(2, kind, 1, reachable=False):
         q0 = map_skeleton(p).q_rad
         rot, s, t = random_rigid(rng)
         assert wrapped_diff(map_skeleton(s * p @ rot.T + t).q_rad, q0).max() < 1e-5

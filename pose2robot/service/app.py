@@ -38,6 +38,17 @@ log = logging.getLogger(__name__)
 STATIC_DIR = Path(str(resources.files("pose2robot.service") / "static"))
 
 
+def _fastapi(**kwargs: Any) -> FastAPI:
+    """FastAPI whose /docs and /redoc use local copies of Swagger UI and ReDoc (``fastapi-offline``), so
+    the API reference works without internet; plain FastAPI (assets from a CDN) if it is not installed."""
+    try:
+        from fastapi_offline import FastAPIOffline
+    except ImportError:  # pragma: no cover - optional
+        log.info("fastapi-offline not installed: /docs loads Swagger UI from a CDN")
+        return FastAPI(**kwargs)
+    return FastAPIOffline(**kwargs)
+
+
 def create_app(
     config: ServiceConfig | None = None,
     estimator: Any = None,
@@ -54,7 +65,7 @@ def create_app(
         await run_in_threadpool(slider_ranges_deg)  # warm the cache before the first page load
         yield
 
-    app = FastAPI(
+    app = _fastapi(
         title="pose2robot",
         version=__version__,
         lifespan=lifespan,

@@ -81,3 +81,14 @@ def test_screenshot_shows_the_page(server):
     img = np.asarray(Image.open(out).convert("RGB"))
     assert img.shape == (1250, 1300, 3)
     assert len(np.unique(img.reshape(-1, 3), axis=0)) > 500  # photo, 3D render, text: not a blank page
+
+
+def test_api_reference_renders_without_internet(server):
+    """/docs is Swagger UI from local files (fastapi-offline): Chromium, cut off from the network, renders
+    the operations of the OpenAPI document."""
+    pytest.importorskip("fastapi_offline", reason="fastapi-offline not installed: /docs would use a CDN")
+    url, _, _ = server
+    html = chromium(url + "/docs", "--dump-dom", budget_ms=5000)
+    assert "https://" not in "".join(html.split('id="swagger-ui"')[:1])  # no external script or css
+    for path in ("/api/transfers", "/api/twin", "/api/robot/stop", "/api/health"):
+        assert f'data-path="{path}"' in html, path

@@ -27,6 +27,7 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from pose2robot.vision.losses import LossWeights
     from pose2robot.vision.train import TrainConfig, train
 
     cfg = TrainConfig(
@@ -35,7 +36,7 @@ def _train(args: argparse.Namespace) -> int:
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
         device=_device(args.device), threads=args.threads,
         checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
-        synth_fraction=args.synth_fraction,
+        synth_fraction=args.synth_fraction, losses=LossWeights(joints_3d=args.loss_3d_weight),
     )  # fmt: skip
     print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
     return 0
@@ -88,6 +89,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--batch-size", type=int, default=32)
     t.add_argument("--lr", type=float, default=2e-3)
     t.add_argument("--synth-fraction", type=float, default=0.25, help="share of synthetic samples per batch")
+    t.add_argument("--loss-3d-weight", type=float, default=4.0, help="weight of the 3D L1 loss (m)")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument(
         "--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present"

@@ -29,8 +29,8 @@ SWAP = np.array([MIRROR_OF[j] for j in HumanJoint])
 class AugmentConfig:
     input_size: int = 128
     tight_scale: tuple[float, float] = (1.1, 1.6)
-    context_scale: tuple[float, float] = (1.6, 4.0)
-    p_context: float = 0.3
+    context_scale: tuple[float, float] = (1.6, 5.0)
+    p_context: float = 0.5
     p_negative: float = 0.1
     centre_jitter: float = 0.12  # fraction of the person size
     p_rotate: float = 0.6

@@ -4,12 +4,13 @@ Two passes of PoseNet (``S`` = its input size, 128):
 
 1. *Find*: the whole image letterboxed into ``S x S`` (aspect kept, grey bars). Gives a person probability
    ``p1`` and rough keypoints; ``p1 < min_person_score`` -> :class:`NoPersonDetected`.
-2. *Refine*: a square crop centred on the box of the confident rough keypoints, side ``CROP_SCALE x`` its
-   size (the middle of the training's tight-crop range). Gives the returned 2D keypoints (mapped back to
-   image pixels), root-relative 3D joints (camera axes) turned into the body frame, per-joint confidence and
-   ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach ``min_person_score``. With
-   ``flip_test`` the refine pass also runs on the mirrored crop (one batch of two) and the two answers
-   are averaged (mirrored back: ``x -> 1 - x``, left/right swapped, 3D ``x -> -x``).
+2. *Refine*: a square crop centred on the box of the rough keypoints, side ``crop_scale x`` its size
+   (default :data:`CROP_SCALE`, inside the training's tight-crop range). Gives the returned 2D
+   keypoints (mapped back to image pixels), root-relative 3D joints (camera axes) turned into the body
+   frame, per-joint confidence and ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach
+   ``min_person_score``. With ``flip_test`` the refine pass also runs on the mirrored crop (one batch of
+   two) and the two answers are averaged (mirrored back: ``x -> 1 - x``, left/right swapped, 3D
+   ``x -> -x``). ``refine_passes`` > 1 repeats step 2 on the previous pass's keypoints.
 
 Usage::
 
@@ -45,7 +46,6 @@ from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
 CROP_SCALE = 1.35
-CONFIDENT = 0.3
 WEIGHTS_FILE = "posenet.pt"
 
 
@@ -90,10 +90,16 @@ class PoseEstimator(_Lifecycle):
         threads: int = 1,
         min_person_score: float = 0.5,
         flip_test: bool = True,
+        refine_passes: int = 1,
+        crop_scale: float = CROP_SCALE,
     ) -> None:
+        if refine_passes < 1 or crop_scale <= 1.0:
+            raise ValueError(
+                f"refine_passes >= 1 and crop_scale > 1 required, got {refine_passes}, {crop_scale}"
+            )
         self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
         self.min_person_score = min_person_score
-        self.flip_test = flip_test
+        self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
         self._runner = PoseNetRunner(self.weights, threads=threads)
         self.input_size = self._runner.input_size
 
@@ -132,10 +138,11 @@ class PoseEstimator(_Lifecycle):
                 f"no person found in the {w}x{h} image (person score {p1:.2f} < {self.min_person_score}); "
                 "use a photo showing one person, most of the body in view"
             )
-        conf1 = pred1.confidence[0]
-        box = person_box(kp1, conf1 if (conf1 > CONFIDENT).sum() >= 4 else None)
-        affine = crop_transform(box.centre_px, CROP_SCALE * box.size_px, self.input_size)
-        pred2, kp2 = self._pass(rgb, affine, self.flip_test)
+        pred2, kp2 = pred1, kp1
+        for k in range(self.refine_passes):
+            box = person_box(kp2)  # all joints: measured to locate better than confident joints only
+            affine = crop_transform(box.centre_px, self.crop_scale * box.size_px, self.input_size)
+            pred2, kp2 = self._pass(rgb, affine, self.flip_test and k == self.refine_passes - 1)
         score = 0.5 * (p1 + float(pred2.person[0]))
         if score < self.min_person_score:
             raise NoPersonDetected(

@@ -18,7 +18,7 @@ from pose2robot.vision.model import PoseNetOutput
 class LossWeights:
     heatmap: float = 1.0
     coords: float = 1.0
-    joints_3d: float = 1.0
+    joints_3d: float = 4.0
     confidence: float = 0.2
     person: float = 0.5
     heatmap_sigma_cells: float = 1.0

@@ -53,24 +53,38 @@ class Skeleton:
         return cls(parse_skeleton_json(obj, where))
 
 
+#: Joint pairs that define the torso frames and so must not coincide (besides every segment).
+_TORSO_PAIRS = ((HumanJoint.LEFT_HIP, HumanJoint.RIGHT_HIP), (HumanJoint.LEFT_SHOULDER, HumanJoint.RIGHT_SHOULDER))
+_PAIR_A = np.concatenate([_PARENTS, [a for a, _ in _TORSO_PAIRS]]).astype(int)
+_PAIR_B = np.concatenate([_CHILDREN, [b for _, b in _TORSO_PAIRS]]).astype(int)
+
+
 def validate_positions(p: np.ndarray) -> None:
-    """Raise ``InvalidSkeleton`` unless ``p`` is a finite, non-degenerate (15, 3) skeleton."""
+    """Raise ``InvalidSkeleton`` unless ``p`` is a finite, non-degenerate (15, 3) skeleton.
+
+    Degenerate: all joints at one point, a segment of (near) zero length, or coincident left/right hips or
+    shoulders (the torso frames need them), each judged relative to the skeleton's size so that any
+    uniform scale of a valid skeleton is valid.
+    """
     if p.shape != (len(JOINT_NAMES), 3):
         raise InvalidSkeleton(f"a skeleton has {len(JOINT_NAMES)} joints with 3 coordinates each, got shape {p.shape}")
     bad = [JOINT_NAMES[i] for i in range(len(p)) if not np.all(np.isfinite(p[i]))]
     if bad:
         raise InvalidSkeleton(f"non-finite coordinates (NaN or inf) at joint(s) {', '.join(bad)}")
-    size = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
-    if size <= 0.0:
+    centred = p - p.mean(axis=0)
+    extent = float(np.max(np.abs(centred)))
+    if not extent > 0.0:
         raise InvalidSkeleton("all joints are at the same point; a skeleton needs distinct joint positions")
-    seg_len = np.linalg.norm(p[_CHILDREN] - p[_PARENTS], axis=1)
-    short = np.flatnonzero(seg_len < COINCIDENT_FRACTION * size)
-    if len(short):
-        k = short[0]
-        parent, child = HumanJoint(_PARENTS[k]), HumanJoint(_CHILDREN[k])
+    q = centred / extent  # scale-free copy: norms cannot overflow or underflow
+    size = float(np.max(np.linalg.norm(q, axis=1)))
+    gaps = np.linalg.norm(q[_PAIR_A] - q[_PAIR_B], axis=1)
+    close = np.flatnonzero(gaps < COINCIDENT_FRACTION * size)
+    if len(close):
+        k = close[0]
+        a, b = HumanJoint(_PAIR_A[k]), HumanJoint(_PAIR_B[k])
         raise InvalidSkeleton(
-            f"joints {parent.key} and {child.key} coincide (segment length {seg_len[k]:.3g} vs skeleton "
-            f"size {size:.3g}); every segment needs a length"
+            f"joints {a.key} and {b.key} coincide (distance {gaps[k] * extent:.3g} vs skeleton size "
+            f"{size * extent:.3g}); they must be apart"
         )
 
 
@@ -83,7 +97,7 @@ def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
     if "joints" not in obj:
         raise InvalidSkeleton(f'{where}: missing "joints" (an object mapping the 15 joint names to [x, y, z])')
     units = obj.get("units", "m")
-    if units not in UNIT_TO_M:
+    if not isinstance(units, str) or units not in UNIT_TO_M:
         raise InvalidSkeleton(f'{where}: "units" is {units!r}; valid units are {sorted(UNIT_TO_M)}')
     joints = obj["joints"]
     if not isinstance(joints, Mapping):
@@ -103,8 +117,13 @@ def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
         if (not isinstance(v, list | tuple) or len(v) != 3
                 or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in v)):
             raise InvalidSkeleton(f"{where}: joint {name} must be a list of 3 numbers [x, y, z], got {v!r}")
-        if not all(math.isfinite(c) for c in v):
-            raise InvalidSkeleton(f"{where}: joint {name} has a non-finite coordinate {v!r}")
+        try:
+            finite = all(math.isfinite(float(c)) for c in v)
+        except OverflowError:  # an integer literal too large for a float
+            finite = False
+        if not finite:
+            raise InvalidSkeleton(f"{where}: joint {name} has a non-finite coordinate (NaN, inf or too large) "
+                                  f"{str(v)[:80]}; coordinates must be finite numbers")
         rows.append(v)
     del unknown_keys  # other top-level keys (e.g. "confidence" from `estimate`) are allowed and ignored
     p = np.asarray(rows, dtype=float) * UNIT_TO_M[units]
@@ -131,6 +150,8 @@ def read_skeleton_file(path: str | Path) -> Iterator[tuple[str, np.ndarray]]:
         raise InvalidSkeleton(f"skeleton file {path} is empty; expected a JSON object or JSON lines")
     try:
         docs = [(f"{path}", json.loads(text))]
+    except RecursionError:
+        raise InvalidSkeleton(f"{path}: JSON nested too deeply; expected a skeleton object") from None
     except json.JSONDecodeError:
         docs = []
         for lineno, line in enumerate(text.splitlines(), start=1):
@@ -138,6 +159,8 @@ def read_skeleton_file(path: str | Path) -> Iterator[tuple[str, np.ndarray]]:
                 continue
             try:
                 docs.append((f"{path}:{lineno}", json.loads(line)))
+            except RecursionError:
+                raise InvalidSkeleton(f"{path}:{lineno}: JSON nested too deeply; expected a skeleton object") from None
             except json.JSONDecodeError as exc:
                 raise InvalidSkeleton(f"{path}:{lineno}: not valid JSON ({exc.msg} at column {exc.colno}); "
                                       "expected one skeleton object per line") from None

@@ -14,7 +14,8 @@ Steps for one skeleton (15, 3), any rigid frame and uniform scale:
    arm's curve exactly when its upper-arm axis (joint 7) and forearm axis (joint 4) point along the
    human upper arm and forearm, so the joint angles are solved for those two directions:
 5. solve joints 1, 2, 7, 3 in closed form (``ik.py``; up to four candidates). Among candidates within
-   ABB's limits take the one with the largest margin to its limits. If none is within limits (YuMi cannot
+   ABB's limits take the one with the largest margin to its limits (compared joint by joint from the
+   tightest up). If none is within limits (YuMi cannot
    reach the pose), clip each candidate to its limits and refine it by a bounded minimisation of the
    Bezier-sample distance (L-BFGS-B, joints 1, 2, 7, 3 inside their limits); the best one wins and the
    joints left at a limit are reported as ``saturated`` (the accuracy figures show how far the pose is
@@ -31,6 +32,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from pose2robot.errors import InvalidInput, JointLimitError
 from pose2robot.mapping.accuracy import (
@@ -165,19 +167,22 @@ def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray,
     the Bezier-sample distance (``_refine``); the best of those."""
     sl = arm_slice(side)
     lo, hi = LOWER_RAD[sl], UPPER_RAD[sl]
-    best, best_margin = None, -np.inf
+    best, best_key = None, None
     clipped_starts = []
     for cand in aim_arm(geom, d_upper, d_fore):
         q = np.concatenate([cand, wrist])
         if np.all(q >= lo) and np.all(q <= hi):
-            margin = float(np.min(np.minimum(q - lo, hi - q) / (hi - lo)))
-            if margin > best_margin:
-                best, best_margin = q, margin
+            # margins sorted from the tightest joint up, rounded so that candidates tying on a shared joint
+            # (equal to rounding error) are decided by their next-tightest joint, not by rounding
+            key = tuple(np.round(np.sort(np.minimum(q - lo, hi - q) / (hi - lo)), 9))
+            if best_key is None or key > best_key:
+                best, best_key = q, key
         else:
             clipped_starts.append(np.clip(q, lo, hi))
     if best is not None:
         return best, []
-    refined = [_refine(geom, model, side, q0, d_upper, d_fore) for q0 in clipped_starts]
+    with threadpool_limits(limits=1, user_api="blas"):  # tiny problem: BLAS threads only cost time
+        refined = [_refine(geom, model, side, q0, d_upper, d_fore) for q0 in clipped_starts]
     q, _ = min(refined, key=lambda qc: qc[1])
     at_limit = [i for i in range(4) if q[i] <= lo[i] + 1e-6 or q[i] >= hi[i] - 1e-6]
     return q, at_limit
@@ -198,7 +203,8 @@ def _refine(geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_up
         u, f = frames[2, :3, 2], frames[4, :3, 2]
         return float(np.sum((normalised_samples(np.stack([np.zeros(3), u, u + f])) - target) ** 2))
 
-    res = minimize(cost, q0[:4], method="L-BFGS-B", bounds=bounds, options={"maxiter": 60})
+    res = minimize(cost, q0[:4], method="L-BFGS-B", bounds=bounds,
+                   options={"maxiter": 200, "ftol": 1e-15, "gtol": 1e-10})
     out = q0.copy()
     out[:4] = np.clip(res.x, LOWER_RAD[sl][:4], UPPER_RAD[sl][:4])
     return out, float(cost(out[:4]))

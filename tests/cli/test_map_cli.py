@@ -231,9 +231,9 @@ def test_bad_input_exits_2_with_one_clear_line(mode: str, case: Case, run) -> No
     _assert_clean_error(case, run(mode, case))
 
 
-@pytest.mark.parametrize(("mode", "case"), _mode_params([c for c, _ in XFAIL_CASES],
-                                                        {c.name: r for c, r in XFAIL_CASES}))
-def test_bad_input_exits_2_known_bugs(mode: str, case: Case, run) -> None:
+@pytest.mark.parametrize(("mode", "case"), _mode_params([c for c, _ in XFAIL_CASES]))
+def test_bad_input_exits_2_former_bugs(mode: str, case: Case, run) -> None:
+    """Inputs that once escaped as tracebacks (their bug descriptions are kept in XFAIL_CASES)."""
     _assert_clean_error(case, run(mode, case))
 
 

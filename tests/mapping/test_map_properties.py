@@ -78,7 +78,6 @@ TIE_BUG = (
     "q7 by pi (reachable pose, nothing saturated). ~3.5 % of arms in random poses have such a tie.")
 
 
-@pytest.mark.xfail(strict=True, reason=TIE_BUG)
 @pytest.mark.parametrize("mirror", [False, True])
 def test_invariant_to_rigid_motion_when_two_solutions_tie(mirror: bool) -> None:
     rng = np.random.default_rng(500)
@@ -103,7 +102,6 @@ REFINE_TOL_BUG = (
     "(here: right arm, joint 2 saturated; 4 of 10 rigid motions exceed 1e-6 rad)")
 
 
-@pytest.mark.xfail(strict=True, reason=REFINE_TOL_BUG)
 def test_invariant_to_rigid_motion_saturated() -> None:
     p, motions = _saturated_pose_and_motion()
     r0 = map_skeleton(p)
@@ -232,7 +230,6 @@ SCALE_BUG = ("BUG: theorem._unit refuses vectors shorter than an absolute 1e-12 
              "1e200 crashes with a bare ValueError (CLI: traceback) instead of mapping or a clear error")
 
 
-@pytest.mark.xfail(strict=True, reason=SCALE_BUG)
 @pytest.mark.parametrize("scale", [1e-13, 1e-150, 1e200])
 def test_extreme_scales_map_or_fail_cleanly(scale: float) -> None:
     p = person_like(np.random.default_rng(1))

@@ -183,7 +183,6 @@ FOLD_BUG = ("BUG: correct_twin inherits line_rotation's antiparallel shortcut: a
             "down onto the spine) is placed exactly antiparallel, off the target by up to 4.5e-5 rad")
 
 
-@pytest.mark.xfail(strict=True, reason=FOLD_BUG)
 @pytest.mark.parametrize("eps", [1e-5, 3e-5])
 @pytest.mark.parametrize("child", [J.LEFT_WRIST, J.HEAD])
 def test_segment_folded_almost_back_onto_its_parent(eps: float, child: HumanJoint) -> None:
@@ -209,7 +208,6 @@ HIP_LINE_BUG = ("BUG: coincident left/right hips (or shoulders) pass validation 
                 "give a NaN twin (RuntimeWarning), shoulders a bare ValueError from theorem._unit")
 
 
-@pytest.mark.xfail(strict=True, reason=HIP_LINE_BUG)
 @pytest.mark.parametrize(("a", "b"), [(J.LEFT_HIP, J.RIGHT_HIP), (J.LEFT_SHOULDER, J.RIGHT_SHOULDER)])
 def test_coincident_left_and_right_torso_joints_are_refused(a: HumanJoint, b: HumanJoint) -> None:
     p = HumanTwin.default().rest_positions_m.copy()

@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidInput
-from pose2robot.twins.human.anthropometry import Anthropometry
+from pose2robot.twins.human.anthropometry import NECK_ABOVE_SHOULDERS, Anthropometry
 from pose2robot.twins.human.joints import (
     ARM_JOINTS,
     JOINT_NAMES,
@@ -85,8 +85,12 @@ def test_segment_lengths_are_the_cited_ratios_times_stature(stature: float) -> N
     shoulder_width = np.linalg.norm(p["left_shoulder"] - p["right_shoulder"])
     assert shoulder_width == pytest.approx(WINTER["shoulder_width"] * h)
     assert np.linalg.norm(p["left_hip"] - p["right_hip"]) == pytest.approx(WINTER["hip_width"] * h)
-    assert L["neck"] == pytest.approx((WINTER["shoulder"] - WINTER["hip"]) * h)
-    assert L["head"] == pytest.approx((1.0 - WINTER["shoulder"]) * h)
+    # the neck joint sits NECK_ABOVE_SHOULDERS (a documented engineering choice, not a Winter figure)
+    # above the shoulder line
+    neck_height = WINTER["shoulder"] + NECK_ABOVE_SHOULDERS
+    assert L["neck"] == pytest.approx((neck_height - WINTER["hip"]) * h)
+    assert L["head"] == pytest.approx((1.0 - neck_height) * h)
+    assert p["neck"][2] - p["left_shoulder"][2] == pytest.approx(NECK_ABOVE_SHOULDERS * h)
     # heights above the floor (the floor is ankle height below the ankles)
     floor = p["left_ankle"][2] - WINTER["ankle"] * h
     assert p["head"][2] - floor == pytest.approx(h)

@@ -46,21 +46,19 @@ CLAVICLE_BUG = (
     "18° and 94-95 % of real CMU poses violate the clavicle range")
 
 
-@pytest.mark.xfail(strict=True, reason=CLAVICLE_BUG)
 @pytest.mark.parametrize("joint", [J.LEFT_SHOULDER, J.RIGHT_SHOULDER])
 def test_clavicles_of_real_poses_are_within_range(violations, joint: HumanJoint) -> None:
     inside = np.mean([joint.key not in v for v in violations])
     assert inside >= 0.85, inside
 
 
-HINGE_BUG = (
-    "BUG: correction._hinge_frame picks the hinge orientation with the smaller twist, not the one that makes "
+HINGE_BUG = (  # fixed: kept as the description of what the test guards against
+    "FORMER BUG: correction._hinge_frame picks the hinge orientation with the smaller twist, not the one that makes "
     "the bend a flexion, so a bent real elbow / knee can come out hyperextended: on the CMU file the right "
     "elbow reads 59° and 63° hyperextension and the right knee 117° (ROM allows 10°; flexion 117° would be "
     "within the knee's 135°)")
 
 
-@pytest.mark.xfail(strict=True, reason=HINGE_BUG)
 def test_real_elbows_and_knees_are_not_hyperextended(poses) -> None:
     worst = []
     for pose in poses:
@@ -72,4 +70,5 @@ def test_real_elbows_and_knees_are_not_hyperextended(poses) -> None:
             hyper = towards_x > 0.7 if j in (J.LEFT_ANKLE, J.RIGHT_ANKLE) else towards_x < -0.7
             if hyper:
                 worst.append((swing, j.key))
-    assert max(worst)[0] < 30.0, sorted(worst)[-3:]
+    # a bend is read as hyperextension only within the 10° hyperextension range (correction.py)
+    assert max((swing for swing, _ in worst), default=0.0) <= 10.0 + 1e-6, sorted(worst)[-3:]

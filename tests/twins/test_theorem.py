@@ -106,7 +106,6 @@ def test_line_rotation_antiparallel_inputs(eps: float) -> None:
     assert _angle(r @ a, b) < DIR_TOL_RAD
 
 
-@pytest.mark.xfail(strict=True, reason=NEAR_ANTIPARALLEL_BUG)
 @pytest.mark.parametrize("eps", [1e-7, 1e-6, 1e-5, 3e-5, 1e-4])
 def test_line_rotation_nearly_antiparallel_inputs(eps: float) -> None:
     a = _unit(np.array([0.3, -0.2, 0.9]))
@@ -117,7 +116,7 @@ def test_line_rotation_nearly_antiparallel_inputs(eps: float) -> None:
 
 
 def test_line_rotation_rejects_zero_vectors() -> None:
-    with pytest.raises(ValueError, match="zero-length"):
+    with pytest.raises(ValueError, match="cannot normalise"):
         line_rotation(np.zeros(3), np.ones(3))
 
 
@@ -180,7 +179,7 @@ def test_plane_line_rotation_maps_line_and_normal(seed: int) -> None:
         assert np.cross(lt, moved) @ np.cross(lt, pt) > 0
 
 
-_SEED_5 = pytest.param(5, marks=pytest.mark.xfail(strict=True, reason=NEAR_PI_PRECISION_BUG))
+_SEED_5 = pytest.param(5)
 
 
 @pytest.mark.parametrize("seed", [*range(5), _SEED_5])
@@ -211,7 +210,6 @@ def test_two_step_when_planes_antiparallel() -> None:
         assert np.abs(f(lf, pf, truth @ lf, truth @ pf) - truth).max() < 1e-9
 
 
-@pytest.mark.xfail(strict=True, reason=TWO_STEP_PI_BUG)
 def test_two_step_when_line_turns_by_pi_inside_the_plane() -> None:
     rng = np.random.default_rng(0)
     lf, pf = rng.normal(size=3), rng.normal(size=3)

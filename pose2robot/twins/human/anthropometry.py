@@ -18,8 +18,11 @@ upper arm                        0.186   shoulder -> elbow
 forearm                          0.146   elbow -> wrist
 ===============================  ======  ============================================
 
-Derived: spine (hip level -> shoulder level) 0.288 H, head (shoulder level -> vertex) 0.182 H, thigh
-0.245 H, shank 0.246 H. The paper (001, §3.1) uses the 7th Korean anthropometric survey, which is not
+Derived: thigh 0.245 H, shank 0.246 H. The neck joint (base of the neck, C7 level) is not in the table:
+it is placed ``neck_above_shoulders`` = 0.030 H above the shoulder line — an engineering choice, since
+motion-capture and photo skeletons put the base of the neck above the acromia (CMU takes here: median
+6.2 cm ≈ 0.035 H), so the twin's clavicles slope down slightly as theirs do. Spine (hip level -> neck)
+0.318 H, head segment (neck -> vertex) 0.152 H. The paper (001, §3.1) uses the 7th Korean anthropometric survey, which is not
 available offline; Drillis & Contini's ratios are the standard published set and are scaled by stature.
 """
 
@@ -46,6 +49,8 @@ RATIOS = {
     "upper_arm": 0.186,
     "forearm": 0.146,
 }
+#: Height of the neck joint above the shoulder line, fraction of stature (engineering choice, see above).
+NECK_ABOVE_SHOULDERS = 0.030
 
 
 @dataclass(frozen=True)
@@ -66,12 +71,12 @@ class Anthropometry:
         """
         h = self.stature_m
         r = {k: v * h for k, v in RATIOS.items()}
-        spine = r["shoulder_height"] - r["hip_height"]
+        shoulder_level = r["shoulder_height"] - r["hip_height"]
         p = np.zeros((len(J), 3))
-        p[J.NECK] = (0, 0, spine)
+        p[J.NECK] = (0, 0, shoulder_level + NECK_ABOVE_SHOULDERS * h)
         p[J.HEAD] = (0, 0, r["head_top"] - r["hip_height"])
         for side, sign in (("LEFT", 1.0), ("RIGHT", -1.0)):
-            shoulder = p[J.NECK] + (0, sign * r["shoulder_width"] / 2, 0)
+            shoulder = np.array((0, sign * r["shoulder_width"] / 2, shoulder_level))
             p[J[f"{side}_SHOULDER"]] = shoulder
             p[J[f"{side}_ELBOW"]] = shoulder - (0, 0, r["upper_arm"])
             p[J[f"{side}_WRIST"]] = shoulder - (0, 0, r["upper_arm"] + r["forearm"])

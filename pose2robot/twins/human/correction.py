@@ -10,8 +10,8 @@ segment lengths. The rotations are resolved with the theorem (``theorem.py``):
   the chest frame, in which the arms are later read.
 * upper arms / thighs: plane of the limb (upper arm and forearm, thigh and shank); line = the segment.
   The twin's elbow and knee are hinges (``HINGE_AXIS``), so the elbow or knee bend lands on the hinge and
-  the forearm or shank needs only a rotation about it. Of the two hinge orientations the one closer to the
-  parent frame (smaller twist) is used, so hyperextension shows as a negative bend instead of a 180° twist.
+  the forearm or shank needs only a rotation about it, on the flexion side; only a bend within the
+  hyperextension range (10°) may instead be read as hyperextension, whichever needs less twist.
   A straight limb (bend below 1e-6 rad) has no plane; the line rotation alone is used.
 * every other segment: the line rotation (Eqs. 10–11), i.e. no twist relative to its parent.
 """
@@ -39,6 +39,8 @@ HINGE_AXIS = {
 _HINGE_CHILD = {J.LEFT_ELBOW: J.LEFT_WRIST, J.RIGHT_ELBOW: J.RIGHT_WRIST,
                 J.LEFT_KNEE: J.LEFT_ANKLE, J.RIGHT_KNEE: J.RIGHT_ANKLE}
 _STRAIGHT = 1e-6
+#: Bends up to this angle may be read as hyperextension (limits.py allows 10° at elbows and knees).
+HYPEREXTENSION_DEG = 10.0
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -54,6 +56,10 @@ def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPos
     target_p = np.asarray(target_p, dtype=float)
     validate_positions(target_p)
     twin = twin or HumanTwin.default()
+    p_root = target_p[J.PELVIS].copy()
+    # only directions matter: work on a centred, unit-size copy so that any finite scale is safe
+    centred = target_p - target_p.mean(axis=0)
+    target_p = centred / np.max(np.abs(centred))
     o_hat = np.zeros((N_JOINTS, 3))
     o_hat[1:] = twin.offsets_m[1:] / np.linalg.norm(twin.offsets_m[1:], axis=1, keepdims=True)
     d = np.zeros((N_JOINTS, 3))
@@ -77,7 +83,7 @@ def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPos
         else:
             g[j] = g_min
         r_local[j] = g[parent].T @ g[j]
-    return TwinPose(twin, r_local, target_p[J.PELVIS].copy())
+    return TwinPose(twin, r_local, p_root)
 
 
 def _frame_or_line(line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np.ndarray,
@@ -91,12 +97,19 @@ def _frame_or_line(line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np
 
 def _hinge_frame(o_hat: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray,
                  g_min: np.ndarray) -> np.ndarray:
-    """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane."""
+    """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane.
+
+    ``normal = d_seg × d_child`` puts the bend on the flexion side (elbow: forearm forward, knee: shank
+    backward). A bend of at most ``HYPEREXTENSION_DEG`` may also be a hyperextension: there the
+    orientation with less twist relative to the parent (``g_min``) is used.
+    """
     normal = cross3(d_seg, d_child)
-    if norm3(normal) < _STRAIGHT:
+    sin_bend = norm3(normal)
+    if sin_bend < _STRAIGHT:
         return g_min
-    normal = _unit(normal)
-    if normal @ (g_min @ hinge) < 0:
+    normal = normal / sin_bend
+    bend = np.arctan2(sin_bend, float(d_seg @ d_child))
+    if bend <= np.radians(HYPEREXTENSION_DEG) and normal @ (g_min @ hinge) < 0:
         normal = -normal
     # rest plane: line o_hat, normal = hinge  ->  in-plane direction hinge x o_hat
     return plane_line_rotation(o_hat, cross3(hinge, o_hat), d_seg, cross3(normal, d_seg))

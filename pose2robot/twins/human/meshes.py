@@ -72,10 +72,10 @@ def build_part_meshes(stature_m: float = DEFAULT_STATURE_M) -> dict[str, trimesh
     rest = HumanTwin().rest_positions_m * (h / DEFAULT_STATURE_M)
     spine = rest[J.NECK] - rest[J.PELVIS]
     meshes = {
-        "torso": _ellipsoid(spine * 0.5, (0.065 * h, 0.105 * h, 0.5 * np.linalg.norm(spine) * 1.08)),
+        "torso": _ellipsoid(spine * 0.47, (0.065 * h, 0.105 * h, 0.5 * np.linalg.norm(spine) * 0.97)),
         "head": trimesh.util.concatenate([
-            _limb(np.zeros(3), np.array([0.0, 0.0, 0.07 * h]), 0.032 * h, 8),
-            _ellipsoid(np.array([0.01 * h, 0.0, 0.118 * h]), (0.057 * h, 0.05 * h, 0.064 * h)),
+            _limb(np.zeros(3), np.array([0.0, 0.0, 0.04 * h]), 0.032 * h, 8),
+            _ellipsoid(np.array([0.01 * h, 0.0, 0.088 * h]), (0.057 * h, 0.05 * h, 0.064 * h)),
         ]),
     }
     for side in ("left", "right"):

@@ -21,13 +21,11 @@ import numpy as np
 
 from pose2robot.vecmath import cross3, norm3
 
-_EPS = 1e-12
-
 
 def _unit(v: np.ndarray) -> np.ndarray:
     n = norm3(v)
-    if n < _EPS:
-        raise ValueError(f"cannot normalise a zero-length vector {v}")
+    if not 0.0 < n < np.inf:
+        raise ValueError(f"cannot normalise the vector {v} (length {n})")
     return v / n
 
 
@@ -43,21 +41,33 @@ def rodrigues(axis: np.ndarray, theta: float) -> np.ndarray:
     return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
 
 
-def line_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def line_rotation(a: np.ndarray, b: np.ndarray, axis_if_opposite: np.ndarray | None = None) -> np.ndarray:
     """Smallest rotation turning direction ``a`` onto direction ``b`` (Eqs. 10–11).
 
-    With unit ``a, b``, ``k sin θ = a × b`` and ``cos θ = a · b``, Rodrigues' formula becomes
-    ``R = cos θ I + [a × b]_× + (a × b)(a × b)^T / (1 + cos θ)`` — the same matrix without trigonometry.
+    With unit ``a, b``, ``k sin θ = a × b`` and ``cos θ = a · b``. For ``cos θ >= 0`` Rodrigues' formula is
+    evaluated without trigonometry, ``R = cos θ I + [a × b]_× + (a × b)(a × b)^T / (1 + cos θ)``; for
+    ``cos θ < 0`` (where ``1 + cos θ`` loses precision) with the unit axis and ``θ = atan2(|a × b|, a · b)``.
+    Exactly opposite directions (``|a × b|`` below 1e-15) turn by π about ``axis_if_opposite`` (projected
+    perpendicular to ``a``) or, if none is given, about any axis perpendicular to ``a``.
     """
     a = _unit(np.asarray(a, float))
     b = _unit(np.asarray(b, float))
     v = cross3(a, b)
     c = float(a @ b)
-    if c < -1.0 + 1e-9:
-        return rodrigues(_any_perpendicular(a), np.pi)
-    vx, vy, vz = v
-    k = np.array(((0.0, -vz, vy), (vz, 0.0, -vx), (-vy, vx, 0.0)))
-    return c * np.eye(3) + k + np.outer(v, v) / (1.0 + c)
+    if c >= 0.0:
+        vx, vy, vz = v
+        k = np.array(((0.0, -vz, vy), (vz, 0.0, -vx), (-vy, vx, 0.0)))
+        return c * np.eye(3) + k + np.outer(v, v) / (1.0 + c)
+    s = norm3(v)
+    if s > 1e-15:
+        return rodrigues(v / s, float(np.arctan2(s, c)))
+    axis = None
+    if axis_if_opposite is not None:
+        hint = np.asarray(axis_if_opposite, float)
+        hint = hint - a * float(hint @ a)
+        if norm3(hint) > 1e-9:
+            axis = hint / norm3(hint)
+    return rodrigues(axis if axis is not None else _any_perpendicular(a), np.pi)
 
 
 def plane_line_rotation(line_from: np.ndarray, in_plane_from: np.ndarray,
@@ -84,7 +94,7 @@ def plane_line_rotation_two_step(line_from: np.ndarray, in_plane_from: np.ndarra
     n_from = cross3(line_from, in_plane_from)
     n_to = cross3(line_to, in_plane_to)
     r_plane = line_rotation(n_from, n_to)
-    r_line = line_rotation(r_plane @ np.asarray(line_from, float), line_to)
+    r_line = line_rotation(r_plane @ np.asarray(line_from, float), line_to, axis_if_opposite=n_to)
     return r_line @ r_plane
 
 

@@ -68,9 +68,9 @@ class Pipeline:
     """``Pipeline(estimator)``: ``estimator`` is any object with ``estimate(rgb) -> PoseEstimate``
     (vision.estimator.PoseEstimator, the MediaPipe backend) or None for skeleton/twin-only use."""
 
-    def __init__(self, estimator: Any = None, config: MappingConfig = MappingConfig()) -> None:
+    def __init__(self, estimator: Any = None, config: MappingConfig | None = None) -> None:
         self.estimator = estimator
-        self.config = config
+        self.config = config or MappingConfig()
 
     def from_image(self, rgb: np.ndarray, config: MappingConfig | None = None) -> Transfer:
         if self.estimator is None:

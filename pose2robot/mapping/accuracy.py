@@ -97,7 +97,8 @@ def _canonical_sample_weights() -> np.ndarray:
     """(7, 3) weights W with samples = W @ canonical_arm: the canonical arm's lengths are fixed, so its
     equidistant control points, and hence its Bezier samples, are fixed combinations of its 3 joints."""
     # control points of the polyline with shoulder/elbow/wrist = basis vectors, at canonical lengths
-    polyline = np.array([[0.0, 0.0, 0.0], [UPPER_ARM_FRACTION, 0.0, 0.0], [UPPER_ARM_FRACTION, 1.0 - UPPER_ARM_FRACTION, 0.0]])
+    f = UPPER_ARM_FRACTION
+    polyline = np.array([[0.0, 0.0, 0.0], [f, 0.0, 0.0], [f, 1.0 - f, 0.0]])
     cp = equidistant_control_points(polyline)
     # each control point lies on one segment: express it as a combination of that segment's end joints
     weights = np.zeros((len(cp), 3))

@@ -16,6 +16,7 @@ them into a shoulder-elbow-wrist polyline along the two axes, which is what curv
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from functools import cache
 
@@ -23,7 +24,7 @@ import numpy as np
 
 from pose2robot.twins.yumi.joints import arm_slice
 from pose2robot.twins.yumi.model import YumiModel
-from pose2robot.vecmath import cross3, norm3
+from pose2robot.vecmath import norm3
 
 _EPS = 1e-12
 
@@ -35,31 +36,51 @@ def rot(axis: np.ndarray, theta: float) -> np.ndarray:
     return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
 
 
+# The subproblems run on plain Python floats: on single 3-vectors that is several times faster than numpy.
+_Vec = tuple[float, float, float]
+
+
+def _dot(a: _Vec, b: _Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a: _Vec, b: _Vec) -> _Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def _sp1(w: _Vec, p: _Vec, q: _Vec) -> float:
+    wp, wq = _dot(w, p), _dot(w, q)
+    pp = (p[0] - w[0] * wp, p[1] - w[1] * wp, p[2] - w[2] * wp)
+    qp = (q[0] - w[0] * wq, q[1] - w[1] * wq, q[2] - w[2] * wq)
+    if _dot(pp, pp) < _EPS or _dot(qp, qp) < _EPS:
+        return 0.0
+    return math.atan2(_dot(w, _cross(pp, qp)), _dot(pp, qp))
+
+
 def subproblem1(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
     """Angle about unit axis ``w`` that turns ``p`` as close as possible onto ``q`` (0 if undefined)."""
-    pp = p - w * (w @ p)
-    qp = q - w * (w @ q)
-    if pp @ pp < _EPS or qp @ qp < _EPS:
-        return 0.0
-    return float(np.arctan2(w @ cross3(pp, qp), pp @ qp))
+    return _sp1(tuple(map(float, w)), tuple(map(float, p)), tuple(map(float, q)))
 
 
 def subproblem2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) -> list[tuple[float, float]]:
     """All (θ1, θ2) with ``rot(w1, θ1) @ rot(w2, θ2) @ p == q`` (|p| == |q|, w1 not parallel to w2).
 
-    When no exact solution exists the closest one (γ² clipped at 0) is returned.
+    Paden–Kahan: the intermediate vector ``c = rot(w2, θ2) p = rot(w1, -θ1) q`` is
+    ``α w1 + β w2 ± γ (w1 × w2)``; then each angle is subproblem 1. When no exact solution exists the
+    closest one (γ² clipped at 0) is returned.
     """
-    c12 = w1 @ w2
+    w1, w2, p, q = (tuple(map(float, v)) for v in (w1, w2, p, q))
+    c12 = _dot(w1, w2)
     denom = c12 * c12 - 1.0
-    alpha = (c12 * (w2 @ p) - w1 @ q) / denom
-    beta = (c12 * (w1 @ q) - w2 @ p) / denom
-    n = cross3(w1, w2)
-    gamma2 = (p @ p - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / (n @ n)
-    gammas = (0.0,) if gamma2 <= 1e-14 else (np.sqrt(gamma2), -np.sqrt(gamma2))
+    alpha = (c12 * _dot(w2, p) - _dot(w1, q)) / denom
+    beta = (c12 * _dot(w1, q) - _dot(w2, p)) / denom
+    n = _cross(w1, w2)
+    gamma2 = (_dot(p, p) - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / _dot(n, n)
+    gammas = (0.0,) if gamma2 <= 1e-14 else (math.sqrt(gamma2), -math.sqrt(gamma2))
     out = []
     for g in gammas:
-        c = alpha * w1 + beta * w2 + g * n
-        out.append((subproblem1(w1, c, q), subproblem1(w2, p, c)))
+        c = tuple(alpha * w1[i] + beta * w2[i] + g * n[i] for i in range(3))
+        out.append((_sp1(w1, c, q), _sp1(w2, p, c)))
     return out
 
 

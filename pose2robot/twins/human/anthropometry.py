@@ -22,8 +22,9 @@ Derived: thigh 0.245 H, shank 0.246 H. The neck joint (base of the neck, C7 leve
 it is placed ``neck_above_shoulders`` = 0.030 H above the shoulder line — an engineering choice, since
 motion-capture and photo skeletons put the base of the neck above the acromia (CMU takes here: median
 6.2 cm ≈ 0.035 H), so the twin's clavicles slope down slightly as theirs do. Spine (hip level -> neck)
-0.318 H, head segment (neck -> vertex) 0.152 H. The paper (001, §3.1) uses the 7th Korean anthropometric survey, which is not
-available offline; Drillis & Contini's ratios are the standard published set and are scaled by stature.
+0.318 H, head segment (neck -> vertex) 0.152 H. The paper (001, §3.1) uses the 7th Korean anthropometric
+survey, which is not available offline; Drillis & Contini's ratios are the standard published set and are
+scaled by stature.
 """
 
 from __future__ import annotations

@@ -18,12 +18,14 @@ segment lengths. The rotations are resolved with the theorem (``theorem.py``):
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin, TwinPose
-from pose2robot.twins.human.theorem import line_rotation, plane_line_rotation
+from pose2robot.twins.human.theorem import frame_from_line_and_plane, line_rotation
 from pose2robot.vecmath import cross3, norm3
 
 J = HumanJoint
@@ -39,6 +41,7 @@ HINGE_AXIS = {
 _HINGE_CHILD = {J.LEFT_ELBOW: J.LEFT_WRIST, J.RIGHT_ELBOW: J.RIGHT_WRIST,
                 J.LEFT_KNEE: J.LEFT_ANKLE, J.RIGHT_KNEE: J.RIGHT_ANKLE}
 _STRAIGHT = 1e-6
+_PARENTS = np.array(PARENT_INDEX[1:])
 #: Bends up to this angle may be read as hyperextension (limits.py allows 10° at elbows and knees).
 HYPEREXTENSION_DEG = 10.0
 
@@ -60,56 +63,72 @@ def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPos
     # only directions matter: work on a centred, unit-size copy so that any finite scale is safe
     centred = target_p - target_p.mean(axis=0)
     target_p = centred / np.max(np.abs(centred))
-    o_hat = np.zeros((N_JOINTS, 3))
-    o_hat[1:] = twin.offsets_m[1:] / np.linalg.norm(twin.offsets_m[1:], axis=1, keepdims=True)
+    o_hat, rest_frames = _rest_constants(twin)
     d = np.zeros((N_JOINTS, 3))
-    parents = np.array(PARENT_INDEX[1:])
-    seg = target_p[1:] - target_p[parents]
+    seg = target_p[1:] - target_p[_PARENTS]
     d[1:] = seg / np.linalg.norm(seg, axis=1, keepdims=True)
 
     hip_line = target_p[J.LEFT_HIP] - target_p[J.RIGHT_HIP]
     shoulder_line = target_p[J.LEFT_SHOULDER] - target_p[J.RIGHT_SHOULDER]
     g = np.empty((N_JOINTS, 3, 3))
     r_local = np.empty((N_JOINTS, 3, 3))
-    g[J.PELVIS] = _frame_or_line(_Y, _Z, hip_line, d[J.NECK])
+    g[J.PELVIS] = _frame_or_line(rest_frames[J.PELVIS], _Y, hip_line, d[J.NECK])
     r_local[J.PELVIS] = g[J.PELVIS]
     for j in range(1, N_JOINTS):
         parent = PARENT_INDEX[j]
-        g_min = line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
+
+        def g_min(j: int = j, parent: int = parent) -> np.ndarray:
+            return line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
+
         if j == J.NECK:
-            g[j] = _frame_or_line(o_hat[j], _Y, d[j], shoulder_line, fallback=g_min)
+            g[j] = _frame_or_line(rest_frames[j], o_hat[j], d[j], shoulder_line, fallback=g_min)
         elif j in HINGE_AXIS:
-            g[j] = _hinge_frame(o_hat[j], HINGE_AXIS[j], d[j], d[_HINGE_CHILD[j]], g_min)
+            g[j] = _hinge_frame(rest_frames[j], HINGE_AXIS[j], d[j], d[_HINGE_CHILD[j]], g_min)
         else:
-            g[j] = g_min
+            g[j] = g_min()
         r_local[j] = g[parent].T @ g[j]
     return TwinPose(twin, r_local, p_root)
 
 
-def _frame_or_line(line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np.ndarray,
-                   in_plane_to: np.ndarray, fallback: np.ndarray | None = None) -> np.ndarray:
-    """Plane/line rotation, or the line rotation alone when the target plane is degenerate."""
+def _rest_constants(twin: HumanTwin) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """Unit rest offsets (15, 3) and the rest planes' frames used by the theorem, cached on the twin."""
+    cached = twin.__dict__.get("_correction_rest")
+    if cached is None:
+        o_hat = np.zeros((N_JOINTS, 3))
+        o_hat[1:] = twin.offsets_m[1:] / np.linalg.norm(twin.offsets_m[1:], axis=1, keepdims=True)
+        frames = {J.PELVIS: frame_from_line_and_plane(_Y, _Z), J.NECK: frame_from_line_and_plane(o_hat[J.NECK], _Y)}
+        for j, hinge in HINGE_AXIS.items():  # rest plane: line o_hat, normal = hinge
+            frames[j] = frame_from_line_and_plane(o_hat[j], cross3(hinge, o_hat[j]))
+        cached = (o_hat, frames)
+        object.__setattr__(twin, "_correction_rest", cached)
+    return cached
+
+
+def _frame_or_line(rest_frame: np.ndarray, line_from: np.ndarray, line_to: np.ndarray, in_plane_to: np.ndarray,
+                   fallback: Callable[[], np.ndarray] | None = None) -> np.ndarray:
+    """Plane/line rotation from a rest plane (its frame, ``theorem.frame_from_line_and_plane``) onto the
+    target plane; the line rotation alone (or ``fallback()``) when the target plane is degenerate."""
     line_to = _unit(line_to)
     if norm3(cross3(line_to, in_plane_to)) < _STRAIGHT * norm3(in_plane_to):
-        return fallback if fallback is not None else line_rotation(line_from, line_to)
-    return plane_line_rotation(line_from, in_plane_from, line_to, in_plane_to)
+        return fallback() if fallback is not None else line_rotation(line_from, line_to)
+    return frame_from_line_and_plane(line_to, in_plane_to) @ rest_frame.T
 
 
-def _hinge_frame(o_hat: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray,
-                 g_min: np.ndarray) -> np.ndarray:
+def _hinge_frame(rest_frame: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray,
+                 g_min: Callable[[], np.ndarray]) -> np.ndarray:
     """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane.
 
     ``normal = d_seg × d_child`` puts the bend on the flexion side (elbow: forearm forward, knee: shank
     backward). A bend of at most ``HYPEREXTENSION_DEG`` may also be a hyperextension: there the
-    orientation with less twist relative to the parent (``g_min``) is used.
+    orientation with less twist relative to the parent (``g_min()``) is used. ``rest_frame`` is the rest
+    plane's frame (line = segment, normal = hinge axis).
     """
     normal = cross3(d_seg, d_child)
     sin_bend = norm3(normal)
     if sin_bend < _STRAIGHT:
-        return g_min
+        return g_min()
     normal = normal / sin_bend
     bend = np.arctan2(sin_bend, float(d_seg @ d_child))
-    if bend <= np.radians(HYPEREXTENSION_DEG) and normal @ (g_min @ hinge) < 0:
+    if bend <= np.radians(HYPEREXTENSION_DEG) and normal @ (g_min() @ hinge) < 0:
         normal = -normal
-    # rest plane: line o_hat, normal = hinge  ->  in-plane direction hinge x o_hat
-    return plane_line_rotation(o_hat, cross3(hinge, o_hat), d_seg, cross3(normal, d_seg))
+    return frame_from_line_and_plane(d_seg, cross3(normal, d_seg)) @ rest_frame.T

@@ -102,4 +102,4 @@ def frame_from_line_and_plane(line: np.ndarray, in_plane: np.ndarray) -> np.ndar
     """Right-handed frame (columns) whose first axis is ``line`` and second lies in the plane."""
     e1 = _unit(np.asarray(line, float))
     e3 = _unit(cross3(e1, in_plane))
-    return np.column_stack([e1, cross3(e3, e1), e3])
+    return np.array((e1, cross3(e3, e1), e3)).T

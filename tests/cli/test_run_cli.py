@@ -1,0 +1,112 @@
+"""`pose2robot run IMAGE`: image -> skeleton -> twin -> YuMi -> PLC, against the real emulator on loopback.
+
+Exit codes: 0 delivered, 2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault. Uses the
+shipped weights and the committed synthetic test images (tests/data/vision).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import socket
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pose2robot.cli.main import main
+from pose2robot.mapping.retarget import map_skeleton
+from pose2robot.plc.emulator import PlcEmulator
+from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES, limit_violations
+from pose2robot.vision.estimator import PoseEstimator
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+
+
+@pytest.fixture(scope="module")
+def person_image() -> Path:
+    """A committed image in which the shipped estimator finds a person."""
+    with PoseEstimator() as est:
+        for path in sorted(DATA.glob("person_*.png")):
+            try:
+                est.estimate_file(path)
+            except Exception:  # noqa: BLE001 - NoPersonDetected: try the next image
+                continue
+            return path
+    pytest.fail("the shipped weights find no person in any committed test image")
+
+
+@pytest.fixture
+def sim():
+    with PlcEmulator(port=0) as emulator:
+        yield emulator
+
+
+def _run(capsys, *argv: str) -> tuple[int, str, str]:
+    rc = main(["run", *argv])
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
+    rc, out, err = _run(capsys, str(person_image), "--plc", f"127.0.0.1:{sim.port}", "--wait", "--json")
+    assert rc == 0, err
+    result = json.loads(out)
+    q_target = np.array([result["robot"]["joints"][n] for n in URDF_JOINT_NAMES])
+    assert not limit_violations(q_target)
+    plc = result["plc"]
+    assert plc["delivered"] and plc["ack_seq"] == plc["cmd_seq"] > 0
+    assert "AT_TARGET" in plc["status"]
+    q_actual = np.array([plc["actual"][n] for n in URDF_JOINT_NAMES])
+    # what the emulator's robot holds is what we asked for (float32 on the wire)
+    assert np.allclose(sim.q_actual_rad(), q_target, atol=1e-5)
+    assert np.allclose(q_actual, q_target, atol=1e-5)
+    assert result["accuracy"]["type_ii_robot_actual"]["mean"] > 99.9
+    # the joints equal the Python API's mapping of the same estimated skeleton
+    p = np.array([result["skeleton"]["joints"][n] for n in result["skeleton"]["joints"]])
+    expected = map_skeleton(p).q_rad
+    assert np.allclose(q_target, expected, atol=1e-4)  # skeleton JSON is rounded to 1e-5 m
+    assert set(result["timings_ms"]) >= {"estimate", "map", "plc", "total"}
+
+
+def test_dry_run_needs_no_plc(person_image, capsys) -> None:
+    rc, out, err = _run(capsys, str(person_image), "--dry-run")
+    assert rc == 0, err
+    assert "not sent" in out
+
+
+def test_no_person_exits_3_and_sends_nothing(sim, capsys) -> None:
+    rc, out, err = _run(capsys, str(DATA / "empty_grey.png"), "--plc", f"127.0.0.1:{sim.port}")
+    assert rc == 3
+    assert out == "" and "no person" in err and "Traceback" not in err
+    assert np.allclose(sim.q_actual_rad(), 0.0)  # the robot never moved
+
+
+@pytest.mark.parametrize("content", [b"", b"not an image at all", b"\x89PNG\r\n\x1a\n" + b"\0" * 20])
+def test_bad_image_exits_2(sim, tmp_path, capsys, content) -> None:
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(content)
+    rc, out, err = _run(capsys, str(bad), "--plc", f"127.0.0.1:{sim.port}")
+    assert rc == 2 and out == "" and "Traceback" not in err
+    assert err.startswith("pose2robot run: error: ")
+
+
+def test_bad_plc_address_exits_2(person_image, capsys) -> None:
+    rc, _, err = _run(capsys, str(person_image), "--plc", "localhost")
+    assert rc == 2 and "HOST:PORT" in err
+
+
+def test_unreachable_plc_exits_4(person_image, capsys) -> None:
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rc, out, err = _run(capsys, str(person_image), "--plc", f"127.0.0.1:{port}", "--connect-timeout", "0.2")
+    assert rc == 4 and out == "" and "unreachable" in err
+
+
+def test_ack_never_arrives_exits_4(sim, person_image, capsys) -> None:
+    sim.injection.ack_delay_s = math.inf
+    rc, out, err = _run(capsys, str(person_image), "--plc", f"127.0.0.1:{sim.port}")
+    assert rc == 4 and out == ""
+    assert "Traceback" not in err
+    assert np.allclose(sim.q_actual_rad(), 0.0)

@@ -45,7 +45,7 @@ from pose2robot.vision.runtime import CropPrediction, PoseNetRunner
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
-CROP_SCALE = 1.35
+CROP_SCALE = 1.5
 WEIGHTS_FILE = "posenet.pt"
 
 

@@ -90,7 +90,8 @@ class PoseNetRunner:
 
 
 class _quiet_tracer:
-    """Silence the tracer's warning about forward()'s shape check (the traced input has the checked shape)."""
+    """Silence the tracer's warning about forward()'s shape check (the traced input has the checked shape)
+    and torch's deprecation notice of jit.freeze."""
 
     def __enter__(self) -> None:
         import warnings
@@ -98,6 +99,7 @@ class _quiet_tracer:
         self._ctx = warnings.catch_warnings()
         self._ctx.__enter__()
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        warnings.simplefilter("ignore", DeprecationWarning)  # jit.freeze: still the fastest CPU path here
 
     def __exit__(self, *exc: object) -> None:
         self._ctx.__exit__(*exc)

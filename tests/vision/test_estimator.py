@@ -1,0 +1,93 @@
+"""The shipped weights on committed images: golden outputs (stated tolerances), labels, no-person, API.
+
+Golden data is regenerated deliberately with ``python tests/vision/make_golden.py`` (see its docstring).
+Tolerances: 2D keypoints within 2 px and body-frame joints within 2 cm of the golden run, person score
+within 0.05 (float rounding and BLAS differences stay far below these). Capability, against the render
+labels: each detected person's median 2D error is under 20 % of its keypoint box size.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from pose2robot.errors import InvalidImage, NoPersonDetected, Pose2RobotError
+from pose2robot.skeleton import parse_skeleton_json
+from pose2robot.twins.human.joints import JOINT_NAMES
+from pose2robot.vision.estimator import PoseEstimator, make_estimator
+
+DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+GOLDEN = json.loads((DATA / "golden.json").read_text())
+KP_TOL_PX, JOINT_TOL_M, SCORE_TOL = 2.0, 0.02, 0.05
+
+
+def _rgb(name: str) -> np.ndarray:
+    return cv2.cvtColor(cv2.imread(str(DATA / f"{name}.png")), cv2.COLOR_BGR2RGB)
+
+
+@pytest.fixture(scope="module")
+def est() -> PoseEstimator:
+    with PoseEstimator(threads=1) as e:
+        yield e
+
+
+@pytest.mark.parametrize("name", sorted(GOLDEN["people"]))
+def test_golden_people(est: PoseEstimator, name: str) -> None:
+    g = GOLDEN["people"][name]
+    if g.get("no_person"):
+        with pytest.raises(NoPersonDetected):
+            est.estimate(_rgb(name))
+        return
+    r = est.estimate(_rgb(name))
+    np.testing.assert_allclose(r.keypoints_2d_px, g["keypoints_2d_px"], atol=KP_TOL_PX)
+    np.testing.assert_allclose(r.joints_body_m, g["joints_body_m"], atol=JOINT_TOL_M)
+    assert abs(r.person_score - g["person_score"]) < SCORE_TOL
+    label = np.array(g["label_keypoints_2d_px"])
+    size = np.ptp(label, axis=0).max()
+    assert np.median(np.linalg.norm(r.keypoints_2d_px - label, axis=1)) < 0.2 * size
+
+
+def test_most_golden_people_are_found() -> None:
+    found = [not g.get("no_person") for g in GOLDEN["people"].values()]
+    assert sum(found) >= len(found) - 1
+
+
+@pytest.mark.parametrize("name", sorted(GOLDEN["empty"]))
+def test_person_free_images_raise_no_person(est: PoseEstimator, name: str) -> None:
+    assert GOLDEN["empty"][name].get("no_person"), "golden data must show no person on person-free images"
+    with pytest.raises(NoPersonDetected, match="no person"):
+        est.estimate(_rgb(name))
+
+
+def test_result_json_is_a_valid_skeleton(est: PoseEstimator) -> None:
+    name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
+    doc = est.estimate(_rgb(name)).to_json()
+    assert set(doc["joints"]) == set(JOINT_NAMES) and doc["units"] == "m"
+    assert all(0.0 <= c <= 1.0 for c in doc["confidence"].values())
+    p = parse_skeleton_json(json.loads(json.dumps(doc)))
+    np.testing.assert_allclose(p[0], 0.0, atol=1e-9)  # pelvis at the body-frame origin
+    assert p[1][2] > 0.2 and abs(p[1][0]) < 1e-4 and abs(p[1][1]) < 1e-4  # neck straight up (z)
+
+
+@pytest.mark.parametrize(
+    "bad", [np.zeros((8, 8, 3), np.uint8), np.zeros((64, 64), np.uint8), np.zeros((64, 64, 3), np.float64)]
+)
+def test_bad_arrays_are_invalid_images(est: PoseEstimator, bad: np.ndarray) -> None:
+    with pytest.raises(InvalidImage):
+        est.estimate(bad)
+
+
+def test_closed_estimator_refuses() -> None:
+    with make_estimator("ours", threads=1) as e:
+        pass
+    with pytest.raises(Pose2RobotError, match="closed"):
+        e.estimate(_rgb("empty_grey"))
+
+
+def test_unknown_backend() -> None:
+    with pytest.raises(ValueError, match="unknown backend"):
+        make_estimator("openpose")

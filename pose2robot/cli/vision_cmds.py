@@ -67,12 +67,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("estimate", help="RGB image -> 3D skeleton JSON (body frame, metres)")
     p.add_argument("image", help="image file (JPEG, PNG, ...; at most 40 megapixels)")
-    p.add_argument(
-        "--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)"
-    )
-    p.add_argument(
-        "--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)"
-    )
+    p.add_argument("--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)")
+    p.add_argument("--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)")
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
@@ -82,18 +78,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--lspet", required=True, help="LSPET folder (annotations.json + images/)")
     t.add_argument("--synth", help="folder of synthetic shards (*.npz from scripts/make_synth.py)")
     t.add_argument("--out", required=True, help="run folder: last.pt, best.pt, metrics.csv")
-    t.add_argument(
-        "--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)"
-    )
+    t.add_argument("--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)")
     t.add_argument("--epochs", type=int, default=60)
     t.add_argument("--batch-size", type=int, default=32)
     t.add_argument("--lr", type=float, default=2e-3)
     t.add_argument("--synth-fraction", type=float, default=0.25, help="share of synthetic samples per batch")
     t.add_argument("--loss-3d-weight", type=float, default=4.0, help="weight of the 3D L1 loss (m)")
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument(
-        "--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present"
-    )
+    t.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present")
     t.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: leave a core free)")
     t.add_argument("--checkpoint-minutes", type=float, default=5.0)
     t.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")

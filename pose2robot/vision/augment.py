@@ -115,9 +115,7 @@ def background_crop(
         side = rng.uniform(0.15, 0.6) * min(h, w)
         x0, y0 = rng.uniform(0, w - side), rng.uniform(0, h - side)
         if x0 + side < lo[0] or x0 > hi[0] or y0 + side < lo[1] or y0 > hi[1]:
-            affine = crop_transform(
-                np.array([x0 + side / 2, y0 + side / 2]), side, size, 0.0, rng.random() < 0.5
-            )
+            affine = crop_transform(np.array([x0 + side / 2, y0 + side / 2]), side, size, 0.0, rng.random() < 0.5)
             crop = warp(np.ascontiguousarray(image), affine, size)
             if crop.std() > 3.0:  # not just letterbox bars
                 return crop
@@ -149,9 +147,7 @@ def procedural_negative(rng: np.random.Generator, size: int) -> np.ndarray:
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def negative_sample(
-    rng: np.random.Generator, cfg: AugmentConfig, bank: ImageBank, index: np.ndarray
-) -> Sample:
+def negative_sample(rng: np.random.Generator, cfg: AugmentConfig, bank: ImageBank, index: np.ndarray) -> Sample:
     """A person-free crop: background of a random bank image when one has room, else procedural."""
     crop = None
     if rng.random() < 0.7:

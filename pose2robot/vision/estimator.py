@@ -94,9 +94,7 @@ class PoseEstimator(_Lifecycle):
         crop_scale: float = CROP_SCALE,
     ) -> None:
         if refine_passes < 1 or crop_scale <= 1.0:
-            raise ValueError(
-                f"refine_passes >= 1 and crop_scale > 1 required, got {refine_passes}, {crop_scale}"
-            )
+            raise ValueError(f"refine_passes >= 1 and crop_scale > 1 required, got {refine_passes}, {crop_scale}")
         self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
         self.min_person_score = min_person_score
         self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
@@ -106,9 +104,7 @@ class PoseEstimator(_Lifecycle):
     def close(self) -> None:
         self._runner.close()
 
-    def _pass(
-        self, rgb: np.ndarray, affine: np.ndarray, flip: bool = False
-    ) -> tuple[CropPrediction, np.ndarray]:
+    def _pass(self, rgb: np.ndarray, affine: np.ndarray, flip: bool = False) -> tuple[CropPrediction, np.ndarray]:
         """One network pass on the crop ``affine`` of ``rgb``: the prediction and its 2D in image px."""
         s = self.input_size
         crop = warp_downscale(rgb, affine, s)

@@ -90,9 +90,7 @@ def warp_downscale(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.n
         factor = int(1.0 / scale) // 2 * 2 or 1
         if factor > 1:
             h, w = image.shape[:2]
-            small = cv2.resize(
-                image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA
-            )
+            small = cv2.resize(image, (max(1, w // factor), max(1, h // factor)), interpolation=cv2.INTER_AREA)
             pre = np.diag([w / max(1, w // factor), h / max(1, h // factor)])
             # small pixel centres: src = f (p + 0.5) - 0.5 -> p = (src + 0.5) / f - 0.5
             to_small = np.hstack([np.linalg.inv(pre), ((np.diag(np.linalg.inv(pre)) * 0.5) - 0.5)[:, None]])

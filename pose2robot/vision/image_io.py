@@ -34,8 +34,7 @@ def _header_size(data: bytes) -> tuple[int, int] | None:
 def _check_size(width: int, height: int, where: str) -> None:
     if width * height > MAX_PIXELS:
         raise InvalidImage(
-            f"{where}: {width}x{height} = {width * height / 1e6:.1f} megapixels is too large; "
-            f"expected {_VALID}"
+            f"{where}: {width}x{height} = {width * height / 1e6:.1f} megapixels is too large; expected {_VALID}"
         )
     if min(width, height) < MIN_SIDE:
         raise InvalidImage(f"{where}: {width}x{height} is too small; expected {_VALID}")

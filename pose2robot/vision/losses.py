@@ -39,9 +39,7 @@ def gaussian_targets(coords: torch.Tensor, size: int, sigma_cells: float) -> tor
     return g / g.sum(dim=(-2, -1), keepdim=True).clamp(min=1e-12)
 
 
-def heatmap_loss(
-    logits: torch.Tensor, coords: torch.Tensor, mask: torch.Tensor, sigma_cells: float
-) -> torch.Tensor:
+def heatmap_loss(logits: torch.Tensor, coords: torch.Tensor, mask: torch.Tensor, sigma_cells: float) -> torch.Tensor:
     """Cross-entropy ``-sum_p T(p) log softmax(L)(p)`` against a Gaussian at the label (shapes as above)."""
     b, j, m, _ = logits.shape
     target = gaussian_targets(coords, m, sigma_cells)

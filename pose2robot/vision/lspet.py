@@ -60,9 +60,7 @@ def load_lspet(root: Path | str) -> LspetSet:
     root = Path(root)
     ann_path = root / "annotations.json"
     if not ann_path.is_file():
-        raise InvalidInput(
-            f"{ann_path} not found: --lspet must be a folder with annotations.json and images/"
-        )
+        raise InvalidInput(f"{ann_path} not found: --lspet must be a folder with annotations.json and images/")
     records = json.loads(ann_path.read_text())["images"]
     records.sort(key=lambda r: r["lspet_index_1based"])
     kp14 = np.array([r["keypoints_xy"] for r in records], dtype=np.float32)

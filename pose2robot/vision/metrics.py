@@ -19,9 +19,7 @@ def torso_size_px(keypoints_px: np.ndarray) -> np.ndarray:
     return np.linalg.norm(keypoints_px[:, J.RIGHT_SHOULDER] - keypoints_px[:, J.LEFT_HIP], axis=-1)
 
 
-def pck_hits(
-    pred_px: np.ndarray, label_px: np.ndarray, visible: np.ndarray, alpha: float = 0.2
-) -> np.ndarray:
+def pck_hits(pred_px: np.ndarray, label_px: np.ndarray, visible: np.ndarray, alpha: float = 0.2) -> np.ndarray:
     """(N, 15) float: 1 correct, 0 wrong, NaN not counted (joint not visible or degenerate torso)."""
     err = np.linalg.norm(pred_px - label_px, axis=-1)
     thr = alpha * torso_size_px(label_px)[:, None]

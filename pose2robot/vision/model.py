@@ -123,9 +123,7 @@ class PoseNet(nn.Module):
         super().__init__()
         self.config = cfg = config or PoseNetConfig()
         w, nb, e = cfg.width, cfg.blocks, cfg.expand
-        self.stem = nn.Sequential(
-            nn.Conv2d(3, w[0], 3, 2, 1, bias=False), nn.BatchNorm2d(w[0]), nn.ReLU6(inplace=True)
-        )
+        self.stem = nn.Sequential(nn.Conv2d(3, w[0], 3, 2, 1, bias=False), nn.BatchNorm2d(w[0]), nn.ReLU6(inplace=True))
         self.stage4 = _stage(w[0], w[1], nb[0], 2, e)  # stride 4
         self.stage8 = _stage(w[1], w[2], nb[1], 2, e)  # stride 8
         self.stage16 = nn.Sequential(_stage(w[2], w[3], nb[2], 2, e), _stage(w[3], w[4], nb[3], 1, e))
@@ -154,12 +152,8 @@ class PoseNet(nn.Module):
         f16 = self.stage16(f8)
         person_logit = self.person_head(f16.mean(dim=(2, 3))).squeeze(-1)
         y = self.reduce16(f16)
-        y = self.up8(
-            F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip8(f8)
-        )
-        y = self.up4(
-            F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip4(f4)
-        )
+        y = self.up8(F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip8(f8))
+        y = self.up4(F.interpolate(y, scale_factor=2.0, mode="bilinear", align_corners=False) + self.skip4(f4))
         logits = self.heatmap_head(y)
         prob, coords = soft_argmax(logits)
         b, nj, m, _ = logits.shape

@@ -32,9 +32,7 @@ def _crops(bank: ImageBank, index: np.ndarray, size: int) -> tuple[np.ndarray, n
 
 
 @torch.inference_mode()
-def predict_crops(
-    model: PoseNet, crops: np.ndarray, device: torch.device, batch: int = 64
-) -> dict[str, np.ndarray]:
+def predict_crops(model: PoseNet, crops: np.ndarray, device: torch.device, batch: int = 64) -> dict[str, np.ndarray]:
     """Run the model on (n, S, S, 3) uint8 crops; returns numpy coords (n, 15, 2), joints_3d, person prob."""
     outs: dict[str, list[np.ndarray]] = {"coords": [], "joints_3d": [], "person": [], "confidence": []}
     for k in range(0, len(crops), batch):
@@ -56,10 +54,7 @@ def quick_validation(
     crops, affines = _crops(lspet, val_index, size)
     pred = predict_crops(model, crops, device)
     label_norm = np.stack(
-        [
-            to_normalised(apply_affine(a, lspet.keypoints_px[i]), size)
-            for a, i in zip(affines, val_index, strict=True)
-        ]
+        [to_normalised(apply_affine(a, lspet.keypoints_px[i]), size) for a, i in zip(affines, val_index, strict=True)]
     )
     # PCK is scale-free: compare in normalised crop units against labels mapped the same way
     pck02 = pck(pred["coords"], label_norm, lspet.visible[val_index])

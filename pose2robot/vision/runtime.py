@@ -68,9 +68,7 @@ class PoseNetRunner:
         self._fn: torch.nn.Module | None = wrapped
         if freeze:
             with torch.inference_mode(), _quiet_tracer():
-                self._fn = torch.jit.optimize_for_inference(
-                    torch.jit.freeze(torch.jit.trace(wrapped, example))
-                )
+                self._fn = torch.jit.optimize_for_inference(torch.jit.freeze(torch.jit.trace(wrapped, example)))
         self.run(np.zeros((1, self.input_size, self.input_size, 3), np.uint8))  # warm up
 
     def run(self, crops: np.ndarray) -> CropPrediction:

@@ -52,9 +52,7 @@ def body_rotation(joints: np.ndarray) -> np.ndarray:
     y = left - np.dot(left, z) * z
     ny = np.linalg.norm(y)
     if ny < 1e-6:
-        raise InvalidSkeleton(
-            "left-right direction (hips, shoulders) is parallel to the spine: no body frame"
-        )
+        raise InvalidSkeleton("left-right direction (hips, shoulders) is parallel to the spine: no body frame")
     y = y / ny
     x = np.cross(y, z)
     return np.stack([x, y, z], axis=1)

@@ -32,9 +32,7 @@ def load_shards(paths: list[Path], name: str) -> ImageBank:
     if not images:
         return ImageBank(name, np.zeros((0, 8, 8, 3), np.uint8), np.zeros((0, 15, 2), np.float32),
                          np.zeros((0, 15), bool), np.zeros((0, 15, 3), np.float32))  # fmt: skip
-    return ImageBank(
-        name, np.concatenate(images), np.concatenate(kps), np.concatenate(vis), np.concatenate(j3)
-    )
+    return ImageBank(name, np.concatenate(images), np.concatenate(kps), np.concatenate(vis), np.concatenate(j3))
 
 
 def load_synth_banks(folder: Path | str) -> tuple[ImageBank, ImageBank]:

@@ -56,7 +56,7 @@ def to_ours(keypoints_14: np.ndarray, visible_14: np.ndarray) -> tuple[np.ndarra
 
 
 def load_lspet(root: Path | str) -> LspetSet:
-    """Read ``root/annotations.json`` (the layout of /work/shared/data/lspet); paths are made absolute."""
+    """Read ``root/annotations.json`` (the LSPET layout described in the data README); paths are made absolute."""
     root = Path(root)
     ann_path = root / "annotations.json"
     if not ann_path.is_file():

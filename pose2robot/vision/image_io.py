@@ -8,6 +8,7 @@ the pixel count is read from the header with Pillow, which decodes nothing), too
 from __future__ import annotations
 
 import io
+import re
 from pathlib import Path
 
 import cv2
@@ -22,12 +23,20 @@ MIN_SIDE = 16
 _VALID = "a JPEG, PNG, BMP, TIFF or WebP image of at least 16x16 and at most 40 megapixels"
 
 
-def _header_size(data: bytes) -> tuple[int, int] | None:
-    """(width, height) from the header, None when Pillow does not know the format."""
+def _header_size(data: bytes, where: str) -> tuple[int, int] | None:
+    """(width, height) from the header, None when Pillow does not know the format.
+
+    Pillow itself refuses headers above twice its own pixel limit (DecompressionBombError) before we can
+    read the size; that is reported here with the pixel count it names.
+    """
     try:
         with Image.open(io.BytesIO(data)) as im:
             return int(im.size[0]), int(im.size[1])
-    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError):
+    except Image.DecompressionBombError as exc:
+        claimed = re.search(r"\((\d+) pixels\)", str(exc))
+        what = f"{int(claimed.group(1)) / 1e6:.0f} megapixels" if claimed else "too many pixels"
+        raise InvalidImage(f"{where}: the header claims {what} (a decompression bomb?); expected {_VALID}") from None
+    except (UnidentifiedImageError, OSError, ValueError):
         return None
 
 
@@ -46,7 +55,7 @@ def decode_image(data: bytes, where: str = "image") -> np.ndarray:
         raise InvalidImage(f"{where}: the file is empty; expected {_VALID}")
     if len(data) > MAX_BYTES:
         raise InvalidImage(f"{where}: {len(data) / 2**20:.0f} MiB is too large; expected {_VALID}")
-    size = _header_size(data)
+    size = _header_size(data, where)
     if size is not None:
         _check_size(*size, where)
     buf = np.frombuffer(data, dtype=np.uint8)

@@ -81,3 +81,22 @@ def test_missing_file_and_folder(tmp_path: Path) -> None:
 def test_check_rgb_rejects_non_rgb_arrays(bad: object) -> None:
     with pytest.raises(InvalidImage, match="uint8 RGB"):
         check_rgb(bad)  # type: ignore[arg-type]
+
+
+def _png_header_only(width: int, height: int) -> bytes:
+    """A PNG whose header claims width x height but carries almost no data (a decompression bomb)."""
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b"")
+
+
+@pytest.mark.parametrize(("width", "height", "match"), [
+    (50_000, 50_000, r"claims 2500 megapixels"),  # beyond Pillow's own bomb limit
+    (8_000, 8_000, r"8000x8000 = 64.0 megapixels is too large"),  # beyond ours only
+])
+def test_decompression_bomb_headers_are_refused_with_their_size(width: int, height: int, match: str) -> None:
+    with pytest.raises(InvalidImage, match=match):
+        decode_image(_png_header_only(width, height))

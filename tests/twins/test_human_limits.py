@@ -129,3 +129,23 @@ def test_violations_name_only_the_offending_joints() -> None:
     local[J.RIGHT_ANKLE] = _swing(DOWN, FWD, 40)  # knee hyperextension beyond 10
     assert sorted(rom_violations(local)) == ["left_wrist", "right_ankle"]
     assert rom_violations(local, tol_deg=40.0) == {}
+
+
+def test_twin_json_reports_range_of_motion() -> None:
+    """The twin follows an implausible skeleton but says which joints are out of range."""
+    from pose2robot.twins.human.correction import correct_twin
+    from pose2robot.twins.human.model import HumanTwin
+
+    p = HumanTwin.default().rest_positions_m.copy()
+    assert correct_twin(p).to_json()["range_of_motion_ok"] is True
+    # left forearm bent backwards by 60 degrees (elbow hyperextension; the limit is 10)
+    J = HumanJoint
+    elbow = p[J.LEFT_ELBOW]
+    length = np.linalg.norm(p[J.LEFT_WRIST] - elbow)
+    p[J.LEFT_WRIST] = elbow + length * np.array([-np.sin(np.radians(60)), 0.0, -np.cos(np.radians(60))])
+    out = correct_twin(p).to_json()
+    assert out["range_of_motion_ok"] is False
+    # read as flexion with the upper arm twisted 180° (correction.py: flexion first) or as hyperextension:
+    # either way the left arm is reported, and nothing else
+    assert set(out["range_of_motion_violations"]) and set(out["range_of_motion_violations"]) <= {
+        "left_elbow", "left_wrist"}

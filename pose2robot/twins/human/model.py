@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 
 from pose2robot.twins.human.anthropometry import Anthropometry
 from pose2robot.twins.human.joints import JOINT_NAMES, PARENT_INDEX
+from pose2robot.twins.human.limits import rom_violations
 
 N_JOINTS = len(JOINT_NAMES)
 
@@ -104,10 +105,15 @@ class TwinPose:
         return (self.p_m - self.p_m[0]) @ self.g[0]
 
     def to_json(self) -> dict[str, Any]:
+        """Quaternions and positions per joint, plus the range-of-motion check of the pose (an estimated
+        skeleton can be anatomically implausible; the twin still follows it, and says so here)."""
         q = self.quaternions_wxyz()
+        violations = rom_violations(self.r_local)
         return {
             "joints": {name: [float(v) for v in q[i]] for i, name in enumerate(JOINT_NAMES)},
             "positions": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)},
             "quaternion_order": "wxyz",
             "units": "m",
+            "range_of_motion_ok": not violations,
+            "range_of_motion_violations": violations,
         }

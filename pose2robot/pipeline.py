@@ -24,6 +24,7 @@ from pose2robot.mapping.retarget import (
     map_twin,
     robot_pose_accuracy,
 )
+from pose2robot.skeleton import Skeleton
 from pose2robot.twins.human.model import TwinPose
 
 
@@ -48,8 +49,6 @@ class Transfer:
         if self.estimate is not None:
             out["skeleton"] = self.estimate.to_json()
         elif self.skeleton_m is not None:
-            from pose2robot.skeleton import Skeleton
-
             out["skeleton"] = Skeleton(self.skeleton_m).to_json()
         out.update(self.mapping.to_json())
         out["timings_ms"] = {k: round(v, 3) for k, v in self.timings_ms.items()}

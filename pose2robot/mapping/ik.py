@@ -17,14 +17,13 @@ them into a shoulder-elbow-wrist polyline along the two axes, which is what curv
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
 
 from pose2robot.twins.yumi.joints import arm_slice
 from pose2robot.twins.yumi.model import YumiModel
-from pose2robot.vecmath import norm3
 
 _EPS = 1e-12
 
@@ -57,16 +56,11 @@ def _sp1(w: _Vec, p: _Vec, q: _Vec) -> float:
     return math.atan2(_dot(w, _cross(pp, qp)), _dot(pp, qp))
 
 
-def subproblem1(w: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
-    """Angle about unit axis ``w`` that turns ``p`` as close as possible onto ``q`` (0 if undefined)."""
-    return _sp1(tuple(map(float, w)), tuple(map(float, p)), tuple(map(float, q)))
-
-
 def subproblem2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) -> list[tuple[float, float]]:
     """All (θ1, θ2) with ``rot(w1, θ1) @ rot(w2, θ2) @ p == q`` (|p| == |q|, w1 not parallel to w2).
 
     Paden–Kahan: the intermediate vector ``c = rot(w2, θ2) p = rot(w1, -θ1) q`` is
-    ``α w1 + β w2 ± γ (w1 × w2)``; then each angle is subproblem 1. When no exact solution exists the
+    ``α w1 + β w2 ± γ (w1 × w2)``; then each angle is subproblem 1 (``_sp1``). When no exact solution exists the
     closest one (γ² clipped at 0) is returned.
     """
     w1, w2, p, q = (tuple(map(float, v)) for v in (w1, w2, p, q))
@@ -94,7 +88,6 @@ class ArmGeometry:
     axes: np.ndarray  # (7, 3)
     upper_dir_link2: np.ndarray  # joint-7 axis in the joint-2 frame
     fore_dir_link4: np.ndarray  # joint-4 axis in the joint-3 frame
-    lengths_m: tuple[float, float]  # shoulder -> elbow, elbow -> wrist key-point distances
     sp_shoulder: tuple[np.ndarray, np.ndarray]  # (2nd axis, pointed vector) of the joints 1-2 subproblem
     sp_elbow: tuple[np.ndarray, np.ndarray]  # (2nd axis, pointed vector) of the joints 7-3 subproblem
     key_offsets: np.ndarray  # (4, 3): shoulder (link2), elbow on upper arm (link3) / forearm (link4), wrist (link5)
@@ -119,10 +112,7 @@ class ArmGeometry:
         key = np.stack([shoulder, elbow_upper, elbow_fore, wrist])
         sp_shoulder = (R_o[1] @ axes[1], R_o[1] @ upper)
         sp_elbow = (R_o[3] @ axes[3], R_o[3] @ fore)
-        geom = cls(side, R_o, t_o, axes, upper, fore, (0.0, 0.0), sp_shoulder, sp_elbow, key)
-        k = geom.key_points(model.arm_frames(side, np.zeros(7)))
-        lengths = (float(norm3(k[1] - k[0])), float(norm3(k[3] - k[2])))
-        return replace(geom, lengths_m=lengths)
+        return cls(side, R_o, t_o, axes, upper, fore, sp_shoulder, sp_elbow, key)
 
     def key_points(self, frames: np.ndarray) -> np.ndarray:
         """(4, 3) shoulder, elbow on the upper-arm axis, elbow on the forearm axis, wrist (yumi_body),

@@ -48,7 +48,7 @@ from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice, limit_violations
 from pose2robot.twins.yumi.model import YumiModel
-from pose2robot.vecmath import clip1, norm3
+from pose2robot.vecmath import norm3
 
 SIDES = ("left", "right")
 _MIRROR_INDEX = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
@@ -208,7 +208,3 @@ def _refine(geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_up
     out = q0.copy()
     out[:4] = np.clip(res.x, LOWER_RAD[sl][:4], UPPER_RAD[sl][:4])
     return out, float(cost(out[:4]))
-
-
-def _angle(a: np.ndarray, b: np.ndarray) -> float:
-    return float(np.arccos(clip1(float(a @ b / (norm3(a) * norm3(b))))))

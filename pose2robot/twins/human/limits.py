@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pose2robot.twins.human.joints import HumanJoint as J
+from pose2robot.twins.human.theorem import line_rotation
 from pose2robot.vecmath import clip1
 
 _X, _Y, _Z = np.eye(3)
@@ -50,8 +51,6 @@ class SwingTwistLimit:
         swing = float(np.degrees(np.arccos(clip1(float(moved @ rest)))))
         azimuth = float(np.degrees(np.arctan2(moved @ np.asarray(self.axis_b), moved @ np.asarray(self.axis_a))))
         # twist: rotation left after undoing the swing, measured about the rest direction
-        from pose2robot.twins.human.theorem import line_rotation
-
         twist_r = line_rotation(moved, rest) @ r
         ref = np.asarray(self.axis_a)
         turned = twist_r @ ref

@@ -1,6 +1,8 @@
 """Copy a training checkpoint's model into the shipped weights file (no optimizer state).
 
     .venv/bin/python scripts/train_export_weights.py runs/posenet_v1/best.pt weights/posenet.pt --note "..."
+    .venv/bin/python scripts/train_export_weights.py runs/refine_v1/best.pt weights/posenet.pt \
+        --finder runs/find_v1/best.pt --note "..."      # separate first-pass network
 
 After exporting, regenerate the golden test data deliberately: ``python tests/vision/make_golden.py``.
 """
@@ -21,8 +23,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("checkpoint", type=Path)
     parser.add_argument("out", type=Path)
     parser.add_argument("--note", default="", help="provenance note stored in the file")
+    parser.add_argument("--finder", type=Path, help="checkpoint of a separate first-pass (whole-image) network")
     args = parser.parse_args(argv)
-    shipped = export_weights(args.checkpoint, args.out, args.note)
+    shipped = export_weights(args.checkpoint, args.out, args.note, args.finder)
     print(f"wrote {args.out} ({args.out.stat().st_size / 1e6:.2f} MB, step {shipped['step']})")
     return 0
 

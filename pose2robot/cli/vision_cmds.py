@@ -27,6 +27,7 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    from pose2robot.vision.augment import role_config
     from pose2robot.vision.losses import LossWeights
     from pose2robot.vision.train import TrainConfig, train
 
@@ -36,6 +37,8 @@ def _train(args: argparse.Namespace) -> int:
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
         device=_device(args.device), threads=args.threads,
         checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
+        init=Path(args.init) if args.init else None, augment=role_config(args.role),
+        select_metric="pck02_whole" if args.role == "find" else "pck02",
         synth_fraction=args.synth_fraction, losses=LossWeights(joints_3d=args.loss_3d_weight),
     )  # fmt: skip
     print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
@@ -89,6 +92,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: leave a core free)")
     t.add_argument("--checkpoint-minutes", type=float, default=5.0)
     t.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    t.add_argument("--init", help="warm start from this checkpoint's weights (new optimiser and schedule)")
+    t.add_argument(
+        "--role",
+        choices=("both", "find", "refine"),
+        default="both",
+        help="which estimate pass the network is for (augmentation preset; default both)",
+    )
     t.set_defaults(func=_train)
 
     e = subparsers.add_parser("evaluate", help="PCK@0.2 (LSPET val), MPJPE (held-out renders), latency")

@@ -6,6 +6,9 @@ or the context range (what its first, whole-image pass sees), centre jitter, in-
 flip with left/right joint swap, colour jitter, blur and noise. 3D labels follow the in-plane rotation
 (a rotation about the camera's optical axis) and the flip (``x -> -x`` plus the swap).
 
+A *whole-image* sample (``p_whole``) is what the estimator's first pass sees: the whole image letterboxed
+into the square, with a little scale/shift jitter.
+
 A *negative* crop has no person: a background square of an image that lies clear of the person's box, or
 a procedural image (flat colour, gradient, noise, random shapes). Its joint labels are masked out.
 """
@@ -31,11 +34,29 @@ class AugmentConfig:
     tight_scale: tuple[float, float] = (1.1, 1.6)
     context_scale: tuple[float, float] = (1.6, 5.0)
     p_context: float = 0.5
+    p_whole: float = 0.0  # of the positives: the whole image letterboxed (the find pass's input)
     p_negative: float = 0.1
     centre_jitter: float = 0.12  # fraction of the person size
     p_rotate: float = 0.6
     max_rotation_deg: float = 35.0
     p_flip: float = 0.5
+
+
+#: Augmentation presets of the estimator's two passes (``pose2robot train --role``): ``both`` trains one
+#: network for both passes; ``find`` only the first pass's inputs (whole images and wide context);
+#: ``refine`` only person crops, with the centre/scale jitter of a first pass's imperfect boxes.
+ROLES: dict[str, dict] = {
+    "both": {},
+    "find": {"p_context": 1.0, "p_whole": 0.5, "p_negative": 0.15},
+    "refine": {"p_context": 0.0, "tight_scale": (1.1, 2.2), "centre_jitter": 0.2, "p_negative": 0.05},
+}
+
+
+def role_config(role: str, input_size: int = 128) -> AugmentConfig:
+    """The :class:`AugmentConfig` of a ``role`` (see :data:`ROLES`)."""
+    if role not in ROLES:
+        raise ValueError(f"unknown role {role!r}; valid: {', '.join(ROLES)}")
+    return AugmentConfig(input_size=input_size, **ROLES[role])
 
 
 @dataclass(frozen=True)
@@ -76,9 +97,14 @@ def positive_sample(
 ) -> Sample:
     """Augmented crop around the person labelled by ``keypoints_px`` (15, 2) / ``visible`` (15,)."""
     box = person_box(keypoints_px, visible)
-    lo, hi = cfg.context_scale if rng.random() < cfg.p_context else cfg.tight_scale
-    side = box.size_px * np.exp(rng.uniform(np.log(lo), np.log(hi)))
-    centre = box.centre_px + rng.uniform(-1, 1, 2) * cfg.centre_jitter * box.size_px
+    if rng.random() < cfg.p_whole:
+        h, w = image.shape[:2]
+        side = max(h, w) * rng.uniform(0.85, 1.15)
+        centre = np.array([(w - 1) / 2.0, (h - 1) / 2.0]) + rng.uniform(-0.08, 0.08, 2) * side
+    else:
+        lo, hi = cfg.context_scale if rng.random() < cfg.p_context else cfg.tight_scale
+        side = box.size_px * np.exp(rng.uniform(np.log(lo), np.log(hi)))
+        centre = box.centre_px + rng.uniform(-1, 1, 2) * cfg.centre_jitter * box.size_px
     rot = rng.uniform(-1, 1) * cfg.max_rotation_deg if rng.random() < cfg.p_rotate else 0.0
     flip = bool(rng.random() < cfg.p_flip)
     s = cfg.input_size

@@ -1,6 +1,7 @@
 """PoseEstimator: any RGB image -> one person's 3D skeleton, with automatic person localisation.
 
-Two passes of PoseNet (``S`` = its input size, 128):
+Two passes of PoseNet (``S`` = its input size, 128), each by its own network when the weights file ships
+a finder (:mod:`.runtime`), else both by the same one:
 
 1. *Find*: the whole image letterboxed into ``S x S`` (aspect kept, grey bars). Gives a person probability
    ``p1`` and rough keypoints; ``p1 < min_person_score`` -> :class:`NoPersonDetected`.
@@ -41,7 +42,7 @@ from pose2robot.vision.geometry import (
 )
 from pose2robot.vision.image_io import check_rgb, read_image
 from pose2robot.vision.result import PoseEstimate
-from pose2robot.vision.runtime import CropPrediction, PoseNetRunner
+from pose2robot.vision.runtime import CropPrediction, PoseNetRunner, has_finder
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
@@ -99,19 +100,29 @@ class PoseEstimator(_Lifecycle):
         self.min_person_score = min_person_score
         self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
         self._runner = PoseNetRunner(self.weights, threads=threads)
+        self._finder = self._runner
+        if has_finder(self.weights):
+            self._finder = PoseNetRunner(self.weights, threads=threads, part="finder")
+        if self._finder.input_size != self._runner.input_size:
+            raise Pose2RobotError(f"{self.weights}: finder and refine networks have different input sizes")
         self.input_size = self._runner.input_size
 
     def close(self) -> None:
         self._runner.close()
+        self._finder.close()
 
-    def _pass(self, rgb: np.ndarray, affine: np.ndarray, flip: bool = False) -> tuple[CropPrediction, np.ndarray]:
-        """One network pass on the crop ``affine`` of ``rgb``: the prediction and its 2D in image px."""
+    def _pass(
+        self, rgb: np.ndarray, affine: np.ndarray, flip: bool = False, find: bool = False
+    ) -> tuple[CropPrediction, np.ndarray]:
+        """One network pass (the finder's with ``find``) on the crop ``affine`` of ``rgb``: the prediction and
+        its 2D in image px."""
         s = self.input_size
+        runner = self._finder if find else self._runner
         crop = warp_downscale(rgb, affine, s)
         if not flip:
-            pred = self._runner.run(crop[None])
+            pred = runner.run(crop[None])
         else:
-            both = self._runner.run(np.stack([crop, crop[:, ::-1]]))
+            both = runner.run(np.stack([crop, crop[:, ::-1]]))
             mirrored_coords = both.coords[1][SWAP] * [-1.0, 1.0] + [1.0, 0.0]
             pred = CropPrediction(
                 0.5 * (both.coords[0] + mirrored_coords)[None],
@@ -127,7 +138,7 @@ class PoseEstimator(_Lifecycle):
         check_rgb(rgb)
         rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
-        pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self.input_size))
+        pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self.input_size), find=True)
         p1 = float(pred1.person[0])
         if p1 < self.min_person_score:
             raise NoPersonDetected(

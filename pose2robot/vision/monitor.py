@@ -1,7 +1,8 @@
 """Quick validation used during training (a monitor, not the reported evaluation).
 
 PCK@0.2 on the LSPET validation split from tight crops (1.35 x the labelled person's box) of the cached
-images, person-present accuracy on those crops plus an equal number of fixed procedural negatives, and
+images (``pck02``: what the refine pass can reach) and from the whole images letterboxed (``pck02_whole``:
+the find pass), person-present accuracy on those crops plus an equal number of fixed procedural negatives, and
 MPJPE (mm, nominal stature) on held-out synthetic renders when given. The reported figures come from
 :mod:`pose2robot.vision.evaluate`, which runs the full estimate path on the original photos.
 """
@@ -13,19 +14,29 @@ import torch
 
 from pose2robot.vision.augment import procedural_negative
 from pose2robot.vision.cache import ImageBank
-from pose2robot.vision.geometry import apply_affine, crop_transform, person_box, to_normalised, warp
+from pose2robot.vision.geometry import (
+    apply_affine,
+    crop_transform,
+    letterbox_transform,
+    person_box,
+    to_normalised,
+    warp,
+)
 from pose2robot.vision.metrics import mpjpe, pck
 from pose2robot.vision.model import PoseNet
 
 TIGHT_SCALE = 1.35
 
 
-def _crops(bank: ImageBank, index: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
-    """Tight crops (n, S, S, 3) and the affines (n, 2, 3) used."""
+def _crops(bank: ImageBank, index: np.ndarray, size: int, whole: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Tight (or, with ``whole``, letterboxed whole-image) crops (n, S, S, 3) and the affines (n, 2, 3) used."""
     crops, affines = [], []
     for i in index:
         box = person_box(bank.keypoints_px[i], bank.visible[i])
-        a = crop_transform(box.centre_px, TIGHT_SCALE * box.size_px, size)
+        if whole:
+            a = letterbox_transform(*bank.images[i].shape[:2], size)
+        else:
+            a = crop_transform(box.centre_px, TIGHT_SCALE * box.size_px, size)
         crops.append(warp(np.ascontiguousarray(bank.images[i]), a, size))
         affines.append(a)
     return np.stack(crops), np.stack(affines)
@@ -51,13 +62,14 @@ def quick_validation(
     """Monitor metrics (see module docstring); leaves the model in eval mode."""
     model.eval()
     size = model.config.input_size
-    crops, affines = _crops(lspet, val_index, size)
-    pred = predict_crops(model, crops, device)
-    label_norm = np.stack(
-        [to_normalised(apply_affine(a, lspet.keypoints_px[i]), size) for a, i in zip(affines, val_index, strict=True)]
-    )
-    # PCK is scale-free: compare in normalised crop units against labels mapped the same way
-    pck02 = pck(pred["coords"], label_norm, lspet.visible[val_index])
+    pcks = {}
+    for key, whole in (("pck02_whole", True), ("pck02", False)):
+        crops, affines = _crops(lspet, val_index, size, whole)
+        pred = predict_crops(model, crops, device)
+        pairs = zip(affines, val_index, strict=True)
+        label_norm = np.stack([to_normalised(apply_affine(a, lspet.keypoints_px[i]), size) for a, i in pairs])
+        # PCK is scale-free: compare in normalised crop units against labels mapped the same way
+        pcks[key] = pck(pred["coords"], label_norm, lspet.visible[val_index])
     rng = np.random.default_rng(1234)
     negatives = np.stack([procedural_negative(rng, size) for _ in range(max(8, len(val_index) // 4))])
     neg = predict_crops(model, negatives, device)
@@ -68,4 +80,4 @@ def quick_validation(
         s_crops, _ = _crops(synth_val, idx, size)
         s_pred = predict_crops(model, s_crops, device)
         mpjpe_mm = 1000.0 * mpjpe(s_pred["joints_3d"], synth_val.joints_3d[idx])
-    return {"pck02": pck02, "person_acc": float(correct.mean()), "mpjpe_mm": mpjpe_mm}
+    return {**pcks, "person_acc": float(correct.mean()), "mpjpe_mm": mpjpe_mm}

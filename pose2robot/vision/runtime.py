@@ -1,7 +1,9 @@
 """The torch adapter of the estimator: loads PoseNet weights and runs crops, numpy in and out.
 
 Weights files are ``torch.save`` dicts with ``model`` (state dict) and ``model_config`` (PoseNetConfig
-fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. For speed the module is traced
+fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. A shipped file may also hold
+``finder``: a second network (its own ``model`` and ``model_config``) for the estimator's first, whole-image
+pass; without it one network serves both passes. For speed the module is traced
 and frozen (``torch.jit.freeze`` folds BatchNorm into the convolutions); outputs equal eager mode to float
 rounding.
 """
@@ -32,11 +34,18 @@ class CropPrediction:
     person: np.ndarray
 
 
-def load_posenet(path: Path | str) -> PoseNet:
-    """PoseNet in eval mode from a weights file or training checkpoint."""
+def load_posenet(path: Path | str, part: str = "model") -> PoseNet:
+    """PoseNet in eval mode from a weights file or training checkpoint.
+
+    ``part="finder"`` loads the file's first-pass network, or its main one when the file has none.
+    """
+    if part not in ("model", "finder"):
+        raise ValueError(f"part must be 'model' or 'finder', got {part!r}")
     path = Path(path)
     try:
         state = torch.load(path, map_location="cpu", weights_only=False)
+        if part == "finder" and "finder" in state:
+            state = state["finder"]
         cfg = dict(state["model_config"])
         cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}
         model = PoseNet(PoseNetConfig(**cfg))
@@ -59,9 +68,9 @@ class _Outputs(torch.nn.Module):
 class PoseNetRunner:
     """Runs PoseNet on uint8 RGB crops of the model's input size; ``close()`` frees it."""
 
-    def __init__(self, weights: Path | str, threads: int = 2, freeze: bool = True) -> None:
+    def __init__(self, weights: Path | str, threads: int = 2, freeze: bool = True, part: str = "model") -> None:
         torch.set_num_threads(max(1, threads))
-        model = load_posenet(weights)
+        model = load_posenet(weights, part)
         self.input_size = model.config.input_size
         wrapped = _Outputs(model).eval()
         example = torch.zeros(1, 3, self.input_size, self.input_size)
@@ -103,16 +112,27 @@ class _quiet_tracer:
         self._ctx.__exit__(*exc)
 
 
-def export_weights(checkpoint: Path | str, out: Path | str, note: str = "") -> dict:
-    """Write the shippable weights (state dict + config + provenance, no optimizer) from a checkpoint."""
+def has_finder(path: Path | str) -> bool:
+    """Whether the weights file carries a separate first-pass network."""
+    return "finder" in torch.load(Path(path), map_location="cpu", weights_only=False)
+
+
+def _shippable(checkpoint: Path | str) -> dict:
     state = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
-    shipped = {
+    return {
         "model": {k: v.contiguous() for k, v in state["model"].items()},
         "model_config": state["model_config"],
         "step": state.get("step"),
         "train_config": state.get("train_config"),
-        "note": note,
     }
+
+
+def export_weights(checkpoint: Path | str, out: Path | str, note: str = "", finder: Path | str | None = None) -> dict:
+    """Write the shippable weights (state dict + config + provenance, no optimizer) from a checkpoint;
+    ``finder``: the checkpoint of a separate first-pass network to ship beside it."""
+    shipped = {**_shippable(checkpoint), "note": note}
+    if finder is not None:
+        shipped["finder"] = _shippable(finder)
     tmp = Path(out).with_suffix(".tmp")
     torch.save(shipped, tmp)
     tmp.replace(out)

@@ -48,6 +48,8 @@ class TrainConfig:
     threads: int = 1
     checkpoint_minutes: float = 5.0
     resume: bool = False
+    init: Path | None = None  # warm start: model weights of this checkpoint (fresh optimiser and schedule)
+    select_metric: str = "pck02"  # quick-validation metric that picks best.pt ("pck02_whole" for a finder)
     model: PoseNetConfig = field(default_factory=PoseNetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
     losses: LossWeights = field(default_factory=LossWeights)
@@ -55,6 +57,8 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 2 or not 0.0 <= self.synth_fraction < 1.0:
             raise ValueError("epochs >= 1, batch_size >= 2 and 0 <= synth_fraction < 1 are required")
+        if self.select_metric not in ("pck02", "pck02_whole"):
+            raise ValueError(f"select_metric must be 'pck02' or 'pck02_whole', got {self.select_metric!r}")
         if self.augment.input_size != self.model.input_size:
             raise ValueError("augment.input_size must equal model.input_size")
 
@@ -142,6 +146,9 @@ def train(cfg: TrainConfig) -> Path:
         step, best = state["step"], state.get("best_pck", -1.0)
         rng = np.random.default_rng([cfg.seed, step])
         log.info("resumed from %s at step %d (best PCK %.3f)", last, step, best)
+    elif cfg.init is not None:
+        model.load_state_dict(torch.load(cfg.init, map_location=device, weights_only=False)["model"])
+        log.info("initialised from %s", cfg.init)
 
     def checkpoint(path: Path) -> None:
         save_checkpoint(
@@ -174,6 +181,7 @@ def train(cfg: TrainConfig) -> Path:
                     "confidence",
                     "person",
                     "val_pck02",
+                    "val_pck02_whole",
                     "val_person_acc",
                     "val_mpjpe_mm",
                 ]
@@ -215,8 +223,8 @@ def train(cfg: TrainConfig) -> Path:
                     last_save = time.monotonic()
             n = max(1, steps_per_epoch)
             val = quick_validation(model, banks.lspet, banks.lspet_val, banks.synth_val, device)
-            if val["pck02"] > best:
-                best = val["pck02"]
+            if val[cfg.select_metric] > best:
+                best = val[cfg.select_metric]
                 checkpoint(out / "best.pt")
             checkpoint(last)
             last_save = time.monotonic()
@@ -226,14 +234,16 @@ def train(cfg: TrainConfig) -> Path:
                     f"{sums.get(k, 0.0) / n:.4f}"
                     for k in ("total", "heatmap", "coords", "joints_3d", "confidence", "person")
                 ]
-                + [f"{val['pck02']:.4f}", f"{val['person_acc']:.4f}", f"{val['mpjpe_mm']:.1f}"]
+                + [f"{val[k]:.4f}" for k in ("pck02", "pck02_whole", "person_acc")]
+                + [f"{val['mpjpe_mm']:.1f}"]
             )
             fh.flush()
             log.info(
-                "epoch %d: loss %.3f val PCK@0.2 %.3f person acc %.3f MPJPE %.1f mm",
+                "epoch %d: loss %.3f val PCK@0.2 %.3f (whole image %.3f) person acc %.3f MPJPE %.1f mm",
                 epoch + 1,
                 sums.get("total", 0.0) / n,
                 val["pck02"],
+                val["pck02_whole"],
                 val["person_acc"],
                 val["mpjpe_mm"],
             )

@@ -91,3 +91,26 @@ def test_closed_estimator_refuses() -> None:
 def test_unknown_backend() -> None:
     with pytest.raises(ValueError, match="unknown backend"):
         make_estimator("openpose")
+
+
+def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
+    """A weights file with a ``finder`` uses it for the whole-image pass (and only there)."""
+    import torch
+
+    from pose2robot.resources import asset_path
+    from pose2robot.vision.runtime import export_weights, has_finder
+
+    shipped = asset_path("weights", "posenet.pt")
+    blind = torch.load(shipped, weights_only=False)
+    blind["model"]["person_head.bias"] = torch.tensor([-50.0])  # a finder that never sees a person
+    torch.save(blind, tmp_path / "blind.pt")
+    export_weights(shipped, tmp_path / "with_finder.pt", finder=tmp_path / "blind.pt")
+    assert has_finder(tmp_path / "with_finder.pt") and not has_finder(shipped)
+    name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
+    with PoseEstimator(tmp_path / "with_finder.pt", threads=1) as e:
+        with pytest.raises(NoPersonDetected, match="no person found"):
+            e.estimate(_rgb(name))
+    export_weights(tmp_path / "blind.pt", tmp_path / "blind_refiner.pt", finder=shipped)
+    with PoseEstimator(tmp_path / "blind_refiner.pt", threads=1) as e:
+        with pytest.raises(NoPersonDetected, match="no person confirmed"):  # passes find, fails the refine score
+            e.estimate(_rgb(name))

@@ -106,3 +106,25 @@ def test_train_resume_and_cli(tiny_lspet: Path, tmp_path: Path) -> None:
     rows = list(csv.DictReader((out / "metrics.csv").open()))
     assert [r["epoch"] for r in rows] == ["1", "2"]
     assert all(np.isfinite(float(r["loss"])) and 0 <= float(r["val_pck02"]) <= 1 for r in rows)
+    assert all(0 <= float(r["val_pck02_whole"]) <= 1 for r in rows)
+
+
+def test_warm_start_and_roles(tiny_lspet: Path, tmp_path: Path) -> None:
+    """--init copies the weights (then trains on a fresh schedule); --role find selects best.pt on whole images."""
+    base = TrainConfig(lspet_dir=tiny_lspet, out_dir=tmp_path / "a", cache_dir=tmp_path / "cache", epochs=1,
+                       batch_size=3, warmup_steps=1, lr=1e-9)  # fmt: skip
+    first = torch.load(train(base), weights_only=False)
+    parser = __import__("argparse").ArgumentParser()
+    vision_cmds.register(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["train", "--lspet", str(tiny_lspet), "--out", str(tmp_path / "b"), "--cache",
+                              str(tmp_path / "cache"), "--epochs", "1", "--batch-size", "3", "--lr", "1e-9",
+                              "--seed", "1", "--init", str(tmp_path / "a" / "last.pt"), "--role", "find"])  # fmt: skip
+    assert args.func(args) == 0
+    second = torch.load(tmp_path / "b" / "last.pt", weights_only=False)
+    assert second["step"] == 3 and second["train_config"]["select_metric"] == "pck02_whole"
+    assert second["train_config"]["augment"]["p_whole"] > 0
+    w1, w2 = first["model"]["heatmap_head.weight"], second["model"]["heatmap_head.weight"]
+    assert torch.allclose(w1, w2, atol=1e-5)  # lr 1e-9: still the copied weights
+    torch.manual_seed(1)
+    own_init = PoseNet().state_dict()["heatmap_head.weight"]  # what seed 1 would start from without --init
+    assert not torch.allclose(w2, own_init, atol=1e-3)

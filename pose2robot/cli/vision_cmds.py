@@ -45,6 +45,17 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train_lifter(args: argparse.Namespace) -> int:
+    from pose2robot.vision.lifter import LifterTrainConfig, train_lifter
+
+    cfg = LifterTrainConfig(
+        mocap_dir=Path(args.mocap), out_dir=Path(args.out), pairs=args.pairs, steps=args.steps,
+        batch_size=args.batch_size, seed=args.seed, threads=args.threads,
+    )  # fmt: skip
+    print(f"lifter weights in {train_lifter(cfg)}", file=sys.stderr)
+    return 0
+
+
 def _device(name: str) -> str:
     if name != "auto":
         return name
@@ -100,6 +111,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="which estimate pass the network is for (augmentation preset; default both)",
     )
     t.set_defaults(func=_train)
+
+    lt = subparsers.add_parser("train-lifter", help="train the 2D -> 3D lifter on motion capture (training takes)")
+    lt.add_argument("--mocap", required=True, help="folder of .bvh / .bvh.gz takes (searched recursively)")
+    lt.add_argument("--out", required=True, help="run folder: lifter.pt, metrics.csv")
+    lt.add_argument("--pairs", type=int, default=150_000, help="2D/3D pairs drawn (random bodies and cameras)")
+    lt.add_argument("--steps", type=int, default=12_000)
+    lt.add_argument("--batch-size", type=int, default=256)
+    lt.add_argument("--seed", type=int, default=0)
+    lt.add_argument("--threads", type=int, default=1)
+    lt.set_defaults(func=_train_lifter)
 
     e = subparsers.add_parser("evaluate", help="PCK@0.2 (LSPET val), MPJPE (held-out renders), latency")
     e.add_argument("--lspet", help="LSPET folder; the fixed validation split is used")

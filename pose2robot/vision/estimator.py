@@ -12,6 +12,8 @@ a finder (:mod:`.runtime`), else both by the same one:
    ``min_person_score``. With ``flip_test`` the refine pass also runs on the mirrored crop (one batch of
    two) and the two answers are averaged (mirrored back: ``x -> 1 - x``, left/right swapped, 3D
    ``x -> -x``). ``refine_passes`` > 1 repeats step 2 on the previous pass's keypoints.
+3. *Lift* (when the weights ship a lifter, :mod:`.lifter`): the 3D joints come from the refined 2D
+   keypoints through the lifter instead of the CNN's 3D head.
 
 Usage::
 
@@ -42,7 +44,7 @@ from pose2robot.vision.geometry import (
 )
 from pose2robot.vision.image_io import check_rgb, read_image
 from pose2robot.vision.result import PoseEstimate
-from pose2robot.vision.runtime import CropPrediction, PoseNetRunner, has_finder
+from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunner, weights_parts
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
@@ -99,10 +101,12 @@ class PoseEstimator(_Lifecycle):
         self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
         self.min_person_score = min_person_score
         self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
+        parts = weights_parts(self.weights)
         self._runner = PoseNetRunner(self.weights, threads=threads)
         self._finder = self._runner
-        if has_finder(self.weights):
+        if "finder" in parts:
             self._finder = PoseNetRunner(self.weights, threads=threads, part="finder")
+        self._lifter = LifterRunner(self.weights) if "lifter" in parts else None
         if self._finder.input_size != self._runner.input_size:
             raise Pose2RobotError(f"{self.weights}: finder and refine networks have different input sizes")
         self.input_size = self._runner.input_size
@@ -156,7 +160,7 @@ class PoseEstimator(_Lifecycle):
                 f"no person confirmed in the {w}x{h} image (person score {score:.2f} < "
                 f"{self.min_person_score}); use a photo showing one person, most of the body in view"
             )
-        j3_cam = pred2.joints_3d[0]
+        j3_cam = pred2.joints_3d[0] if self._lifter is None else self._lifter.run(kp2)
         try:
             j3_body = camera_to_body(j3_cam)
         except Pose2RobotError as exc:

@@ -3,7 +3,8 @@
 Weights files are ``torch.save`` dicts with ``model`` (state dict) and ``model_config`` (PoseNetConfig
 fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. A shipped file may also hold
 ``finder``: a second network (its own ``model`` and ``model_config``) for the estimator's first, whole-image
-pass; without it one network serves both passes. For speed the module is traced
+pass; without it one network serves both passes. It may also hold ``lifter`` (:mod:`.lifter`: 2D keypoints
+-> 3D), which then replaces the CNN's own 3D head. For speed the module is traced
 and frozen (``torch.jit.freeze`` folds BatchNorm into the convolutions); outputs equal eager mode to float
 rounding.
 """
@@ -112,9 +113,37 @@ class _quiet_tracer:
         self._ctx.__exit__(*exc)
 
 
+def weights_parts(path: Path | str) -> set[str]:
+    """Which optional parts (``finder``, ``lifter``) the weights file carries."""
+    try:
+        state = torch.load(Path(path), map_location="cpu", weights_only=False)
+    except (OSError, RuntimeError) as exc:
+        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
+    return {k for k in ("finder", "lifter") if k in state}
+
+
 def has_finder(path: Path | str) -> bool:
     """Whether the weights file carries a separate first-pass network."""
-    return "finder" in torch.load(Path(path), map_location="cpu", weights_only=False)
+    return "finder" in weights_parts(path)
+
+
+class LifterRunner:
+    """Runs the shipped lifter: (15, 2) keypoints in pixels -> (15, 3) root-relative camera-axis joints."""
+
+    def __init__(self, weights: Path | str) -> None:
+        from pose2robot.vision.lifter import load_lifter, normalise_2d
+
+        state = torch.load(Path(weights), map_location="cpu", weights_only=False)
+        try:
+            self._model = load_lifter(state["lifter"])
+        except (KeyError, RuntimeError, TypeError) as exc:
+            raise Pose2RobotError(f"cannot load the lifter from {weights}: {exc}") from None
+        self._normalise = normalise_2d
+
+    def run(self, keypoints_px: np.ndarray) -> np.ndarray:
+        x = torch.from_numpy(self._normalise(np.asarray(keypoints_px, np.float64))[None].astype(np.float32))
+        with torch.inference_mode():
+            return self._model(x)[0].numpy().astype(np.float64)
 
 
 def _shippable(checkpoint: Path | str) -> dict:
@@ -127,12 +156,21 @@ def _shippable(checkpoint: Path | str) -> dict:
     }
 
 
-def export_weights(checkpoint: Path | str, out: Path | str, note: str = "", finder: Path | str | None = None) -> dict:
+def export_weights(
+    checkpoint: Path | str,
+    out: Path | str,
+    note: str = "",
+    finder: Path | str | None = None,
+    lifter: Path | str | None = None,
+) -> dict:
     """Write the shippable weights (state dict + config + provenance, no optimizer) from a checkpoint;
-    ``finder``: the checkpoint of a separate first-pass network to ship beside it."""
+    ``finder``: the checkpoint of a separate first-pass network, ``lifter``: a ``lifter.pt``, to ship
+    beside it."""
     shipped = {**_shippable(checkpoint), "note": note}
     if finder is not None:
         shipped["finder"] = _shippable(finder)
+    if lifter is not None:
+        shipped["lifter"] = torch.load(Path(lifter), map_location="cpu", weights_only=False)
     tmp = Path(out).with_suffix(".tmp")
     torch.save(shipped, tmp)
     tmp.replace(out)

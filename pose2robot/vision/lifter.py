@@ -1,0 +1,215 @@
+"""Lifter: the estimator's 2D keypoints -> root-relative 3D joints, learnt from motion capture alone.
+
+Why: the CNN's own 3D head (:mod:`.model`) learns depth only from synthetic capsule renders, which are a
+small share of its training and look little like photos. The 3D of a pose, given its 2D joints, is a
+property of human motion, not of pixels, so a small MLP can learn it from *unlimited* exact pairs: every
+mocap frame, re-proportioned to a random body, seen from a random camera (the renderer's camera model,
+:func:`pose2robot.vision.synth.generate._random_camera`), projected with the pinhole model. Noise on the 2D
+input (Gaussian jitter plus outliers) stands in for the CNN's errors. The idea is the "simple baseline" of
+Martinez et al., ICCV 2017 (A simple yet effective baseline for 3d human pose estimation).
+
+Input: 15 keypoints (pixels of any image), *normalised* by :func:`normalise_2d`: pelvis at the origin,
+divided by the RMS distance of the joints from the pelvis (similarity-invariant: crop, image size and
+focal length drop out). Output: 15 x 3 root-relative joints in the camera-aligned frame at the nominal
+stature (:mod:`.skeleton3d`), i.e. the same convention as the CNN's 3D head, so either can feed
+:func:`pose2robot.vision.skeleton3d.camera_to_body`.
+
+Network: linear 30 -> W, then ``blocks`` residual blocks of two (linear W -> W, LayerNorm, ReLU, dropout)
+layers, linear W -> 45. ~0.6 M parameters at W = 384; ~0.1 ms per pose on one CPU thread.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from pose2robot.twins.human.joints import HumanJoint as J
+from pose2robot.vision.augment import SWAP
+from pose2robot.vision.skeleton3d import normalise_root_relative
+
+log = logging.getLogger(__name__)
+N_JOINTS = 15
+
+
+@dataclass(frozen=True)
+class LifterConfig:
+    width: int = 384
+    blocks: int = 2
+    dropout: float = 0.1
+
+
+class Lifter(nn.Module):
+    """MLP from normalised 2D keypoints (B, 15, 2) to root-relative 3D (B, 15, 3) (module docstring)."""
+
+    def __init__(self, config: LifterConfig | None = None) -> None:
+        super().__init__()
+        self.config = cfg = config or LifterConfig()
+        w = cfg.width
+        self.inp = nn.Linear(2 * N_JOINTS, w)
+        self.blocks = nn.ModuleList(
+            nn.Sequential(
+                nn.Linear(w, w), nn.LayerNorm(w), nn.ReLU(), nn.Dropout(cfg.dropout),
+                nn.Linear(w, w), nn.LayerNorm(w), nn.ReLU(), nn.Dropout(cfg.dropout),
+            )
+            for _ in range(cfg.blocks)
+        )  # fmt: skip
+        self.out = nn.Linear(w, 3 * N_JOINTS)
+
+    def forward(self, kp2d_normalised: torch.Tensor) -> torch.Tensor:
+        b = kp2d_normalised.shape[0]
+        y = torch.relu(self.inp(kp2d_normalised.reshape(b, 2 * N_JOINTS)))
+        for block in self.blocks:
+            y = y + block(y)
+        return self.out(y).reshape(b, N_JOINTS, 3)
+
+
+def normalise_2d(kp_px: np.ndarray) -> np.ndarray:
+    """(..., 15, 2) keypoints -> pelvis at the origin, unit RMS distance from the pelvis."""
+    rel = kp_px - kp_px[..., J.PELVIS : J.PELVIS + 1, :]
+    rms = np.sqrt(np.mean(np.sum(rel**2, axis=-1), axis=-1))[..., None, None]
+    return rel / np.maximum(rms, 1e-9)
+
+
+# --- training data: mocap poses x random bodies x random cameras ------------------------------------------
+
+
+def make_pairs(
+    rng: np.random.Generator, poses_world: np.ndarray, n: int, p_rom: float = 0.25
+) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` exact (2D normalised (n, 15, 2), 3D root-relative camera-axis (n, 15, 3)) pairs.
+
+    Each pair: a random mocap frame of ``poses_world`` (z-up) or, with ``p_rom``, a pose drawn inside the
+    twin's range of motion; re-proportioned to a random body; a random camera as the renderer draws them;
+    mirrored (x -> -x with left/right swapped) half the time.
+    """
+    from scipy.spatial.transform import Rotation
+
+    from pose2robot.vision.synth.generate import SynthConfig, _random_camera
+    from pose2robot.vision.synth.poses import random_proportions, retarget, sample_rom_pose
+
+    cfg = SynthConfig()
+    kp2, kp3 = np.zeros((n, N_JOINTS, 2)), np.zeros((n, N_JOINTS, 3))
+    for k in tqdm(range(n), desc="lifter pairs", unit="pair", mininterval=30.0, disable=n < 20_000):
+        if rng.uniform() < p_rom:
+            tilt = Rotation.from_rotvec(np.r_[rng.normal(0, np.radians(cfg.tilt_deg), 2), rng.uniform(-np.pi, np.pi)])
+            src = tilt.apply(sample_rom_pose(rng, cfg.rom_amplitude))
+        else:
+            src = poses_world[int(rng.integers(len(poses_world)))]
+        pose = retarget(src, random_proportions(rng).lengths_m) + src[J.PELVIS]
+        cam = _random_camera(rng, cfg, pose)
+        p_cam = cam.world_to_camera(pose)
+        uv = cam.project_camera(p_cam)
+        if rng.uniform() < 0.5:
+            uv, p_cam = (uv * [-1.0, 1.0])[SWAP], (p_cam * [-1.0, 1.0, 1.0])[SWAP]
+        kp2[k], kp3[k] = normalise_2d(uv), normalise_root_relative(p_cam)
+    return kp2.astype(np.float32), kp3.astype(np.float32)
+
+
+def corrupt(rng: np.random.Generator, kp2: np.ndarray, sigma_max: float = 0.08, p_outlier: float = 0.05) -> np.ndarray:
+    """2D noise like a detector's: per-sample Gaussian jitter of std ``U(0, sigma_max)`` (normalised
+    units, ~ fraction of the body's RMS radius) and, per joint with ``p_outlier``, a jump of up to 0.6;
+    then re-normalised."""
+    n = len(kp2)
+    sigma = rng.uniform(0, sigma_max, (n, 1, 1))
+    noisy = kp2 + rng.normal(0, 1, kp2.shape) * sigma
+    jump = rng.uniform(-0.6, 0.6, kp2.shape) * (rng.uniform(size=(n, N_JOINTS, 1)) < p_outlier)
+    return normalise_2d(noisy + jump).astype(np.float32)
+
+
+# --- training ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LifterTrainConfig:
+    mocap_dir: Path
+    out_dir: Path
+    pairs: int = 150_000
+    steps: int = 12_000
+    batch_size: int = 256
+    lr: float = 1e-3
+    seed: int = 0
+    threads: int = 1
+    model: LifterConfig = LifterConfig()
+
+    def __post_init__(self) -> None:
+        if self.pairs < self.batch_size or self.steps < 1 or self.batch_size < 2:
+            raise ValueError("pairs >= batch_size >= 2 and steps >= 1 are required")
+
+
+def _config_dict(cfg: LifterTrainConfig) -> dict:
+    return {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()}
+
+
+def train_lifter(cfg: LifterTrainConfig) -> Path:
+    """Train on ``cfg.pairs`` pairs from the *training* takes (online 2D noise); validate on pairs of the
+    held-out takes (clean and noisy 2D) every 1,000 steps; write ``lifter.pt`` and ``metrics.csv``."""
+    from pose2robot.vision.synth.poses import MocapPool
+
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    train_pool = MocapPool.load(cfg.mocap_dir, "train")
+    val_pool = MocapPool.load(cfg.mocap_dir, "val")
+    log.info("mocap frames: %d train, %d held-out", len(train_pool), len(val_pool))
+    x_tr, y_tr = make_pairs(rng, train_pool.positions_m, cfg.pairs)
+    vrng = np.random.default_rng([cfg.seed, 1])
+    x_va, y_va = make_pairs(vrng, val_pool.positions_m, 5000)
+    x_va_noisy = corrupt(vrng, x_va)
+    model = Lifter(cfg.model)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    best, path = float("inf"), out / "lifter.pt"
+    with (out / "metrics.csv").open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["step", "wall_s", "lr", "loss", "val_mpjpe_mm_clean", "val_mpjpe_mm_noisy"])
+        t0, running = time.monotonic(), []
+        for step in tqdm(range(1, cfg.steps + 1), desc="lifter", unit="step", mininterval=30.0):
+            lr = cfg.lr * 0.5 * (1 + math.cos(math.pi * step / cfg.steps))
+            for g in opt.param_groups:
+                g["lr"] = lr
+            idx = rng.integers(0, len(x_tr), cfg.batch_size)
+            x = torch.from_numpy(corrupt(rng, x_tr[idx]))
+            y = torch.from_numpy(y_tr[idx])
+            model.train()
+            loss = (model(x) - y).abs().sum(dim=-1).mean()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            running.append(loss.item())
+            if step % 1000 == 0 or step == cfg.steps:
+                clean, noisy = (1000 * evaluate_lifter(model, xv, y_va) for xv in (x_va, x_va_noisy))
+                writer.writerow([step, round(time.monotonic() - t0, 1), f"{lr:.2e}", f"{np.mean(running):.4f}",
+                                 f"{clean:.1f}", f"{noisy:.1f}"])  # fmt: skip
+                fh.flush()
+                running = []
+                if noisy < best:
+                    best = noisy
+                    torch.save({"model": model.state_dict(), "model_config": asdict(cfg.model), "step": step,
+                                "val_mpjpe_mm_noisy": noisy, "train_config": _config_dict(cfg)}, path)  # fmt: skip
+    log.info("lifter: best held-out MPJPE %.1f mm (noisy 2D)", best)
+    return path
+
+
+@torch.inference_mode()
+def evaluate_lifter(model: Lifter, kp2_normalised: np.ndarray, kp3: np.ndarray) -> float:
+    """MPJPE (m) of the model on normalised 2D inputs against root-relative nominal-stature labels."""
+    model.eval()
+    pred = model(torch.from_numpy(np.asarray(kp2_normalised, np.float32))).numpy()
+    return float(np.linalg.norm(pred - kp3, axis=-1).mean())
+
+
+def load_lifter(state: dict) -> Lifter:
+    """Lifter in eval mode from a saved dict (``model``, ``model_config``)."""
+    model = Lifter(LifterConfig(**state["model_config"]))
+    model.load_state_dict(state["model"])
+    return model.eval()

@@ -137,6 +137,16 @@ class PoseEstimator(_Lifecycle):
         kp_px = apply_affine(invert_affine(affine), from_normalised(pred.coords[0], s))
         return pred, kp_px
 
+    @property
+    def has_lifter(self) -> bool:
+        return self._lifter is not None
+
+    def lift(self, keypoints_px: np.ndarray) -> np.ndarray:
+        """(15, 2) keypoints (pixels) -> (15, 3) root-relative camera-axis joints by the shipped lifter."""
+        if self._lifter is None:
+            raise Pose2RobotError(f"{self.weights} ships no lifter")
+        return self._lifter.run(keypoints_px)
+
     def estimate(self, rgb: np.ndarray) -> PoseEstimate:
         """(H, W, 3) uint8 RGB -> PoseEstimate; NoPersonDetected when the person score is too low."""
         check_rgb(rgb)

@@ -7,7 +7,9 @@
   root-relative camera-axis joints against the labels, both at the nominal stature (the network's output
   scale, :mod:`.skeleton3d`); plus MPJPE in the body frame (the product's output) and accuracy type I
   (:mod:`pose2robot.mapping.accuracy`: the twin corrected to the label vs the twin corrected to the
-  estimate, arms compared in the chest frame, mean over renders).
+  estimate, arms compared in the chest frame, mean over renders). When the weights ship a lifter, also
+  the MPJPE of the lifter fed the *exact* 2D labels (``mpjpe_mm_lifter_exact_2d``): what the 3D stage
+  reaches with a perfect 2D stage, i.e. how the error splits between 2D and lifting.
 * Latency: median wall time of ``estimate()`` (decoded image in, result out; both passes) per image, and
   of decode + estimate, in the same run for every backend.
 
@@ -87,13 +89,18 @@ def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
     if not files:
         return {"renders": 0, "note": f"no synth_val_*.npz in {synth_dir}"}
     pred_cam, pred_body, gt_cam, found, n = [], [], [], 0, 0
+    lifted, lift_gt = [], []
+    can_lift = getattr(est, "has_lifter", False)
     for f in files:
         with np.load(f) as z:
-            images, labels = z["images"], z["kp3d_cam"]
-        for img, lab in zip(images, labels, strict=True):
+            images, labels, labels_2d = z["images"], z["kp3d_cam"], z["kp2d"]
+        for img, lab, lab2 in zip(images, labels, labels_2d, strict=True):
             if limit and n >= limit:
                 break
             n += 1
+            if can_lift:
+                lifted.append(est.lift(lab2.astype(float)))
+                lift_gt.append(normalise_root_relative(lab.astype(float)))
             try:
                 res = est.estimate(np.ascontiguousarray(img))
             except NoPersonDetected:
@@ -107,9 +114,11 @@ def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
     pc, pb, gc = np.stack(pred_cam), np.stack(pred_body), np.stack(gt_cam)
     gb = np.stack([camera_to_body(g) for g in gc])
     type_i = _type_i(pb, gb)
+    extra = {"mpjpe_mm_lifter_exact_2d": 1000.0 * mpjpe(np.stack(lifted), np.stack(lift_gt))} if lifted else {}
     return {
         "renders": n,
         "detected": found / n,
+        **extra,
         "mpjpe_mm": 1000.0 * mpjpe(pc, gc),
         "pa_mpjpe_mm": 1000.0 * pa_mpjpe(pc, gc),
         "mpjpe_body_frame_mm": 1000.0 * mpjpe(pb, gb),

@@ -87,3 +87,16 @@ def test_train_lifter_cli_and_estimator_use(tiny_mocap: Path, tmp_path: Path) ->
     np.testing.assert_allclose(res.joints_camera_m, LifterRunner(tmp_path / "w.pt").run(res.keypoints_2d_px), atol=1e-6)
     with PoseEstimator(threads=1) as plain:
         assert np.abs(plain.estimate(rgb).joints_camera_m - res.joints_camera_m).max() > 1e-3
+
+
+def test_lift_without_a_shipped_lifter_is_refused(tmp_path: Path) -> None:
+    from pose2robot.errors import Pose2RobotError
+    from pose2robot.resources import asset_path
+    from pose2robot.vision.estimator import PoseEstimator
+    from pose2robot.vision.runtime import export_weights
+
+    export_weights(asset_path("weights", "posenet.pt"), tmp_path / "plain.pt")  # model only
+    with PoseEstimator(tmp_path / "plain.pt", threads=1) as est:
+        assert not est.has_lifter
+        with pytest.raises(Pose2RobotError, match="ships no lifter"):
+            est.lift(np.zeros((15, 2)))

@@ -46,11 +46,13 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _train_lifter(args: argparse.Namespace) -> int:
-    from pose2robot.vision.lifter import LifterTrainConfig, train_lifter
+    from pose2robot.vision.lifter import LifterConfig, LifterTrainConfig, NoiseConfig, train_lifter
 
     cfg = LifterTrainConfig(
         mocap_dir=Path(args.mocap), out_dir=Path(args.out), pairs=args.pairs, steps=args.steps,
-        batch_size=args.batch_size, seed=args.seed, threads=args.threads,
+        batch_size=args.batch_size, seed=args.seed, threads=args.threads, model=LifterConfig(width=args.width),
+        noise=NoiseConfig(sigma_max=args.noise_sigma, p_outlier=args.noise_outliers,
+                          outlier_max=args.noise_outlier_max, p_limb_swap=args.noise_limb_swap),
     )  # fmt: skip
     print(f"lifter weights in {train_lifter(cfg)}", file=sys.stderr)
     return 0
@@ -118,6 +120,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lt.add_argument("--pairs", type=int, default=150_000, help="2D/3D pairs drawn (random bodies and cameras)")
     lt.add_argument("--steps", type=int, default=12_000)
     lt.add_argument("--batch-size", type=int, default=256)
+    lt.add_argument("--width", type=int, default=384, help="hidden width of the MLP")
+    lt.add_argument("--noise-sigma", type=float, default=0.08, help="max std of the 2D jitter (normalised)")
+    lt.add_argument("--noise-outliers", type=float, default=0.05, help="per-joint probability of a 2D jump")
+    lt.add_argument("--noise-outlier-max", type=float, default=0.6, help="largest 2D jump (normalised)")
+    lt.add_argument("--noise-limb-swap", type=float, default=0.0, help="per-limb probability of a L/R swap")
     lt.add_argument("--seed", type=int, default=0)
     lt.add_argument("--threads", type=int, default=1)
     lt.set_defaults(func=_train_lifter)

@@ -114,14 +114,35 @@ def make_pairs(
     return kp2.astype(np.float32), kp3.astype(np.float32)
 
 
-def corrupt(rng: np.random.Generator, kp2: np.ndarray, sigma_max: float = 0.08, p_outlier: float = 0.05) -> np.ndarray:
-    """2D noise like a detector's: per-sample Gaussian jitter of std ``U(0, sigma_max)`` (normalised
-    units, ~ fraction of the body's RMS radius) and, per joint with ``p_outlier``, a jump of up to 0.6;
-    then re-normalised."""
+#: Left/right limb pairs a detector confuses: (left joints, right joints), arms and legs.
+LIMB_PAIRS = (
+    ((J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST), (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_WRIST)),
+    ((J.LEFT_HIP, J.LEFT_KNEE, J.LEFT_ANKLE), (J.RIGHT_HIP, J.RIGHT_KNEE, J.RIGHT_ANKLE)),
+)
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """2D corruption of the training inputs (normalised units: ~ fractions of the body's RMS radius)."""
+
+    sigma_max: float = 0.08  # per-sample Gaussian jitter std ~ U(0, sigma_max)
+    p_outlier: float = 0.05  # per joint: a jump of up to +-outlier_max
+    outlier_max: float = 0.6
+    p_limb_swap: float = 0.0  # per limb pair (arms, legs): left and right 2D exchanged
+
+
+def corrupt(rng: np.random.Generator, kp2: np.ndarray, noise: NoiseConfig | None = None) -> np.ndarray:
+    """2D noise like a detector's (:class:`NoiseConfig`), then re-normalised."""
+    nc = noise or NoiseConfig()
     n = len(kp2)
-    sigma = rng.uniform(0, sigma_max, (n, 1, 1))
-    noisy = kp2 + rng.normal(0, 1, kp2.shape) * sigma
-    jump = rng.uniform(-0.6, 0.6, kp2.shape) * (rng.uniform(size=(n, N_JOINTS, 1)) < p_outlier)
+    noisy = kp2.copy()
+    for left, right in LIMB_PAIRS:
+        swap = rng.uniform(size=n) < nc.p_limb_swap
+        lj, rj = list(left), list(right)
+        noisy[np.ix_(swap, lj + rj)] = noisy[np.ix_(swap, rj + lj)]
+    sigma = rng.uniform(0, nc.sigma_max, (n, 1, 1))
+    noisy = noisy + rng.normal(0, 1, kp2.shape) * sigma
+    jump = rng.uniform(-nc.outlier_max, nc.outlier_max, kp2.shape) * (rng.uniform(size=(n, N_JOINTS, 1)) < nc.p_outlier)
     return normalise_2d(noisy + jump).astype(np.float32)
 
 
@@ -139,6 +160,7 @@ class LifterTrainConfig:
     seed: int = 0
     threads: int = 1
     model: LifterConfig = LifterConfig()
+    noise: NoiseConfig = NoiseConfig()
 
     def __post_init__(self) -> None:
         if self.pairs < self.batch_size or self.steps < 1 or self.batch_size < 2:
@@ -165,7 +187,7 @@ def train_lifter(cfg: LifterTrainConfig) -> Path:
     x_tr, y_tr = make_pairs(rng, train_pool.positions_m, cfg.pairs)
     vrng = np.random.default_rng([cfg.seed, 1])
     x_va, y_va = make_pairs(vrng, val_pool.positions_m, 5000)
-    x_va_noisy = corrupt(vrng, x_va)
+    x_va_noisy = corrupt(vrng, x_va, cfg.noise)
     model = Lifter(cfg.model)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     best, path = float("inf"), out / "lifter.pt"
@@ -178,7 +200,7 @@ def train_lifter(cfg: LifterTrainConfig) -> Path:
             for g in opt.param_groups:
                 g["lr"] = lr
             idx = rng.integers(0, len(x_tr), cfg.batch_size)
-            x = torch.from_numpy(corrupt(rng, x_tr[idx]))
+            x = torch.from_numpy(corrupt(rng, x_tr[idx], cfg.noise))
             y = torch.from_numpy(y_tr[idx])
             model.train()
             loss = (model(x) - y).abs().sum(dim=-1).mean()

@@ -11,7 +11,7 @@ import torch
 
 from pose2robot.cli import vision_cmds
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.lifter import Lifter, corrupt, make_pairs, normalise_2d
+from pose2robot.vision.lifter import Lifter, NoiseConfig, corrupt, make_pairs, normalise_2d
 from pose2robot.vision.skeleton3d import NOMINAL_STATURE_CHAIN_M, stature_chain
 from pose2robot.vision.synth.poses import sample_rom_pose
 
@@ -49,9 +49,13 @@ def test_training_pairs_are_one_pose_seen_by_one_camera() -> None:
 def test_corruption_keeps_normalisation_and_changes_points() -> None:
     rng = np.random.default_rng(2)
     kp2, _ = make_pairs(rng, np.stack([sample_rom_pose(rng)]), 8, p_rom=0.0)
-    noisy = corrupt(rng, kp2, sigma_max=0.05)
+    noisy = corrupt(rng, kp2, NoiseConfig(sigma_max=0.05))
     np.testing.assert_allclose(noisy[:, J.PELVIS], 0.0, atol=1e-6)
     assert np.abs(noisy - kp2).max() > 1e-3
+    swapped = corrupt(rng, kp2, NoiseConfig(sigma_max=0.0, p_outlier=0.0, p_limb_swap=1.0))
+    np.testing.assert_allclose(swapped[:, J.LEFT_WRIST], kp2[:, J.RIGHT_WRIST], atol=1e-6)
+    np.testing.assert_allclose(swapped[:, J.RIGHT_KNEE], kp2[:, J.LEFT_KNEE], atol=1e-6)
+    np.testing.assert_allclose(swapped[:, J.HEAD], kp2[:, J.HEAD], atol=1e-6)
     assert Lifter()(torch.from_numpy(noisy)).shape == (8, 15, 3)
 
 

@@ -4,7 +4,7 @@ Why: the CNN's own 3D head (:mod:`.model`) learns depth only from synthetic caps
 small share of its training and look little like photos. The 3D of a pose, given its 2D joints, is a
 property of human motion, not of pixels, so a small MLP can learn it from *unlimited* exact pairs: every
 mocap frame, re-proportioned to a random body, seen from a random camera (the renderer's camera model,
-:func:`pose2robot.vision.synth.generate._random_camera`), projected with the pinhole model. Noise on the 2D
+:func:`pose2robot.vision.synth.generate.random_camera`), projected with the pinhole model. Noise on the 2D
 input (Gaussian jitter plus outliers) stands in for the CNN's errors. The idea is the "simple baseline" of
 Martinez et al., ICCV 2017 (A simple yet effective baseline for 3d human pose estimation).
 
@@ -93,7 +93,7 @@ def make_pairs(
     """
     from scipy.spatial.transform import Rotation
 
-    from pose2robot.vision.synth.generate import SynthConfig, _random_camera
+    from pose2robot.vision.synth.generate import SynthConfig, random_camera
     from pose2robot.vision.synth.poses import random_proportions, retarget, sample_rom_pose
 
     cfg = SynthConfig()
@@ -105,7 +105,7 @@ def make_pairs(
         else:
             src = poses_world[int(rng.integers(len(poses_world)))]
         pose = retarget(src, random_proportions(rng).lengths_m) + src[J.PELVIS]
-        cam = _random_camera(rng, cfg, pose)
+        cam = random_camera(rng, cfg, pose)
         p_cam = cam.world_to_camera(pose)
         uv = cam.project_camera(p_cam)
         if rng.uniform() < 0.5:

@@ -127,7 +127,8 @@ def _dress(rng: np.random.Generator, names: list[str], size: int) -> dict[int, n
     return out
 
 
-def _random_camera(rng: np.random.Generator, cfg: SynthConfig, p_world: np.ndarray) -> PinholeCamera:
+def random_camera(rng: np.random.Generator, cfg: SynthConfig, p_world: np.ndarray) -> PinholeCamera:
+    """A camera of the renderer's distribution looking at the world-frame pose ``p_world`` (15, 3)."""
     fwd, _, _ = body_frame_axes(p_world)
     facing = np.arctan2(fwd[1], fwd[0])
     if rng.uniform() < cfg.p_frontal:
@@ -194,7 +195,7 @@ def render_sample(
     table = part_joints()
     jitter = {n: float(np.clip(1 + rng.normal(0, cfg.part_jitter), 0.7, 1.4)) for n in table}
     parts = make_body(p, props.stature_m, thickness, jitter)
-    cam = _random_camera(rng, cfg, p)
+    cam = random_camera(rng, cfg, p)
     kp3d_cam = cam.world_to_camera(p)
     kp2d = cam.project_camera(kp3d_cam)
     if int((cam.in_image(kp2d) & (kp3d_cam[:, 2] > 0)).sum()) < cfg.min_joints_in_image:

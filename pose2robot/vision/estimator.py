@@ -9,9 +9,10 @@ a finder (:mod:`.runtime`), else both by the same one:
    (default :data:`CROP_SCALE`, inside the training's tight-crop range). Gives the returned 2D
    keypoints (mapped back to image pixels), root-relative 3D joints (camera axes) turned into the body
    frame, per-joint confidence and ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach
-   ``min_person_score``. With ``flip_test`` the refine pass also runs on the mirrored crop (one batch of
-   two) and the two answers are averaged (mirrored back: ``x -> 1 - x``, left/right swapped, 3D
-   ``x -> -x``). ``refine_passes`` > 1 repeats step 2 on the previous pass's keypoints.
+   ``min_person_score``. With ``flip_test`` (off by default: measured +0.1 to +0.4 % PCK for ~+1.5 ms)
+   the refine pass also runs on the mirrored crop (one batch of two) and the two answers are averaged
+   (mirrored back: ``x -> 1 - x``, left/right swapped, 3D ``x -> -x``). ``refine_passes`` > 1 repeats
+   step 2 on the previous pass's keypoints.
 3. *Lift* (when the weights ship a lifter, :mod:`.lifter`): the 3D joints come from the refined 2D
    keypoints through the lifter instead of the CNN's 3D head.
 
@@ -92,7 +93,7 @@ class PoseEstimator(_Lifecycle):
         weights: Path | str | None = None,
         threads: int = 1,
         min_person_score: float = 0.5,
-        flip_test: bool = True,
+        flip_test: bool = False,
         refine_passes: int = 1,
         crop_scale: float = CROP_SCALE,
     ) -> None:

@@ -65,7 +65,8 @@ def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
     # the joints equal the Python API's mapping of the same estimated skeleton
     p = np.array([result["skeleton"]["joints"][n] for n in result["skeleton"]["joints"]])
     expected = map_skeleton(p).q_rad
-    assert np.allclose(q_target, expected, atol=1e-4)  # skeleton JSON is rounded to 1e-5 m
+    # the skeleton JSON is rounded to 1e-5 m; near-straight arms amplify that to ~1e-4 rad (0.01 deg)
+    assert np.allclose(q_target, expected, atol=1e-3)
     assert set(result["timings_ms"]) >= {"estimate", "map", "plc", "total"}
 
 

@@ -100,17 +100,19 @@ def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
     from pose2robot.resources import asset_path
     from pose2robot.vision.runtime import export_weights, has_finder
 
-    shipped = asset_path("weights", "posenet.pt")
-    blind = torch.load(shipped, weights_only=False)
-    blind["model"]["person_head.bias"] = torch.tensor([-50.0])  # a finder that never sees a person
+    state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)
+    single = {k: v for k, v in state.items() if k not in ("finder", "lifter")}  # the refine network alone
+    torch.save(single, tmp_path / "single.pt")
+    blind = {**single, "model": dict(single["model"])}
+    blind["model"]["person_head.bias"] = torch.tensor([-50.0])  # a network that never sees a person
     torch.save(blind, tmp_path / "blind.pt")
-    export_weights(shipped, tmp_path / "with_finder.pt", finder=tmp_path / "blind.pt")
-    assert has_finder(tmp_path / "with_finder.pt") and not has_finder(shipped)
+    export_weights(tmp_path / "single.pt", tmp_path / "with_finder.pt", finder=tmp_path / "blind.pt")
+    assert has_finder(tmp_path / "with_finder.pt") and not has_finder(tmp_path / "single.pt")
     name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
     with PoseEstimator(tmp_path / "with_finder.pt", threads=1) as e:
         with pytest.raises(NoPersonDetected, match="no person found"):
             e.estimate(_rgb(name))
-    export_weights(tmp_path / "blind.pt", tmp_path / "blind_refiner.pt", finder=shipped)
+    export_weights(tmp_path / "blind.pt", tmp_path / "blind_refiner.pt", finder=tmp_path / "single.pt")
     with PoseEstimator(tmp_path / "blind_refiner.pt", threads=1) as e:
         with pytest.raises(NoPersonDetected, match="no person confirmed"):  # passes find, fails the refine score
             e.estimate(_rgb(name))

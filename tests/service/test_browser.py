@@ -39,16 +39,29 @@ def server():
         yield url, app, estimator
 
 
+def _dump_when_ready(url: str, tries: int = 3) -> tuple[Dom, int]:
+    """The page's DOM once its scripts finished, and how many page loads that took.
+
+    Chromium's virtual-time budget can run out while a request to the (real, in-process) server is still
+    pending on a loaded machine; the page then still says ``loading``. Reload, at most ``tries`` times."""
+    loads = 0
+    while True:
+        dom = Dom(chromium(url + DEMO, "--dump-dom", budget_ms=15000))
+        loads += 1
+        if dom.body.get("data-state") != "loading" or loads == tries:
+            return dom, loads
+
+
 def test_page_runs_the_demo_and_the_slider_moves_the_robot(server):
     url, app, estimator = server
     calls = estimator.calls
-    dom = Dom(chromium(url + DEMO, "--dump-dom"))
+    dom, loads = _dump_when_ready(url)
     assert dom.title == "pose2robot operator"
     assert "hidden" in dom.by_id["errors"], f"the page shows an error: {dom.text['errors']!r}"
     assert dom.body.get("data-state") == "ready" and dom.body.get("data-demo") == "done"
     assert dom.body.get("data-slider") == "left_elbow.y:-120"
     assert dom.by_id["photo"]["data-keypoints"] == "15"
-    assert estimator.calls == calls + 1  # the demo photo went through the estimator
+    assert estimator.calls == calls + loads  # the demo photo went through the estimator (once per load)
 
     session = app.state.service.session
     shown = session.get(dom.text["result-id"].strip())

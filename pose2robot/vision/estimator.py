@@ -45,7 +45,7 @@ from pose2robot.vision.geometry import (
 )
 from pose2robot.vision.image_io import check_rgb, read_image
 from pose2robot.vision.result import PoseEstimate
-from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunner, weights_parts
+from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunner, posenet_from_state, read_weights
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
@@ -102,12 +102,12 @@ class PoseEstimator(_Lifecycle):
         self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
         self.min_person_score = min_person_score
         self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
-        parts = weights_parts(self.weights)
-        self._runner = PoseNetRunner(self.weights, threads=threads)
+        state, where = read_weights(self.weights), str(self.weights)
+        self._runner = PoseNetRunner(posenet_from_state(state, where), threads=threads)
         self._finder = self._runner
-        if "finder" in parts:
-            self._finder = PoseNetRunner(self.weights, threads=threads, part="finder")
-        self._lifter = LifterRunner(self.weights) if "lifter" in parts else None
+        if "finder" in state:
+            self._finder = PoseNetRunner(posenet_from_state(state["finder"], where), threads=threads)
+        self._lifter = LifterRunner(state["lifter"], where) if "lifter" in state else None
         if self._finder.input_size != self._runner.input_size:
             raise Pose2RobotError(f"{self.weights}: finder and refine networks have different input sizes")
         self.input_size = self._runner.input_size

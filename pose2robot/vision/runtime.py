@@ -19,9 +19,12 @@ import numpy as np
 import torch
 
 from pose2robot.errors import Pose2RobotError
+from pose2robot.vision.lifter import load_lifter, normalise_2d
 from pose2robot.vision.model import PoseNet, PoseNetConfig
 
 log = logging.getLogger(__name__)
+#: Parts a shipped weights file may carry besides ``model`` (module docstring).
+OPTIONAL_PARTS = frozenset({"finder", "lifter"})
 
 
 @dataclass(frozen=True)
@@ -35,25 +38,28 @@ class CropPrediction:
     person: np.ndarray
 
 
-def load_posenet(path: Path | str, part: str = "model") -> PoseNet:
-    """PoseNet in eval mode from a weights file or training checkpoint.
-
-    ``part="finder"`` loads the file's first-pass network, or its main one when the file has none.
-    """
-    if part not in ("model", "finder"):
-        raise ValueError(f"part must be 'model' or 'finder', got {part!r}")
-    path = Path(path)
+def read_weights(path: Path | str) -> dict:
+    """The ``torch.save`` dict of a weights file or training checkpoint (Pose2RobotError when unreadable)."""
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
-        if part == "finder" and "finder" in state:
-            state = state["finder"]
-        cfg = dict(state["model_config"])
-        cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in cfg.items()}
+        return torch.load(Path(path), map_location="cpu", weights_only=False)
+    except (OSError, RuntimeError, EOFError, ValueError) as exc:
+        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
+
+
+def posenet_from_state(state: dict, where: str = "weights") -> PoseNet:
+    """PoseNet in eval mode from a dict with ``model`` (state dict) and ``model_config``."""
+    try:
+        cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(state["model_config"]).items()}
         model = PoseNet(PoseNetConfig(**cfg))
         model.load_state_dict(state["model"])
-    except (OSError, KeyError, RuntimeError, TypeError) as exc:
-        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
+    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+        raise Pose2RobotError(f"cannot load PoseNet weights from {where}: {exc}") from None
     return model.eval()
+
+
+def load_posenet(path: Path | str) -> PoseNet:
+    """The main PoseNet of a weights file or training checkpoint, in eval mode."""
+    return posenet_from_state(read_weights(path), str(path))
 
 
 class _Outputs(torch.nn.Module):
@@ -69,9 +75,8 @@ class _Outputs(torch.nn.Module):
 class PoseNetRunner:
     """Runs PoseNet on uint8 RGB crops of the model's input size; ``close()`` frees it."""
 
-    def __init__(self, weights: Path | str, threads: int = 2, freeze: bool = True, part: str = "model") -> None:
+    def __init__(self, model: PoseNet, threads: int = 2, freeze: bool = True) -> None:
         torch.set_num_threads(max(1, threads))
-        model = load_posenet(weights, part)
         self.input_size = model.config.input_size
         wrapped = _Outputs(model).eval()
         example = torch.zeros(1, 3, self.input_size, self.input_size)
@@ -115,39 +120,27 @@ class _quiet_tracer:
 
 def weights_parts(path: Path | str) -> set[str]:
     """Which optional parts (``finder``, ``lifter``) the weights file carries."""
-    try:
-        state = torch.load(Path(path), map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError) as exc:
-        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
-    return {k for k in ("finder", "lifter") if k in state}
-
-
-def has_finder(path: Path | str) -> bool:
-    """Whether the weights file carries a separate first-pass network."""
-    return "finder" in weights_parts(path)
+    return OPTIONAL_PARTS & set(read_weights(path))
 
 
 class LifterRunner:
-    """Runs the shipped lifter: (15, 2) keypoints in pixels -> (15, 3) root-relative camera-axis joints."""
+    """Runs a lifter (the ``lifter`` part of a weights file): (15, 2) keypoints in pixels -> (15, 3)
+    root-relative camera-axis joints."""
 
-    def __init__(self, weights: Path | str) -> None:
-        from pose2robot.vision.lifter import load_lifter, normalise_2d
-
-        state = torch.load(Path(weights), map_location="cpu", weights_only=False)
+    def __init__(self, state: dict, where: str = "weights") -> None:
         try:
-            self._model = load_lifter(state["lifter"])
+            self._model = load_lifter(state)
         except (KeyError, RuntimeError, TypeError) as exc:
-            raise Pose2RobotError(f"cannot load the lifter from {weights}: {exc}") from None
-        self._normalise = normalise_2d
+            raise Pose2RobotError(f"cannot load the lifter from {where}: {exc}") from None
 
     def run(self, keypoints_px: np.ndarray) -> np.ndarray:
-        x = torch.from_numpy(self._normalise(np.asarray(keypoints_px, np.float64))[None].astype(np.float32))
+        x = torch.from_numpy(normalise_2d(np.asarray(keypoints_px, np.float64))[None].astype(np.float32))
         with torch.inference_mode():
             return self._model(x)[0].numpy().astype(np.float64)
 
 
 def _shippable(checkpoint: Path | str) -> dict:
-    state = torch.load(Path(checkpoint), map_location="cpu", weights_only=False)
+    state = read_weights(checkpoint)
     return {
         "model": {k: v.contiguous() for k, v in state["model"].items()},
         "model_config": state["model_config"],
@@ -170,7 +163,7 @@ def export_weights(
     if finder is not None:
         shipped["finder"] = _shippable(finder)
     if lifter is not None:
-        shipped["lifter"] = torch.load(Path(lifter), map_location="cpu", weights_only=False)
+        shipped["lifter"] = read_weights(lifter)
     tmp = Path(out).with_suffix(".tmp")
     torch.save(shipped, tmp)
     tmp.replace(out)

@@ -98,7 +98,7 @@ def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
     import torch
 
     from pose2robot.resources import asset_path
-    from pose2robot.vision.runtime import export_weights, has_finder
+    from pose2robot.vision.runtime import export_weights, weights_parts
 
     state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)
     single = {k: v for k, v in state.items() if k not in ("finder", "lifter")}  # the refine network alone
@@ -107,7 +107,7 @@ def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
     blind["model"]["person_head.bias"] = torch.tensor([-50.0])  # a network that never sees a person
     torch.save(blind, tmp_path / "blind.pt")
     export_weights(tmp_path / "single.pt", tmp_path / "with_finder.pt", finder=tmp_path / "blind.pt")
-    assert has_finder(tmp_path / "with_finder.pt") and not has_finder(tmp_path / "single.pt")
+    assert weights_parts(tmp_path / "with_finder.pt") == {"finder"} and not weights_parts(tmp_path / "single.pt")
     name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
     with PoseEstimator(tmp_path / "with_finder.pt", threads=1) as e:
         with pytest.raises(NoPersonDetected, match="no person found"):

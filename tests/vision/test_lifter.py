@@ -79,7 +79,7 @@ def test_train_lifter_cli_and_estimator_use(tiny_mocap: Path, tmp_path: Path) ->
 
     from pose2robot.resources import asset_path
     from pose2robot.vision.estimator import PoseEstimator
-    from pose2robot.vision.runtime import LifterRunner, export_weights, weights_parts
+    from pose2robot.vision.runtime import LifterRunner, export_weights, read_weights, weights_parts
 
     export_weights(asset_path("weights", "posenet.pt"), tmp_path / "w.pt", lifter=tmp_path / "lift" / "lifter.pt")
     assert weights_parts(tmp_path / "w.pt") == {"lifter"}
@@ -88,7 +88,8 @@ def test_train_lifter_cli_and_estimator_use(tiny_mocap: Path, tmp_path: Path) ->
     rgb = cv2.cvtColor(cv2.imread(str(DATA / "vision" / "person_a.png")), cv2.COLOR_BGR2RGB)
     with PoseEstimator(tmp_path / "w.pt", threads=1) as est:
         res = est.estimate(rgb)
-    np.testing.assert_allclose(res.joints_camera_m, LifterRunner(tmp_path / "w.pt").run(res.keypoints_2d_px), atol=1e-6)
+    lifter = LifterRunner(read_weights(tmp_path / "w.pt")["lifter"])
+    np.testing.assert_allclose(res.joints_camera_m, lifter.run(res.keypoints_2d_px), atol=1e-6)
     with PoseEstimator(threads=1) as plain:
         assert np.abs(plain.estimate(rgb).joints_camera_m - res.joints_camera_m).max() > 1e-3
 

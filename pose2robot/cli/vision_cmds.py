@@ -27,9 +27,8 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from pose2robot.vision.augment import role_config
     from pose2robot.vision.losses import LossWeights
-    from pose2robot.vision.train import TrainConfig, train
+    from pose2robot.vision.train import TrainConfig, role_settings, train
 
     cfg = TrainConfig(
         lspet_dir=Path(args.lspet), out_dir=Path(args.out),
@@ -37,8 +36,7 @@ def _train(args: argparse.Namespace) -> int:
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
         device=_device(args.device), threads=args.threads,
         checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
-        init=Path(args.init) if args.init else None, augment=role_config(args.role),
-        select_metric="pck02_whole" if args.role == "find" else "pck02",
+        init=Path(args.init) if args.init else None, **role_settings(args.role),
         synth_fraction=args.synth_fraction, losses=LossWeights(joints_3d=args.loss_3d_weight),
     )  # fmt: skip
     print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)

@@ -15,7 +15,8 @@ stature (:mod:`.skeleton3d`), i.e. the same convention as the CNN's 3D head, so 
 :func:`pose2robot.vision.skeleton3d.camera_to_body`.
 
 Network: linear 30 -> W, then ``blocks`` residual blocks of two (linear W -> W, LayerNorm, ReLU, dropout)
-layers, linear W -> 45. ~0.6 M parameters at W = 384; ~0.1 ms per pose on one CPU thread.
+layers, linear W -> 45. 0.62 M parameters at W = 384, 1.09 M at W = 512 (shipped); the shipped one runs in
+0.33 ms per pose (median, one CPU thread, this 2-core machine).
 """
 
 from __future__ import annotations
@@ -91,19 +92,13 @@ def make_pairs(
     twin's range of motion; re-proportioned to a random body; a random camera as the renderer draws them;
     mirrored (x -> -x with left/right swapped) half the time.
     """
-    from scipy.spatial.transform import Rotation
-
-    from pose2robot.vision.synth.generate import SynthConfig, random_camera
-    from pose2robot.vision.synth.poses import random_proportions, retarget, sample_rom_pose
+    from pose2robot.vision.synth.generate import SynthConfig, random_camera, random_rom_pose
+    from pose2robot.vision.synth.poses import random_proportions, retarget
 
     cfg = SynthConfig()
     kp2, kp3 = np.zeros((n, N_JOINTS, 2)), np.zeros((n, N_JOINTS, 3))
     for k in tqdm(range(n), desc="lifter pairs", unit="pair", mininterval=30.0, disable=n < 20_000):
-        if rng.uniform() < p_rom:
-            tilt = Rotation.from_rotvec(np.r_[rng.normal(0, np.radians(cfg.tilt_deg), 2), rng.uniform(-np.pi, np.pi)])
-            src = tilt.apply(sample_rom_pose(rng, cfg.rom_amplitude))
-        else:
-            src = poses_world[int(rng.integers(len(poses_world)))]
+        src = random_rom_pose(rng, cfg) if rng.uniform() < p_rom else poses_world[int(rng.integers(len(poses_world)))]
         pose = retarget(src, random_proportions(rng).lengths_m) + src[J.PELVIS]
         cam = random_camera(rng, cfg, pose)
         p_cam = cam.world_to_camera(pose)

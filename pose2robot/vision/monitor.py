@@ -32,10 +32,10 @@ def _crops(bank: ImageBank, index: np.ndarray, size: int, whole: bool = False) -
     """Tight (or, with ``whole``, letterboxed whole-image) crops (n, S, S, 3) and the affines (n, 2, 3) used."""
     crops, affines = [], []
     for i in index:
-        box = person_box(bank.keypoints_px[i], bank.visible[i])
         if whole:
             a = letterbox_transform(*bank.images[i].shape[:2], size)
         else:
+            box = person_box(bank.keypoints_px[i], bank.visible[i])
             a = crop_transform(box.centre_px, TIGHT_SCALE * box.size_px, size)
         crops.append(warp(np.ascontiguousarray(bank.images[i]), a, size))
         affines.append(a)

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from pose2robot.vision.augment import AugmentConfig, Sample, draw
+from pose2robot.vision.augment import AugmentConfig, Sample, draw, role_config
 from pose2robot.vision.cache import ImageBank, load_lspet_cache
 from pose2robot.vision.losses import LossWeights, pose_losses
 from pose2robot.vision.lspet import split_indices
@@ -61,6 +61,13 @@ class TrainConfig:
             raise ValueError(f"select_metric must be 'pck02' or 'pck02_whole', got {self.select_metric!r}")
         if self.augment.input_size != self.model.input_size:
             raise ValueError("augment.input_size must equal model.input_size")
+
+
+def role_settings(role: str) -> dict:
+    """TrainConfig fields of a ``role`` (``pose2robot train --role``): its augmentation preset
+    (:data:`pose2robot.vision.augment.ROLES`) and the quick-validation metric that picks its best.pt (a
+    finder is judged on whole images, the other roles on person crops)."""
+    return {"augment": role_config(role), "select_metric": "pck02_whole" if role == "find" else "pck02"}
 
 
 def collate(samples: list[Sample], device: torch.device) -> dict[str, torch.Tensor]:

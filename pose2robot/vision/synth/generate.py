@@ -127,6 +127,13 @@ def _dress(rng: np.random.Generator, names: list[str], size: int) -> dict[int, n
     return out
 
 
+def random_rom_pose(rng: np.random.Generator, cfg: SynthConfig) -> np.ndarray:
+    """(15, 3) world-frame pose drawn inside the twin's range of motion (amplitude ``cfg.rom_amplitude``),
+    tilted by ``N(0, cfg.tilt_deg)`` about the horizontal axes and turned to a uniform heading."""
+    tilt = Rotation.from_rotvec(np.r_[rng.normal(0, np.radians(cfg.tilt_deg), 2), rng.uniform(-np.pi, np.pi)])
+    return tilt.apply(sample_rom_pose(rng, cfg.rom_amplitude))
+
+
 def random_camera(rng: np.random.Generator, cfg: SynthConfig, p_world: np.ndarray) -> PinholeCamera:
     """A camera of the renderer's distribution looking at the world-frame pose ``p_world`` (15, 3)."""
     fwd, _, _ = body_frame_axes(p_world)
@@ -275,10 +282,7 @@ class SynthGenerator:
 
     def _pose(self, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, Any]]:
         if self.pool is None or rng.uniform() < self.cfg.p_sampled_pose:
-            tilt = Rotation.from_rotvec(
-                np.r_[rng.normal(0, np.radians(self.cfg.tilt_deg), 2), rng.uniform(-np.pi, np.pi)]
-            )
-            return tilt.apply(sample_rom_pose(rng, self.cfg.rom_amplitude)), {"pose": "range_of_motion"}
+            return random_rom_pose(rng, self.cfg), {"pose": "range_of_motion"}
         k = int(rng.integers(len(self.pool)))
         return self.pool.positions_m[k], {
             "pose": "mocap",

@@ -127,7 +127,7 @@ BAD_CASES = [
     Case("bad_input_table_mode", _text(_without("pelvis")), r"missing joint\(s\) pelvis", args=()),
 ]
 
-XFAIL_CASES = [
+FORMER_BUG_CASES = [
     (Case("units_not_a_string", _text({**GOOD, "units": ["m"]}), r"units"),
      'BUG: skeleton.parse_skeleton_json: "units": ["m"] (unhashable) -> TypeError traceback, exit 1 '
      "(`units not in UNIT_TO_M` on a list)"),
@@ -231,9 +231,9 @@ def test_bad_input_exits_2_with_one_clear_line(mode: str, case: Case, run) -> No
     _assert_clean_error(case, run(mode, case))
 
 
-@pytest.mark.parametrize(("mode", "case"), _mode_params([c for c, _ in XFAIL_CASES]))
+@pytest.mark.parametrize(("mode", "case"), _mode_params([c for c, _ in FORMER_BUG_CASES]))
 def test_bad_input_exits_2_former_bugs(mode: str, case: Case, run) -> None:
-    """Inputs that once escaped as tracebacks (their bug descriptions are kept in XFAIL_CASES)."""
+    """Inputs that once escaped as tracebacks (their bug descriptions are kept in FORMER_BUG_CASES)."""
     _assert_clean_error(case, run(mode, case))
 
 

@@ -71,11 +71,10 @@ def test_invariant_to_rigid_motion_and_scale_reachable(seed: int, kind: str, mir
     _check_invariance(_poses(seed, kind, 25), np.random.default_rng(100 + seed), mirror)
 
 
-TIE_BUG = (
-    "BUG: retarget._choose picks the in-limit candidate with the largest *minimum* normalised margin; when "
-    "that minimum sits on a joint two candidates share (e.g. the same q3 for both shoulder solutions) the "
-    "margins tie exactly and rounding noise decides, so rotating the input can flip q1 by pi, q2's sign and "
-    "q7 by pi (reachable pose, nothing saturated). ~3.5 % of arms in random poses have such a tie.")
+# Former defect, fixed (the test below guards it): retarget._choose picks the in-limit candidate with the largest
+# *minimum* normalised margin; when that minimum sits on a joint two candidates share (e.g. the same q3 for both
+# shoulder solutions) the margins tie exactly and rounding noise decides, so rotating the input can flip q1 by pi,
+# q2's sign and q7 by pi (reachable pose, nothing saturated). ~3.5 % of arms in random poses have such a tie.
 
 
 @pytest.mark.parametrize("mirror", [False, True])
@@ -96,10 +95,9 @@ def _saturated_pose_and_motion() -> tuple[np.ndarray, list[tuple[np.ndarray, flo
     return p, [random_rigid(motions) for _ in range(5)][3:]
 
 
-REFINE_TOL_BUG = (
-    "BUG: retarget._refine (L-BFGS-B, default tolerances, maxiter 60) stops ~1e-6 rad short of the optimum, "
-    "so for an unreachable pose the joint targets change by up to ~2e-6 rad when the input is rotated "
-    "(here: right arm, joint 2 saturated; 4 of 10 rigid motions exceed 1e-6 rad)")
+# Former defect, fixed (the test below guards it): retarget._refine (L-BFGS-B, default tolerances, maxiter 60) stops
+# ~1e-6 rad short of the optimum, so for an unreachable pose the joint targets change by up to ~2e-6 rad when the
+# input is rotated (here: right arm, joint 2 saturated; 4 of 10 rigid motions exceed 1e-6 rad)
 
 
 def test_invariant_to_rigid_motion_saturated() -> None:
@@ -225,9 +223,9 @@ def test_saturated_pose_reports_the_clipped_joints_at_their_limits() -> None:
         assert np.all(np.minimum(np.abs(q - LOWER_RAD[others]), np.abs(q - UPPER_RAD[others])) > 1e-6)
 
 
-SCALE_BUG = ("BUG: theorem._unit refuses vectors shorter than an absolute 1e-12 and vector norms overflow "
-             "beyond ~1e154, so a skeleton that passes validation (relative checks) at scale <= 1e-12 or >= "
-             "1e200 crashes with a bare ValueError (CLI: traceback) instead of mapping or a clear error")
+# Former defect, fixed (the test below guards it): theorem._unit refuses vectors shorter than an absolute 1e-12 and
+# vector norms overflow beyond ~1e154, so a skeleton that passes validation (relative checks) at scale <= 1e-12 or
+# >= 1e200 crashes with a bare ValueError (CLI: traceback) instead of mapping or a clear error
 
 
 @pytest.mark.parametrize("scale", [1e-13, 1e-150, 1e200])

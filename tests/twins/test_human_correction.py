@@ -178,9 +178,9 @@ def test_straight_limbs_and_degenerate_planes_stay_finite() -> None:
     assert _angles(_segments(pose.p_m), _segments(q)).max() < DIR_TOL_RAD
 
 
-FOLD_BUG = ("BUG: correct_twin inherits line_rotation's antiparallel shortcut: a segment pointing within "
-            "~4.5e-5 rad of straight back along its parent's (forearm folded onto the upper arm, head bent "
-            "down onto the spine) is placed exactly antiparallel, off the target by up to 4.5e-5 rad")
+# Former defect, fixed (the test below guards it): correct_twin inherits line_rotation's antiparallel shortcut: a
+# segment pointing within ~4.5e-5 rad of straight back along its parent's (forearm folded onto the upper arm, head
+# bent down onto the spine) is placed exactly antiparallel, off the target by up to 4.5e-5 rad
 
 
 @pytest.mark.parametrize("eps", [1e-5, 3e-5])
@@ -203,9 +203,9 @@ def test_coincident_adjacent_joints_are_refused(a: HumanJoint, b: HumanJoint) ->
         correct_twin(p)
 
 
-HIP_LINE_BUG = ("BUG: coincident left/right hips (or shoulders) pass validation (only parent-child segments "
-                "are checked) although the hip and shoulder lines define the torso and chest frames: hips "
-                "give a NaN twin (RuntimeWarning), shoulders a bare ValueError from theorem._unit")
+# Former defect, fixed (the test below guards it): coincident left/right hips (or shoulders) pass validation (only
+# parent-child segments are checked) although the hip and shoulder lines define the torso and chest frames: hips
+# give a NaN twin (RuntimeWarning), shoulders a bare ValueError from theorem._unit
 
 
 @pytest.mark.parametrize(("a", "b"), [(J.LEFT_HIP, J.RIGHT_HIP), (J.LEFT_SHOULDER, J.RIGHT_SHOULDER)])

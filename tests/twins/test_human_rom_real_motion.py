@@ -39,11 +39,10 @@ def test_most_joints_of_real_poses_are_within_range(violations) -> None:
         assert inside >= 0.85, (joint.key, inside)
 
 
-CLAVICLE_BUG = (
-    "BUG: rest geometry vs clavicle ROM: the twin puts the shoulders level with the neck (both at 0.818 H) "
-    "and allows 10° clavicle depression, but skeletons put the neck at the base of the neck, ~6 cm above "
-    "the shoulder joints (CMU median 6.2 cm), so the corrected twin's clavicles are depressed by a median "
-    "18° and 94-95 % of real CMU poses violate the clavicle range")
+# Former defect, fixed (the test below guards it): rest geometry vs clavicle ROM: the twin puts the shoulders level
+# with the neck (both at 0.818 H) and allows 10° clavicle depression, but skeletons put the neck at the base of the
+# neck, ~6 cm above the shoulder joints (CMU median 6.2 cm), so the corrected twin's clavicles are depressed by a
+# median 18° and 94-95 % of real CMU poses violate the clavicle range
 
 
 @pytest.mark.parametrize("joint", [J.LEFT_SHOULDER, J.RIGHT_SHOULDER])
@@ -52,11 +51,10 @@ def test_clavicles_of_real_poses_are_within_range(violations, joint: HumanJoint)
     assert inside >= 0.85, inside
 
 
-HINGE_BUG = (  # fixed: kept as the description of what the test guards against
-    "FORMER BUG: correction._hinge_frame picks the hinge orientation with the smaller twist, not the one that makes "
-    "the bend a flexion, so a bent real elbow / knee can come out hyperextended: on the CMU file the right "
-    "elbow reads 59° and 63° hyperextension and the right knee 117° (ROM allows 10°; flexion 117° would be "
-    "within the knee's 135°)")
+# Former defect, fixed (the test below guards it): correction._hinge_frame picks the hinge orientation with the
+# smaller twist, not the one that makes the bend a flexion, so a bent real elbow / knee can come out hyperextended:
+# on the CMU file the right elbow reads 59° and 63° hyperextension and the right knee 117° (ROM allows 10°; flexion
+# 117° would be within the knee's 135°)
 
 
 def test_real_elbows_and_knees_are_not_hyperextended(poses) -> None:

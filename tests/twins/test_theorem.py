@@ -24,18 +24,16 @@ ORTHO_TOL = 1e-9
 DIR_TOL_RAD = 1e-9
 SEEDS = range(6)
 
-NEAR_ANTIPARALLEL_BUG = (
-    "BUG: line_rotation treats every pair within ~4.5e-5 rad of antiparallel (a.b < -1 + 1e-9) as exactly "
-    "antiparallel and returns a pi rotation, so a lands up to 4.5e-5 rad away from b; just outside that band "
-    "the 1/(1 + cos) term loses ~1e-8 of orthogonality")
-NEAR_PI_PRECISION_BUG = (
-    "BUG: line_rotation loses orthogonality near antiparallel inputs (c I + [v]x + v v^T / (1 + c) divides "
-    "by 1 + c ~ 1e-8): in this seeded draw step 2 of the two-step construction turns the line by ~pi - 3e-4 "
-    "rad and returns a matrix with |R^T R - I| = 1.4e-9")
-TWO_STEP_PI_BUG = (
-    "BUG: plane_line_rotation_two_step: when the planes already coincide and the line must turn by pi inside "
-    "the plane, the line rotation (Eq. 10 undefined) picks an arbitrary perpendicular axis instead of the "
-    "shared normal, so the plane is flipped; the closed form is right, the two results differ by up to ~2")
+# Former defects, fixed; the near-antiparallel, seed-5 and two-step-pi tests below guard against them:
+# - line_rotation treats every pair within ~4.5e-5 rad of antiparallel (a.b < -1 + 1e-9) as exactly antiparallel and
+#   returns a pi rotation, so a lands up to 4.5e-5 rad away from b; just outside that band the 1/(1 + cos) term
+#   loses ~1e-8 of orthogonality
+# - line_rotation loses orthogonality near antiparallel inputs (c I + [v]x + v v^T / (1 + c) divides by 1 + c ~
+#   1e-8): in this seeded draw step 2 of the two-step construction turns the line by ~pi - 3e-4 rad and returns a
+#   matrix with |R^T R - I| = 1.4e-9
+# - plane_line_rotation_two_step: when the planes already coincide and the line must turn by pi inside the plane,
+#   the line rotation (Eq. 10 undefined) picks an arbitrary perpendicular axis instead of the shared normal, so the
+#   plane is flipped; the closed form is right, the two results differ by up to ~2
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

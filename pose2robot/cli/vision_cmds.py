@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 
@@ -30,17 +31,49 @@ def _train(args: argparse.Namespace) -> int:
     from pose2robot.vision.losses import LossWeights
     from pose2robot.vision.train import TrainConfig, role_settings, train
 
+    model = _model_config(args)
     cfg = TrainConfig(
         lspet_dir=Path(args.lspet), out_dir=Path(args.out),
         synth_dir=Path(args.synth) if args.synth else None, cache_dir=Path(args.cache),
         epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
         device=_device(args.device), threads=args.threads,
         checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
-        init=Path(args.init) if args.init else None, **role_settings(args.role),
+        init=Path(args.init) if args.init else None, **role_settings(args.role, model.input_size),
         synth_fraction=args.synth_fraction, losses=LossWeights(joints_3d=args.loss_3d_weight),
+        model=model,
     )  # fmt: skip
     print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
     return 0
+
+
+def _model_config(args: argparse.Namespace):  # noqa: ANN202 - PoseNetConfig, imported lazily
+    """PoseNetConfig of ``train``: the --init checkpoint's (or the default), with --expand / --blocks /
+    --input-size applied (a larger one than --init's grows it, :mod:`pose2robot.vision.grow`)."""
+    from pose2robot.vision.model import PoseNetConfig
+    from pose2robot.vision.train import checkpoint_config
+
+    if args.resume and (Path(args.out) / "last.pt").is_file():
+        base = checkpoint_config(Path(args.out) / "last.pt")
+    else:
+        base = checkpoint_config(Path(args.init)) if args.init else PoseNetConfig()
+    fields = {}
+    if args.expand is not None:
+        fields["expand"] = args.expand
+    if args.blocks is not None:
+        fields["blocks"] = args.blocks
+    if args.input_size is not None:
+        fields["input_size"] = args.input_size
+    return replace(base, **fields)
+
+
+def _blocks(text: str) -> tuple[int, ...]:
+    try:
+        blocks = tuple(int(b) for b in text.split(","))
+    except ValueError:
+        blocks = ()
+    if len(blocks) != 4 or min(blocks) < 1:
+        raise argparse.ArgumentTypeError(f"expected 4 positive block counts like 2,3,3,3, got {text!r}")
+    return blocks
 
 
 def _train_lifter(args: argparse.Namespace) -> int:
@@ -110,6 +143,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="both",
         help="which estimate pass the network is for (augmentation preset; default both)",
     )
+    t.add_argument("--expand", type=int, help="inverted-residual expansion (default: --init's, else 3)")
+    t.add_argument("--blocks", type=_blocks, help="blocks at stride 4,8,16,16 (default: --init's, else 2,3,3,3)")
+    t.add_argument("--input-size", type=int, help="crop side in pixels, a multiple of 16 (default: --init's, else 128)")
     t.set_defaults(func=_train)
 
     lt = subparsers.add_parser("train-lifter", help="train the 2D -> 3D lifter on motion capture (training takes)")

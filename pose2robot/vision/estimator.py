@@ -1,12 +1,14 @@
 """PoseEstimator: any RGB image -> one person's 3D skeleton, with automatic person localisation.
 
-Two passes of PoseNet (``S`` = its input size, 128), each by its own network when the weights file ships
-a finder (:mod:`.runtime`), else both by the same one:
+Two passes of PoseNet, each by its own network when the weights file ships a finder (:mod:`.runtime`), else
+both by the same one. Each network has its own input size ``S`` (the finder may run on a smaller one:
+it only has to locate the person):
 
-1. *Find*: the whole image letterboxed into ``S x S`` (aspect kept, grey bars). Gives a person probability
-   ``p1`` and rough keypoints; ``p1 < min_person_score`` -> :class:`NoPersonDetected`.
-2. *Refine*: a square crop centred on the box of the rough keypoints, side ``crop_scale x`` its size
-   (default :data:`CROP_SCALE`, inside the training's tight-crop range). Gives the returned 2D
+1. *Find*: the whole image letterboxed into the finder's ``S x S`` (aspect kept, grey bars). Gives a person
+   probability ``p1`` and rough keypoints; ``p1 < min_person_score`` -> :class:`NoPersonDetected`.
+2. *Refine*: a square crop (the refine network's ``S x S``) centred on the box of the rough keypoints, side
+   ``crop_scale x`` its size (default :data:`CROP_SCALE`, inside the training's tight-crop range). Gives the
+   returned 2D
    keypoints (mapped back to image pixels), root-relative 3D joints (camera axes) turned into the body
    frame, per-joint confidence and ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach
    ``min_person_score``. With ``flip_test`` (off by default: measured +0.1 to +0.4 % PCK for ~+1.5 ms)
@@ -108,9 +110,7 @@ class PoseEstimator(_Lifecycle):
         if "finder" in state:
             self._finder = PoseNetRunner(posenet_from_state(state["finder"], where), threads=threads)
         self._lifter = LifterRunner(state["lifter"], where) if "lifter" in state else None
-        if self._finder.input_size != self._runner.input_size:
-            raise Pose2RobotError(f"{self.weights}: finder and refine networks have different input sizes")
-        self.input_size = self._runner.input_size
+        self.input_size = self._runner.input_size  # of the refine pass; the finder may use another
 
     def close(self) -> None:
         self._runner.close()
@@ -121,8 +121,8 @@ class PoseEstimator(_Lifecycle):
     ) -> tuple[CropPrediction, np.ndarray]:
         """One network pass (the finder's with ``find``) on the crop ``affine`` of ``rgb``: the prediction and
         its 2D in image px."""
-        s = self.input_size
         runner = self._finder if find else self._runner
+        s = runner.input_size
         crop = warp_downscale(rgb, affine, s)
         if not flip:
             pred = runner.run(crop[None])
@@ -153,7 +153,7 @@ class PoseEstimator(_Lifecycle):
         check_rgb(rgb)
         rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
-        pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self.input_size), find=True)
+        pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self._finder.input_size), find=True)
         p1 = float(pred1.person[0])
         if p1 < self.min_person_score:
             raise NoPersonDetected(

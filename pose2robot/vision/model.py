@@ -45,6 +45,11 @@ class PoseNetConfig:
         if len(self.width) != 5 or len(self.blocks) != 4:
             raise ValueError("width needs 5 entries and blocks 4")
 
+    @classmethod
+    def from_dict(cls, fields: dict) -> PoseNetConfig:
+        """From the ``model_config`` dict of a checkpoint (lists, as a checkpoint may store them, -> tuples)."""
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in dict(fields).items()})
+
     @property
     def heatmap_size(self) -> int:
         return self.input_size // 4

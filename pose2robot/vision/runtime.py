@@ -49,8 +49,7 @@ def read_weights(path: Path | str) -> dict:
 def posenet_from_state(state: dict, where: str = "weights") -> PoseNet:
     """PoseNet in eval mode from a dict with ``model`` (state dict) and ``model_config``."""
     try:
-        cfg = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(state["model_config"]).items()}
-        model = PoseNet(PoseNetConfig(**cfg))
+        model = PoseNet(PoseNetConfig.from_dict(state["model_config"]))
         model.load_state_dict(state["model"])
     except (KeyError, RuntimeError, TypeError, ValueError) as exc:
         raise Pose2RobotError(f"cannot load PoseNet weights from {where}: {exc}") from None

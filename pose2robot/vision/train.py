@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from pose2robot.vision.augment import AugmentConfig, Sample, draw, role_config
 from pose2robot.vision.cache import ImageBank, load_lspet_cache
+from pose2robot.vision.grow import grow_state
 from pose2robot.vision.losses import LossWeights, pose_losses
 from pose2robot.vision.lspet import split_indices
 from pose2robot.vision.model import PoseNet, PoseNetConfig
@@ -63,11 +64,27 @@ class TrainConfig:
             raise ValueError("augment.input_size must equal model.input_size")
 
 
-def role_settings(role: str) -> dict:
+def role_settings(role: str, input_size: int = 128) -> dict:
     """TrainConfig fields of a ``role`` (``pose2robot train --role``): its augmentation preset
     (:data:`pose2robot.vision.augment.ROLES`) and the quick-validation metric that picks its best.pt (a
     finder is judged on whole images, the other roles on person crops)."""
-    return {"augment": role_config(role), "select_metric": "pck02_whole" if role == "find" else "pck02"}
+    return {"augment": role_config(role, input_size), "select_metric": "pck02_whole" if role == "find" else "pck02"}
+
+
+def checkpoint_config(path: Path) -> PoseNetConfig:
+    """The PoseNetConfig stored in a checkpoint or weights file."""
+    return PoseNetConfig.from_dict(torch.load(path, map_location="cpu", weights_only=False)["model_config"])
+
+
+def init_state(path: Path, config: PoseNetConfig, device: torch.device, seed: int = 0) -> dict:
+    """Model weights of checkpoint ``path`` for a PoseNet(``config``): as stored when the architectures
+    agree, else grown function-preservingly (:mod:`pose2robot.vision.grow`; Pose2RobotError if impossible)."""
+    state = torch.load(path, map_location=device, weights_only=False)
+    old = PoseNetConfig.from_dict(state["model_config"])
+    if old == config:
+        return state["model"]
+    log.info("growing %s: %s -> %s", path, old, config)
+    return grow_state(state["model"], old, config, seed)
 
 
 def collate(samples: list[Sample], device: torch.device) -> dict[str, torch.Tensor]:
@@ -154,7 +171,7 @@ def train(cfg: TrainConfig) -> Path:
         rng = np.random.default_rng([cfg.seed, step])
         log.info("resumed from %s at step %d (best PCK %.3f)", last, step, best)
     elif cfg.init is not None:
-        model.load_state_dict(torch.load(cfg.init, map_location=device, weights_only=False)["model"])
+        model.load_state_dict(init_state(cfg.init, cfg.model, device, cfg.seed))
         log.info("initialised from %s", cfg.init)
 
     def checkpoint(path: Path) -> None:

@@ -116,3 +116,25 @@ def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
     with PoseEstimator(tmp_path / "blind_refiner.pt", threads=1) as e:
         with pytest.raises(NoPersonDetected, match="no person confirmed"):  # passes find, fails the refine score
             e.estimate(_rgb(name))
+
+
+def test_finder_may_use_a_smaller_input_size(tmp_path: Path) -> None:
+    """The finder runs on its own input size (here 96 px), the refine pass on the refine network's."""
+    import torch
+
+    from pose2robot.resources import asset_path
+
+    state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)
+    finder = state.get("finder", state)
+    state["finder"] = {**finder, "model_config": {**finder["model_config"], "input_size": 96}}
+    torch.save(state, tmp_path / "finder96.pt")
+    name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
+    with PoseEstimator(tmp_path / "finder96.pt", threads=1) as e:
+        seen = []
+        for runner in (e._finder, e._runner):
+            run = runner.run
+            runner.run = lambda crops, run=run: seen.append(crops.shape[1:3]) or run(crops)
+        res = e.estimate(_rgb(name))
+    assert seen == [(96, 96), (128, 128)]
+    h, w = _rgb(name).shape[:2]
+    assert np.all((res.keypoints_2d_px >= -0.5 * w) & (res.keypoints_2d_px <= 1.5 * max(h, w)))

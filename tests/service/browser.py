@@ -1,41 +1,17 @@
-"""Real peers for the page test: a uvicorn server in a thread and headless Chromium (flags from the shared
-NOTES: no network chatter), plus a small DOM reader for Chromium's ``--dump-dom`` output."""
+"""Real peers for the page test: a uvicorn server in a thread and headless Chromium (``tests/browser_peer.py``),
+plus a small DOM reader for Chromium's ``--dump-dom`` output."""
 
 from __future__ import annotations
 
-import shutil
 import socket
-import subprocess
-import tempfile
 import threading
 import time
 from html.parser import HTMLParser
-from pathlib import Path
 
 import uvicorn
+from browser_peer import CHROMIUM, artifacts_dir, chromium
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-ARTIFACTS = Path(__file__).resolve().parents[1] / "artifacts"
-FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--hide-scrollbars",
-]
-
-
-def artifacts_dir() -> Path:
-    """tests/artifacts/, kept out of git by its own .gitignore."""
-    ARTIFACTS.mkdir(exist_ok=True)
-    ignore = ARTIFACTS / ".gitignore"
-    if not ignore.exists():
-        ignore.write_text("*\n")
-    return ARTIFACTS
+__all__ = ["CHROMIUM", "Dom", "ServerThread", "artifacts_dir", "chromium"]
 
 
 class ServerThread:
@@ -60,27 +36,6 @@ class ServerThread:
         self.server.should_exit = True
         self.thread.join(timeout=10)
         self.sock.close()
-
-
-def chromium(url: str, *action: str, width: int = 1300, height: int = 1250, budget_ms: int = 8000) -> str:
-    """Run headless Chromium on ``url`` with ``action`` (``--dump-dom`` or ``--screenshot=F``); stdout."""
-    with tempfile.TemporaryDirectory() as profile:
-        done = subprocess.run(
-            [
-                CHROMIUM,
-                *FLAGS,
-                f"--user-data-dir={profile}",
-                f"--window-size={width},{height}",
-                f"--virtual-time-budget={budget_ms}",
-                *action,
-                url,
-            ],
-            check=True,
-            capture_output=True,
-            text=True,
-            timeout=180,
-        )
-    return done.stdout
 
 
 VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source", "track", "wbr"}

@@ -15,7 +15,7 @@ def _estimate(args: argparse.Namespace) -> int:
 
     rgb = read_image(args.image)  # bad files fail before the model loads
     with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
-        result = est.estimate(rgb)
+        result = est.estimate(rgb, box=args.box)
     doc = result.to_json()
     text = json.dumps(doc, indent=2)
     if args.out:
@@ -64,6 +64,16 @@ def _model_config(args: argparse.Namespace):  # noqa: ANN202 - PoseNetConfig, im
     if args.input_size is not None:
         fields["input_size"] = args.input_size
     return replace(base, **fields)
+
+
+def _box(text: str) -> tuple[float, ...]:
+    try:
+        box = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        box = ()
+    if len(box) != 4:
+        raise argparse.ArgumentTypeError(f"expected X0,Y0,X1,Y1 in pixels like 100,40,380,620, got {text!r}")
+    return box
 
 
 def _blocks(text: str) -> tuple[int, ...]:
@@ -119,6 +129,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
+    p.add_argument("--box", type=_box, metavar="X0,Y0,X1,Y1",
+                   help="the person's extent in pixels when known (skips automatic person finding)")  # fmt: skip
     p.set_defaults(func=_estimate)
 
     t = subparsers.add_parser("train", help="train PoseNet on LSPET (2D) and synthetic renders (3D)")

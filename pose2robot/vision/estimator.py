@@ -15,6 +15,8 @@ it only has to locate the person):
    the refine pass also runs on the mirrored crop (one batch of two) and the two answers are averaged
    (mirrored back: ``x -> 1 - x``, left/right swapped, 3D ``x -> -x``). ``refine_passes`` > 1 repeats
    step 2 on the previous pass's keypoints.
+   With a caller's person ``box`` (``estimate(rgb, box=(x0, y0, x1, y1))``) step 1 is skipped and the
+   crop is centred on that box (same ``crop_scale``); the person score is then ``p2``.
 3. *Lift* (when the weights ship a lifter, :mod:`.lifter`): the 3D joints come from the refined 2D
    keypoints through the lifter instead of the CNN's 3D head.
 
@@ -28,6 +30,7 @@ Usage::
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Protocol
 
@@ -40,6 +43,7 @@ from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,
     from_normalised,
+    given_box,
     invert_affine,
     letterbox_transform,
     person_box,
@@ -60,7 +64,7 @@ class Estimator(Protocol):
 
     name: str
 
-    def estimate(self, rgb: np.ndarray) -> PoseEstimate: ...
+    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate: ...
 
     def close(self) -> None: ...
 
@@ -77,12 +81,12 @@ class _Lifecycle:
     def close(self) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    def estimate(self, rgb: np.ndarray) -> PoseEstimate:  # pragma: no cover - overridden
+    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:  # pragma: no cover
         raise NotImplementedError
 
-    def estimate_file(self, path: str | Path) -> PoseEstimate:
+    def estimate_file(self, path: str | Path, box: Sequence[float] | None = None) -> PoseEstimate:
         """Decode ``path`` (InvalidImage on bad files) and estimate."""
-        return self.estimate(read_image(path))
+        return self.estimate(read_image(path), box)
 
 
 class PoseEstimator(_Lifecycle):
@@ -148,28 +152,38 @@ class PoseEstimator(_Lifecycle):
             raise Pose2RobotError(f"{self.weights} ships no lifter")
         return self._lifter.run(keypoints_px)
 
-    def estimate(self, rgb: np.ndarray) -> PoseEstimate:
-        """(H, W, 3) uint8 RGB -> PoseEstimate; NoPersonDetected when the person score is too low."""
+    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
+        """(H, W, 3) uint8 RGB -> PoseEstimate; NoPersonDetected when the person score is too low.
+
+        ``box``: the person's extent ``(x0, y0, x1, y1)`` in pixels when the caller knows it (a fixed
+        teaching spot, an external detector): the find pass is skipped and the refine pass crops around
+        the box; the person score is then the refine pass's alone.
+        """
         check_rgb(rgb)
         rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
-        pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self._finder.input_size), find=True)
-        p1 = float(pred1.person[0])
-        if p1 < self.min_person_score:
-            raise NoPersonDetected(
-                f"no person found in the {w}x{h} image (person score {p1:.2f} < {self.min_person_score}); "
-                "use a photo showing one person, most of the body in view"
-            )
-        pred2, kp2 = pred1, kp1
+        if box is None:
+            pred1, kp1 = self._pass(rgb, letterbox_transform(h, w, self._finder.input_size), find=True)
+            p1 = float(pred1.person[0])
+            if p1 < self.min_person_score:
+                raise NoPersonDetected(
+                    f"no person found in the {w}x{h} image (person score {p1:.2f} < {self.min_person_score}); "
+                    "use a photo showing one person, most of the body in view"
+                )
+            located = person_box(kp1)  # all joints: measured to locate better than confident joints only
+        else:
+            located, p1 = given_box(box, h, w), None
         for k in range(self.refine_passes):
-            box = person_box(kp2)  # all joints: measured to locate better than confident joints only
-            affine = crop_transform(box.centre_px, self.crop_scale * box.size_px, self.input_size)
+            affine = crop_transform(located.centre_px, self.crop_scale * located.size_px, self.input_size)
             pred2, kp2 = self._pass(rgb, affine, self.flip_test and k == self.refine_passes - 1)
-        score = 0.5 * (p1 + float(pred2.person[0]))
+            located = person_box(kp2)
+        p2 = float(pred2.person[0])
+        score = p2 if p1 is None else 0.5 * (p1 + p2)
         if score < self.min_person_score:
+            where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
             raise NoPersonDetected(
-                f"no person confirmed in the {w}x{h} image (person score {score:.2f} < "
-                f"{self.min_person_score}); use a photo showing one person, most of the body in view"
+                f"no person confirmed in {where} (person score {score:.2f} < {self.min_person_score}); "
+                "use a photo showing one person, most of the body in view"
             )
         j3_cam = pred2.joints_3d[0] if self._lifter is None else self._lifter.run(kp2)
         try:

@@ -2,7 +2,9 @@
 
 * 2D: PCK@0.2 (LSP convention, :mod:`.metrics`) on the LSPET validation split (:mod:`.lspet`), over the
   14 labelled LSP joints that are marked visible (our derived pelvis is reported per joint, not in the mean).
-  An image where the backend finds no person counts every joint as missed.
+  An image where the backend finds no person counts every joint as missed. Also ``pck02_labelled_box``:
+  the same with the person box given from the labels (``estimate(rgb, box=...)``, no person finding),
+  which separates the finding's share of the error from the pose network's.
 * 3D: MPJPE and PA-MPJPE (mm) on renders of held-out mocap takes (``synth_val_*.npz``): predicted
   root-relative camera-axis joints against the labels, both at the nominal stature (the network's output
   scale, :mod:`.skeleton3d`); plus MPJPE in the body frame (the product's output) and accuracy type I
@@ -56,6 +58,7 @@ def _lspet_eval(est: Any, lspet_dir: Path, limit: int | None) -> dict[str, Any]:
     _, val = split_indices(len(data))
     val = val[:limit] if limit else val
     pred = np.zeros((len(val), 15, 2))
+    boxed = np.full((len(val), 15, 2), np.inf)
     found = np.zeros(len(val), bool)
     t_est, t_all = [], []
     for k, i in enumerate(tqdm(val, desc=f"LSPET val [{est.name}]", unit="img", mininterval=10)):
@@ -70,7 +73,12 @@ def _lspet_eval(est: Any, lspet_dir: Path, limit: int | None) -> dict[str, Any]:
         t2 = time.perf_counter()
         t_est.append(t2 - t1)
         t_all.append(t2 - t0)
+        try:
+            boxed[k] = est.estimate(rgb, box=_label_box(data.keypoints_px[i], data.visible[i])).keypoints_2d_px
+        except NoPersonDetected:
+            pass
     hits = pck_hits(pred, data.keypoints_px[val], data.visible[val], 0.2)
+    boxed_hits = pck_hits(boxed, data.keypoints_px[val], data.visible[val], 0.2)
     lsp = list(LSPET_ORDER)
     per_joint = {JOINT_NAMES[j]: float(np.nanmean(hits[:, j])) for j in range(15)}
     return {
@@ -78,10 +86,20 @@ def _lspet_eval(est: Any, lspet_dir: Path, limit: int | None) -> dict[str, Any]:
         "detected": float(found.mean()),
         "pck02": float(np.nanmean(hits[:, lsp])),
         "pck02_per_joint": per_joint,
+        "pck02_labelled_box": float(np.nanmean(boxed_hits[:, lsp])),
         "latency_ms_median": 1000.0 * float(np.median(t_est)),
         "latency_ms_p90": 1000.0 * float(np.percentile(t_est, 90)),
         "decode_plus_estimate_ms_median": 1000.0 * float(np.median(t_all)),
     }
+
+
+def _label_box(keypoints_px: np.ndarray, visible: np.ndarray) -> tuple[float, float, float, float]:
+    """The box of the labelled visible joints (all joints when fewer than two are visible), grown to at
+    least 8 px: the person box a perfect person finder would give."""
+    pts = keypoints_px[visible.astype(bool)] if visible.sum() >= 2 else keypoints_px
+    (x0, y0), (x1, y1) = pts.min(axis=0), pts.max(axis=0)
+    pad = max(0.0, 8.0 - max(x1 - x0, y1 - y0)) / 2.0
+    return float(x0 - pad), float(y0 - pad), float(x1 + pad), float(y1 + pad)
 
 
 def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from pose2robot.errors import InvalidInput
+
 #: Grey used for every area outside the source image (letterbox bars, crops past the border).
 PAD_VALUE = 114
 
@@ -33,6 +35,28 @@ def person_box(keypoints_px: np.ndarray, weights: np.ndarray | None = None) -> P
         pts = keypoints_px
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     return PersonBox(0.5 * (lo + hi), float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0)))
+
+
+def given_box(box: object, height: int, width: int) -> PersonBox:
+    """A caller's person box ``(x0, y0, x1, y1)`` (source pixels, the person's full extent) as a PersonBox;
+    InvalidInput unless it is 4 finite numbers with ``x0 < x1``, ``y0 < y1``, at least 8 px on its longer
+    side and overlapping the ``width x height`` image."""
+    valid = (
+        f"a person box is (x0, y0, x1, y1) in pixels with x0 < x1, y0 < y1, at least 8 px on its longer side "
+        f"and overlapping the {width}x{height} image"
+    )
+    try:
+        b = np.asarray(box, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{valid}; got {box!r}") from None
+    if b.shape != (4,) or not np.all(np.isfinite(b)):
+        raise InvalidInput(f"{valid}; got {box!r}")
+    x0, y0, x1, y1 = b
+    if not (x0 < x1 and y0 < y1) or max(x1 - x0, y1 - y0) < 8.0:
+        raise InvalidInput(f"{valid}; got {tuple(b.tolist())}")
+    if x1 <= 0 or y1 <= 0 or x0 >= width or y0 >= height:
+        raise InvalidInput(f"{valid}; got {tuple(b.tolist())}, outside the image")
+    return PersonBox(np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)]), float(max(x1 - x0, y1 - y0)))
 
 
 def crop_transform(

@@ -13,11 +13,14 @@ MediaPipe's landmark visibility; ``person_score`` is 1.0 when its detector found
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.estimator import _Lifecycle
+from pose2robot.vision.estimator import CROP_SCALE, _Lifecycle
+from pose2robot.vision.geometry import given_box
 from pose2robot.vision.image_io import check_rgb
 from pose2robot.vision.result import PoseEstimate
 from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
@@ -64,16 +67,27 @@ class MediaPipeEstimator(_Lifecycle):
             self._pose.close()
             self._pose = None
 
-    def estimate(self, rgb: np.ndarray) -> PoseEstimate:
+    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
+        """As :meth:`PoseEstimator.estimate`; with ``box`` MediaPipe runs on the image cut to the square of
+        ``CROP_SCALE`` x the box around its centre (clipped to the image), as our refine pass crops."""
         check_rgb(rgb)
         if self._pose is None:
             raise Pose2RobotError("MediaPipeEstimator is closed")
-        res = self._pose.process(np.ascontiguousarray(rgb))
-        if res.pose_landmarks is None or res.pose_world_landmarks is None:
-            h, w = rgb.shape[:2]
-            raise NoPersonDetected(f"MediaPipe found no person in the {w}x{h} image")
         h, w = rgb.shape[:2]
-        lm = np.array([[p.x * w - 0.5, p.y * h - 0.5, p.visibility] for p in res.pose_landmarks.landmark])
+        x0 = y0 = 0
+        view = rgb
+        if box is not None:
+            b = given_box(box, h, w)
+            half = 0.5 * CROP_SCALE * b.size_px
+            x0, y0 = (max(0, int(np.floor(c - half))) for c in b.centre_px)
+            x1, y1 = min(w, int(np.ceil(b.centre_px[0] + half))), min(h, int(np.ceil(b.centre_px[1] + half)))
+            view = rgb[y0:y1, x0:x1]
+        res = self._pose.process(np.ascontiguousarray(view))
+        if res.pose_landmarks is None or res.pose_world_landmarks is None:
+            where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
+            raise NoPersonDetected(f"MediaPipe found no person in {where}")
+        vh, vw = view.shape[:2]
+        lm = np.array([[p.x * vw - 0.5 + x0, p.y * vh - 0.5 + y0, p.visibility] for p in res.pose_landmarks.landmark])
         world = np.array([[p.x, p.y, p.z] for p in res.pose_world_landmarks.landmark])
         kp = landmarks_to_ours(lm[:, :2])
         vis = landmarks_to_ours(lm[:, 2:3])[:, 0]

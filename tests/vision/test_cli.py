@@ -45,3 +45,16 @@ def test_missing_file_and_truncated_png(tmp_path: Path) -> None:
     assert main(["estimate", str(tmp_path / "cut.png"), "--threads", "1"]) in (2, 3)
     shutil.copy(DATA / f"{PERSON}.png", tmp_path / "copy.png")
     assert main(["estimate", str(tmp_path / "copy.png"), "--threads", "1"]) == 0
+
+
+def test_estimate_with_a_box(capsys: pytest.CaptureFixture[str]) -> None:
+    label = GOLDEN["people"][PERSON]["label_keypoints_2d_px"]
+    xs, ys = [p[0] for p in label], [p[1] for p in label]
+    box = f"{min(xs):.1f},{min(ys):.1f},{max(xs):.1f},{max(ys):.1f}"
+    assert main(["estimate", str(DATA / f"{PERSON}.png"), "--json", "--box", box, "--threads", "1"]) == 0
+    assert len(json.loads(capsys.readouterr().out)["joints"]) == 15
+    with pytest.raises(SystemExit) as exc:
+        main(["estimate", str(DATA / f"{PERSON}.png"), "--box", "1,2,3"])
+    assert exc.value.code == 2 and "expected X0,Y0,X1,Y1" in capsys.readouterr().err
+    assert main(["estimate", str(DATA / f"{PERSON}.png"), "--box", "30,30,10,10"]) == 2
+    assert "x0 < x1" in capsys.readouterr().err

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from pose2robot.errors import InvalidImage, NoPersonDetected, Pose2RobotError
+from pose2robot.errors import InvalidImage, InvalidInput, NoPersonDetected, Pose2RobotError
 from pose2robot.skeleton import parse_skeleton_json
 from pose2robot.twins.human.joints import JOINT_NAMES
 from pose2robot.vision.estimator import PoseEstimator, make_estimator
@@ -138,3 +138,42 @@ def test_finder_may_use_a_smaller_input_size(tmp_path: Path) -> None:
     assert seen == [(96, 96), (128, 128)]
     h, w = _rgb(name).shape[:2]
     assert np.all((res.keypoints_2d_px >= -0.5 * w) & (res.keypoints_2d_px <= 1.5 * max(h, w)))
+
+
+def _label_box(name: str) -> tuple[float, float, float, float]:
+    label = np.array(GOLDEN["people"][name]["label_keypoints_2d_px"])
+    (x0, y0), (x1, y1) = label.min(axis=0), label.max(axis=0)
+    return float(x0), float(y0), float(x1), float(y1)
+
+
+def test_a_given_box_skips_the_find_pass(est: PoseEstimator) -> None:
+    """With the person's box, only the refine pass runs, on a crop around that box."""
+    name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
+    calls = []
+    finder_run = est._finder.run
+    est._finder.run = lambda crops: calls.append("finder") or finder_run(crops)
+    try:
+        r = est.estimate(_rgb(name), box=_label_box(name))
+    finally:
+        del est._finder.run
+    assert calls == [] or est._finder is est._runner and calls == ["finder"]  # one network: the refine pass
+    label = np.array(GOLDEN["people"][name]["label_keypoints_2d_px"])
+    assert np.median(np.linalg.norm(r.keypoints_2d_px - label, axis=1)) < 0.2 * np.ptp(label, axis=0).max()
+    assert 0.5 <= r.person_score <= 1.0
+
+
+@pytest.mark.parametrize(
+    "box, match",
+    [
+        ((10, 10, 50), "got"),
+        ((10, 10, float("nan"), 50), "got"),
+        ((50, 10, 10, 60), "x0 < x1"),
+        ((10, 10, 13, 14), "at least 8 px"),
+        ((-100, -100, -10, -10), "outside the image"),
+        ("10,10,50,50", "got"),
+    ],
+)
+def test_bad_boxes_are_invalid_input(est: PoseEstimator, box: object, match: str) -> None:
+    name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
+    with pytest.raises(InvalidInput, match=match):
+        est.estimate(_rgb(name), box=box)

@@ -1,0 +1,101 @@
+"""``pose2robot evaluate``: the metrics are wired to the right labels (oracle and wrong fake backends on a
+tiny LSPET-format folder and a tiny held-out render shard), and the real command writes its outputs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pose2robot.cli.main import main
+from pose2robot.errors import NoPersonDetected
+from pose2robot.twins.human.model import HumanTwin
+from pose2robot.vision import evaluate
+from pose2robot.vision.image_io import read_image
+from pose2robot.vision.lspet import load_lspet
+from pose2robot.vision.result import PoseEstimate
+from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
+
+
+class LabelBackend:
+    """Answers every image with its own labels (``offset_px`` added; ``needs_box``: finds nobody alone)."""
+
+    name = "fake"
+
+    def __init__(self, labels_2d: dict[bytes, np.ndarray], labels_3d: dict[bytes, np.ndarray] | None = None,
+                 offset_px: float = 0.0, needs_box: bool = False) -> None:  # fmt: skip
+        self.labels_2d, self.labels_3d = labels_2d, labels_3d or {}
+        self.offset_px, self.needs_box = offset_px, needs_box
+
+    def estimate(self, rgb: np.ndarray, box: object = None) -> PoseEstimate:
+        key = rgb.tobytes()
+        if self.needs_box and box is None:
+            raise NoPersonDetected("fake: no person without a box")
+        cam = self.labels_3d.get(key, normalise_root_relative(_camera_rest()))
+        return PoseEstimate(camera_to_body(cam), self.labels_2d[key] + self.offset_px, np.ones(15), 1.0, cam)
+
+
+def _camera_rest() -> np.ndarray:
+    """The twin's rest pose in camera axes of a camera it faces (x right = body y, y down = -z, z = -x)."""
+    p = HumanTwin.default().rest_positions_m
+    return np.stack([p[:, 1], -p[:, 2], -p[:, 0]], axis=1)
+
+
+def _lspet_labels(root: Path) -> dict[bytes, np.ndarray]:
+    data = load_lspet(root)
+    return {read_image(f).tobytes(): data.keypoints_px[i] for i, f in enumerate(data.files)}
+
+
+@pytest.mark.parametrize(
+    "offset, needs_box, pck, boxed, detected",
+    [(0.0, False, 1.0, 1.0, 1.0), (500.0, False, 0.0, 0.0, 1.0), (0.0, True, 0.0, 1.0, 0.0)],
+    ids=["exact", "far-off", "finds-nobody-alone"],
+)
+def test_lspet_pck_uses_the_labels(tiny_lspet: Path, offset: float, needs_box: bool, pck: float, boxed: float,
+                                   detected: float) -> None:  # fmt: skip
+    res = evaluate._lspet_eval(LabelBackend(_lspet_labels(tiny_lspet), offset_px=offset, needs_box=needs_box),
+                               tiny_lspet, None)  # fmt: skip
+    assert res["images"] == 1  # the last 10 % of 10
+    assert res["pck02"] == pytest.approx(pck) and res["pck02_labelled_box"] == pytest.approx(boxed)
+    assert res["detected"] == pytest.approx(detected)
+
+
+def _render_shard(folder: Path, n: int = 3) -> tuple[dict[bytes, np.ndarray], dict[bytes, np.ndarray]]:
+    rng = np.random.default_rng(0)
+    images = rng.integers(0, 255, (n, 64, 64, 3), dtype=np.uint8)
+    kp3d = np.stack([_camera_rest() + rng.normal(0, 0.02, (15, 3)) for _ in range(n)])
+    kp2d = rng.uniform(10, 50, (n, 15, 2))
+    folder.mkdir(exist_ok=True)
+    np.savez(folder / "synth_val_000.npz", images=images, kp3d_cam=kp3d.astype(np.float32),
+             kp2d=kp2d.astype(np.float32))  # fmt: skip
+    keys = [im.tobytes() for im in images]
+    labels_3d = {k: normalise_root_relative(kp3d[i].astype(np.float32).astype(float)) for i, k in enumerate(keys)}
+    return dict(zip(keys, kp2d, strict=True)), labels_3d
+
+
+def test_render_mpjpe_uses_the_labels(tmp_path: Path) -> None:
+    labels_2d, labels_3d = _render_shard(tmp_path / "synth")
+    exact = evaluate._synth_eval(LabelBackend(labels_2d, labels_3d), tmp_path / "synth", None)
+    assert exact["renders"] == 3 and exact["detected"] == 1.0
+    assert exact["mpjpe_mm"] < 1e-3 and exact["pa_mpjpe_mm"] < 1e-3 and exact["mpjpe_body_frame_mm"] < 1e-3
+    assert exact["accuracy_type_i_pct_mean"] == pytest.approx(100.0, abs=1e-6)
+    rest = evaluate._synth_eval(LabelBackend(labels_2d), tmp_path / "synth", None)  # always the rest pose
+    assert rest["mpjpe_mm"] > 5.0  # the labels are the rest pose plus 2 cm noise
+
+
+def test_evaluate_command_writes_its_outputs(tiny_lspet: Path, tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    """The real command on the shipped weights: summary, per-joint table and plot (values not judged)."""
+    _render_shard(tmp_path / "synth", n=2)
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--lspet", str(tiny_lspet), "--synth", str(tmp_path / "synth"), "--out", str(out),
+                 "--threads", "1"]) == 0  # fmt: skip
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary == json.loads(capsys.readouterr().out)
+    ours = summary["backends"]["ours"]
+    assert 0.0 <= ours["lspet"]["pck02"] <= 1.0 and 0.0 <= ours["lspet"]["pck02_labelled_box"] <= 1.0
+    assert ours["lspet"]["latency_ms_median"] > 0 and ours["synth_heldout"]["renders"] == 2
+    assert (out / "per_joint_pck.csv").read_text().startswith("joint,ours")
+    assert (out / "pck_per_joint.png").stat().st_size > 1000

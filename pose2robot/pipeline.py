@@ -71,11 +71,12 @@ class Pipeline:
         self.estimator = estimator
         self.config = config or MappingConfig()
 
-    def from_image(self, rgb: np.ndarray, config: MappingConfig | None = None) -> Transfer:
+    def from_image(self, rgb: np.ndarray, config: MappingConfig | None = None, box: Any = None) -> Transfer:
+        """``box``: the person's extent (x0, y0, x1, y1) in pixels when known (skips person finding)."""
         if self.estimator is None:
             raise RuntimeError("this Pipeline was built without an estimator; pass one to use images")
         t0 = time.perf_counter()
-        estimate = self.estimator.estimate(rgb)
+        estimate = self.estimator.estimate(rgb) if box is None else self.estimator.estimate(rgb, box=box)
         t_est = _ms(t0)
         transfer = self.from_skeleton(estimate.joints_body_m, config)
         timings = {"estimate": t_est, **transfer.timings_ms}

@@ -9,6 +9,7 @@ import logging
 import numpy as np
 
 from pose2robot.cli.plc_cmds import parse_host_port
+from pose2robot.cli.vision_cmds import person_box_arg
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.pipeline import Pipeline, Transfer, deliver
 from pose2robot.plc.client import PlcClient
@@ -30,6 +31,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dry-run", action="store_true", help="compute the targets but do not contact the PLC")
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator")
     p.add_argument("--weights", default=None, help="PoseNet weights file (default: the shipped weights/)")
+    p.add_argument("--box", type=person_box_arg, metavar="X0,Y0,X1,Y1",
+                   help="the person's extent in pixels when known (skips automatic person finding)")
     p.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
     p.add_argument("--json", action="store_true", help="print the whole transfer as JSON")
     p.set_defaults(func=run)
@@ -41,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     host, port = parse_host_port(args.plc)
     rgb = read_image(args.image)
     with make_estimator(args.backend, weights=args.weights) as estimator:
-        transfer = Pipeline(estimator, MappingConfig(mirror=args.mirror)).from_image(rgb)
+        transfer = Pipeline(estimator, MappingConfig(mirror=args.mirror)).from_image(rgb, box=args.box)
     if not args.dry_run:
         if not args.verbose:
             logging.getLogger("pymodbus").setLevel(logging.CRITICAL)

@@ -66,14 +66,15 @@ def _model_config(args: argparse.Namespace):  # noqa: ANN202 - PoseNetConfig, im
     return replace(base, **fields)
 
 
-def _box(text: str) -> tuple[float, ...]:
+def person_box_arg(text: str) -> tuple[float, ...]:
+    """argparse type of ``--box X0,Y0,X1,Y1`` (a usage error, exit 2, when malformed)."""
+    from pose2robot.errors import InvalidInput
+    from pose2robot.vision.geometry import parse_box
+
     try:
-        box = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        box = ()
-    if len(box) != 4:
-        raise argparse.ArgumentTypeError(f"expected X0,Y0,X1,Y1 in pixels like 100,40,380,620, got {text!r}")
-    return box
+        return parse_box(text)
+    except InvalidInput as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _blocks(text: str) -> tuple[int, ...]:
@@ -129,7 +130,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
-    p.add_argument("--box", type=_box, metavar="X0,Y0,X1,Y1",
+    p.add_argument("--box", type=person_box_arg, metavar="X0,Y0,X1,Y1",
                    help="the person's extent in pixels when known (skips automatic person finding)")  # fmt: skip
     p.set_defaults(func=_estimate)
 

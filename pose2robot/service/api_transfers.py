@@ -16,6 +16,7 @@ from pose2robot.service.errors import ServiceError
 from pose2robot.service.schemas import ErrorOut, TransferOut
 from pose2robot.service.views import transfer_json
 from pose2robot.skeleton import parse_skeleton_json
+from pose2robot.vision.geometry import parse_box
 
 router = APIRouter(prefix="/api", tags=["transfers"])
 ERRORS = {code: {"model": ErrorOut} for code in (400, 401, 403, 404, 413, 422, 503)}
@@ -68,15 +69,22 @@ async def create_transfer(
     image: Annotated[
         UploadFile | None, File(description="JPEG/PNG/BMP/TIFF/WebP photo of one person, at least 16x16 px")
     ] = None,
+    box: Annotated[
+        str | None,
+        Query(description="the person's extent X0,Y0,X1,Y1 in pixels when known (skips person finding)"),
+    ] = None,
 ) -> dict[str, Any]:
     """Upload one photo (multipart field ``image``). Answers the 3D + 2D skeleton with confidences, the
     corrected human twin, the 14 YuMi joint targets, accuracy type II and per-stage timings. With
-    ``?send=true`` (robot token) the robot is also driven there and the read-back is attached."""
+    ``?send=true`` (robot token) the robot is also driven there and the read-back is attached. ``?box=``
+    gives the person's box when the client knows it."""
+    person_box = parse_box(box) if box is not None else None
     if image is None or not hasattr(image, "read"):
         raise await _missing_image(request)
     data = await image.read()
     service = service_of(request)
-    transfer = await run_in_threadpool(service.from_image, data, f"upload {image.filename or _FIELD!r}")
+    where = f"upload {image.filename or _FIELD!r}"
+    transfer = await run_in_threadpool(service.from_image, data, where, person_box)
     return transfer_json(await send_if_asked(service, transfer, send))
 
 

@@ -53,8 +53,9 @@ class Service:
         self.robot = robot
 
     # ---- transfers -------------------------------------------------------------------------------
-    def from_image(self, data: bytes, where: str = "image") -> Transfer:
-        """Encoded image -> transfer (stored; its twin becomes the semi-automatic twin)."""
+    def from_image(self, data: bytes, where: str = "image", box: tuple[float, ...] | None = None) -> Transfer:
+        """Encoded image -> transfer (stored; its twin becomes the semi-automatic twin); ``box``: the
+        person's extent in pixels when the caller knows it."""
         if self.pipeline.estimator is None:
             raise unavailable(
                 f"no pose estimator is loaded ({self.estimator_error or 'none configured'}); "
@@ -64,7 +65,7 @@ class Service:
         rgb = decode_image(data, where)
         t_decode = (time.perf_counter() - t0) * 1e3
         with self._estimator_lock:
-            transfer = self.pipeline.from_image(rgb)
+            transfer = self.pipeline.from_image(rgb, box=box)
         timings = {"decode": t_decode, **transfer.timings_ms}
         timings["total"] = transfer.timings_ms["total"] + t_decode
         transfer = replace(transfer, timings_ms=timings)

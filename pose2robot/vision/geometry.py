@@ -59,6 +59,18 @@ def given_box(box: object, height: int, width: int) -> PersonBox:
     return PersonBox(np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)]), float(max(x1 - x0, y1 - y0)))
 
 
+def parse_box(text: str) -> tuple[float, float, float, float]:
+    """``"x0,y0,x1,y1"`` (pixels, as the CLI and the HTTP API take a person box) -> 4 floats; InvalidInput
+    otherwise. The box itself is checked against the image by :func:`given_box`."""
+    try:
+        values = tuple(float(v) for v in str(text).split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 4:
+        raise InvalidInput(f"a person box is X0,Y0,X1,Y1 in pixels like 100,40,380,620; got {text!r}")
+    return values  # type: ignore[return-value]
+
+
 def crop_transform(
     centre_px: np.ndarray, side_px: float, out_size: int, rotation_deg: float = 0.0, flip: bool = False
 ) -> np.ndarray:

@@ -111,3 +111,17 @@ def test_ack_never_arrives_exits_4(sim, person_image, capsys) -> None:
     assert rc == 4 and out == ""
     assert "Traceback" not in err
     assert np.allclose(sim.q_actual_rad(), 0.0)
+
+
+def test_dry_run_with_a_person_box(person_image, capsys) -> None:
+    """--box skips person finding; the transfer's skeleton is the estimator's answer for that box."""
+    with PoseEstimator() as est:
+        whole = est.estimate_file(person_image)
+        (x0, y0), (x1, y1) = whole.keypoints_2d_px.min(axis=0), whole.keypoints_2d_px.max(axis=0)
+        boxed = est.estimate_file(person_image, box=(x0, y0, x1, y1))
+    rc, out, err = _run(capsys, str(person_image), "--dry-run", "--json", "--box", f"{x0},{y0},{x1},{y1}")
+    assert rc == 0, err
+    got = json.loads(out)["skeleton"]["joints"]
+    assert np.allclose([got[n] for n in got], boxed.joints_body_m, atol=2e-5)
+    rc, _, err = _run(capsys, str(person_image), "--dry-run", "--box", "5,5,1,1")
+    assert rc == 2 and "x0 < x1" in err

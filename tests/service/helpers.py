@@ -40,10 +40,12 @@ class FakeEstimator:
 
     def __init__(self) -> None:
         self.calls = 0
+        self.boxes: list[object] = []  # the ``box`` of every call
         self.p_body_m = fake_skeleton_m()
 
-    def estimate(self, rgb: np.ndarray) -> PoseEstimate:
+    def estimate(self, rgb: np.ndarray, box: object = None) -> PoseEstimate:
         self.calls += 1
+        self.boxes.append(box)
         h, w = rgb.shape[:2]
         if int(rgb.max()) == int(rgb.min()):
             raise NoPersonDetected(

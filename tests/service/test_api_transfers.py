@@ -234,3 +234,11 @@ def test_openapi_lists_the_endpoints(client):
     ):
         assert path in paths
     assert client.get("/docs").status_code == 200
+
+
+def test_a_person_box_reaches_the_estimator_and_a_bad_one_is_400(client, estimator, photo_jpg):
+    assert upload(client, photo_jpg, box="10,12.5,100,200").status_code == 200
+    assert upload(client, photo_jpg).status_code == 200
+    assert estimator.boxes == [(10.0, 12.5, 100.0, 200.0), None]
+    assert_error(upload(client, photo_jpg, box="10,12"), 400, "InvalidInput", "X0,Y0,X1,Y1", "'10,12'")
+    assert estimator.calls == 2  # the bad box was refused before any estimation

@@ -49,21 +49,26 @@ def _train(args: argparse.Namespace) -> int:
 def _model_config(args: argparse.Namespace):  # noqa: ANN202 - PoseNetConfig, imported lazily
     """PoseNetConfig of ``train``: the --init checkpoint's (or the default), with --expand / --blocks /
     --input-size applied (a larger one than --init's grows it, :mod:`pose2robot.vision.grow`)."""
+    from pose2robot.errors import InvalidInput
     from pose2robot.vision.model import PoseNetConfig
     from pose2robot.vision.train import checkpoint_config
 
-    if args.resume and (Path(args.out) / "last.pt").is_file():
-        base = checkpoint_config(Path(args.out) / "last.pt")
+    last = Path(args.out) / "last.pt"
+    resuming = args.resume and last.is_file()
+    if resuming:
+        base = checkpoint_config(last)
     else:
         base = checkpoint_config(Path(args.init)) if args.init else PoseNetConfig()
-    fields = {}
-    if args.expand is not None:
-        fields["expand"] = args.expand
-    if args.blocks is not None:
-        fields["blocks"] = args.blocks
-    if args.input_size is not None:
-        fields["input_size"] = args.input_size
-    return replace(base, **fields)
+    given = {"expand": args.expand, "blocks": args.blocks, "input_size": args.input_size}
+    fields = {k: v for k, v in given.items() if v is not None}
+    try:
+        config = replace(base, **fields)
+    except ValueError as exc:
+        raise InvalidInput(f"train: {exc}") from None
+    if resuming and config != base:
+        raise InvalidInput(f"train --resume continues {last} with its architecture ({base}); "
+                           "drop --expand / --blocks / --input-size, or start a new --out with --init")  # fmt: skip
+    return config
 
 
 def person_box_arg(text: str) -> tuple[float, ...]:

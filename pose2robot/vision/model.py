@@ -44,6 +44,8 @@ class PoseNetConfig:
             raise ValueError(f"input_size must be a multiple of 16 and >= 64, got {self.input_size}")
         if len(self.width) != 5 or len(self.blocks) != 4:
             raise ValueError("width needs 5 entries and blocks 4")
+        if self.expand < 1 or min(self.blocks) < 1:
+            raise ValueError(f"expand and every block count must be >= 1, got {self.expand}, {self.blocks}")
 
     @classmethod
     def from_dict(cls, fields: dict) -> PoseNetConfig:

@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.augment import AugmentConfig, Sample, draw, role_config
 from pose2robot.vision.cache import ImageBank, load_lspet_cache
 from pose2robot.vision.grow import grow_state
@@ -28,6 +29,7 @@ from pose2robot.vision.losses import LossWeights, pose_losses
 from pose2robot.vision.lspet import split_indices
 from pose2robot.vision.model import PoseNet, PoseNetConfig
 from pose2robot.vision.monitor import quick_validation
+from pose2robot.vision.runtime import read_weights
 
 log = logging.getLogger(__name__)
 
@@ -72,15 +74,22 @@ def role_settings(role: str, input_size: int = 128) -> dict:
 
 
 def checkpoint_config(path: Path) -> PoseNetConfig:
-    """The PoseNetConfig stored in a checkpoint or weights file."""
-    return PoseNetConfig.from_dict(torch.load(path, map_location="cpu", weights_only=False)["model_config"])
+    """The PoseNetConfig stored in a checkpoint or weights file (Pose2RobotError when unreadable)."""
+    return _config_of(read_weights(path), path)
 
 
-def init_state(path: Path, config: PoseNetConfig, device: torch.device, seed: int = 0) -> dict:
+def _config_of(state: dict, where: Path) -> PoseNetConfig:
+    try:
+        return PoseNetConfig.from_dict(state["model_config"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise Pose2RobotError(f"{where} holds no valid PoseNet model_config ({exc})") from None
+
+
+def init_state(path: Path, config: PoseNetConfig, seed: int = 0) -> dict:
     """Model weights of checkpoint ``path`` for a PoseNet(``config``): as stored when the architectures
     agree, else grown function-preservingly (:mod:`pose2robot.vision.grow`; Pose2RobotError if impossible)."""
-    state = torch.load(path, map_location=device, weights_only=False)
-    old = PoseNetConfig.from_dict(state["model_config"])
+    state = read_weights(path)
+    old = _config_of(state, path)
     if old == config:
         return state["model"]
     log.info("growing %s: %s -> %s", path, old, config)
@@ -171,7 +180,7 @@ def train(cfg: TrainConfig) -> Path:
         rng = np.random.default_rng([cfg.seed, step])
         log.info("resumed from %s at step %d (best PCK %.3f)", last, step, best)
     elif cfg.init is not None:
-        model.load_state_dict(init_state(cfg.init, cfg.model, device, cfg.seed))
+        model.load_state_dict(init_state(cfg.init, cfg.model, cfg.seed))
         log.info("initialised from %s", cfg.init)
 
     def checkpoint(path: Path) -> None:

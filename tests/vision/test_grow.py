@@ -137,3 +137,23 @@ def test_bad_blocks_flag_is_a_usage_error(bad: str, capsys: pytest.CaptureFixtur
         _parse(["train", "--lspet", "x", "--out", "y", "--blocks", bad])
     assert exc.value.code == 2
     assert "expected 4 positive block counts" in capsys.readouterr().err
+
+
+def test_train_cli_argument_errors_name_the_problem(
+    tiny_lspet: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from pose2robot.cli.main import main
+
+    base = ["train", "--lspet", str(tiny_lspet), "--cache", str(tmp_path / "cache"), "--epochs", "1",
+            "--batch-size", "3", "--out", str(tmp_path / "a")]  # fmt: skip
+    for extra, words in [
+        (["--init", str(tmp_path / "missing.pt")], "missing.pt"),
+        (["--input-size", "100"], "multiple of 16"),
+        (["--expand", "0"], "must be >= 1"),
+    ]:
+        assert main([*base, *extra]) == 2
+        err = capsys.readouterr().err
+        assert words in err and "Traceback" not in err
+    assert main(base) == 0
+    assert main([*base, "--resume", "--expand", "6", "--epochs", "2"]) == 2
+    assert "drop --expand" in capsys.readouterr().err

@@ -5,8 +5,11 @@ fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. A 
 ``finder``: a second network (its own ``model`` and ``model_config``) for the estimator's first, whole-image
 pass; without it one network serves both passes. It may also hold ``lifter`` (:mod:`.lifter`: 2D keypoints
 -> 3D), which then replaces the CNN's own 3D head. For speed the module is traced
-and frozen (``torch.jit.freeze`` folds BatchNorm into the convolutions); outputs equal eager mode to float
-rounding.
+and frozen (``torch.jit.freeze`` folds BatchNorm into the convolutions) and fed the crops as a channels-last
+view of the uint8 NHWC batch (no copy to NCHW); outputs equal eager mode to float rounding. Measured on
+this 2-core CPU, one thread, one 128 px crop: 2.4 ms for the 0.28 M network (3.5 ms with
+``torch.jit.optimize_for_inference``, whose MKLDNN layout conversions cost more than they save at this
+size; 4.7 ms eager), 3.2 ms for the grown 0.6 M one (4.4 ms).
 """
 
 from __future__ import annotations
@@ -82,7 +85,7 @@ class PoseNetRunner:
         self._fn: torch.nn.Module | None = wrapped
         if freeze:
             with torch.inference_mode(), _quiet_tracer():
-                self._fn = torch.jit.optimize_for_inference(torch.jit.freeze(torch.jit.trace(wrapped, example)))
+                self._fn = torch.jit.freeze(torch.jit.trace(wrapped, example))
         self.run(np.zeros((1, self.input_size, self.input_size, 3), np.uint8))  # warm up
 
     def run(self, crops: np.ndarray) -> CropPrediction:

@@ -25,8 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--note", default="", help="provenance note stored in the file")
     parser.add_argument("--finder", type=Path, help="checkpoint of a separate first-pass (whole-image) network")
     parser.add_argument("--lifter", type=Path, help="lifter.pt of `pose2robot train-lifter` (2D -> 3D)")
+    parser.add_argument("--crop-scale", type=float, help="refine crop / found box measured best (default 1.5)")
     args = parser.parse_args(argv)
-    shipped = export_weights(args.checkpoint, args.out, args.note, args.finder, args.lifter)
+    shipped = export_weights(args.checkpoint, args.out, args.note, args.finder, args.lifter, args.crop_scale)
     print(f"wrote {args.out} ({args.out.stat().st_size / 1e6:.2f} MB, step {shipped['step']})")
     return 0
 

@@ -7,7 +7,8 @@ it only has to locate the person):
 1. *Find*: the whole image letterboxed into the finder's ``S x S`` (aspect kept, grey bars). Gives a person
    probability ``p1`` and rough keypoints; ``p1 < min_person_score`` -> :class:`NoPersonDetected`.
 2. *Refine*: a square crop (the refine network's ``S x S``) centred on the box of the rough keypoints, side
-   ``crop_scale x`` its size (default :data:`CROP_SCALE`, inside the training's tight-crop range). Gives the
+   ``crop_scale x`` its size (default: the weights file's ``crop_scale``, measured for its networks, else
+   :data:`CROP_SCALE`; inside the refine training's crop range). Gives the
    returned 2D
    keypoints (mapped back to image pixels), root-relative 3D joints (camera axes) turned into the body
    frame, per-joint confidence and ``p2``. The person score is ``(p1 + p2) / 2`` and must also reach
@@ -101,14 +102,15 @@ class PoseEstimator(_Lifecycle):
         min_person_score: float = 0.5,
         flip_test: bool = False,
         refine_passes: int = 1,
-        crop_scale: float = CROP_SCALE,
+        crop_scale: float | None = None,
     ) -> None:
+        self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
+        state, where = read_weights(self.weights), str(self.weights)
+        crop_scale = float(state.get("crop_scale", CROP_SCALE)) if crop_scale is None else crop_scale
         if refine_passes < 1 or crop_scale <= 1.0:
             raise ValueError(f"refine_passes >= 1 and crop_scale > 1 required, got {refine_passes}, {crop_scale}")
-        self.weights = Path(weights) if weights is not None else asset_path("weights", WEIGHTS_FILE)
         self.min_person_score = min_person_score
         self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
-        state, where = read_weights(self.weights), str(self.weights)
         self._runner = PoseNetRunner(posenet_from_state(state, where), threads=threads)
         self._finder = self._runner
         if "finder" in state:

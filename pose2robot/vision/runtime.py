@@ -4,7 +4,8 @@ Weights files are ``torch.save`` dicts with ``model`` (state dict) and ``model_c
 fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. A shipped file may also hold
 ``finder``: a second network (its own ``model`` and ``model_config``) for the estimator's first, whole-image
 pass; without it one network serves both passes. It may also hold ``lifter`` (:mod:`.lifter`: 2D keypoints
--> 3D), which then replaces the CNN's own 3D head. For speed the module is traced
+-> 3D), which then replaces the CNN's own 3D head, and ``crop_scale`` (the refine crop measured best for
+its networks, the estimator's default). For speed the module is traced
 and frozen (``torch.jit.freeze`` folds BatchNorm into the convolutions) and fed the crops as a channels-last
 view of the uint8 NHWC batch (no copy to NCHW); outputs equal eager mode to float rounding. Measured on
 this 2-core CPU, one thread, one 128 px crop: 2.4 ms for the 0.28 M network (3.5 ms with
@@ -157,11 +158,17 @@ def export_weights(
     note: str = "",
     finder: Path | str | None = None,
     lifter: Path | str | None = None,
+    crop_scale: float | None = None,
 ) -> dict:
     """Write the shippable weights (state dict + config + provenance, no optimizer) from a checkpoint;
     ``finder``: the checkpoint of a separate first-pass network, ``lifter``: a ``lifter.pt``, to ship
-    beside it."""
+    beside it; ``crop_scale``: the refine crop (x the found person box) measured best for these networks
+    (the estimator's default when given)."""
+    if crop_scale is not None and not 1.0 < crop_scale <= 4.0:
+        raise ValueError(f"crop_scale must be in (1, 4], got {crop_scale}")
     shipped = {**_shippable(checkpoint), "note": note}
+    if crop_scale is not None:
+        shipped["crop_scale"] = float(crop_scale)
     if finder is not None:
         shipped["finder"] = _shippable(finder)
     if lifter is not None:

@@ -177,3 +177,22 @@ def test_bad_boxes_are_invalid_input(est: PoseEstimator, box: object, match: str
     name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
     with pytest.raises(InvalidInput, match=match):
         est.estimate(_rgb(name), box=box)
+
+
+def test_crop_scale_comes_from_the_weights_unless_given(tmp_path: Path) -> None:
+    import torch
+
+    from pose2robot.resources import asset_path
+    from pose2robot.vision.estimator import CROP_SCALE
+    from pose2robot.vision.runtime import export_weights
+
+    state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)
+    bare = {k: v for k, v in state.items() if k not in ("finder", "lifter", "crop_scale")}
+    torch.save(bare, tmp_path / "bare.pt")
+    export_weights(tmp_path / "bare.pt", tmp_path / "scaled.pt", crop_scale=1.8)
+    with PoseEstimator(tmp_path / "bare.pt") as a, PoseEstimator(tmp_path / "scaled.pt") as b:
+        assert a.crop_scale == CROP_SCALE and b.crop_scale == 1.8
+    with PoseEstimator(tmp_path / "scaled.pt", crop_scale=1.3) as c:
+        assert c.crop_scale == 1.3
+    with pytest.raises(ValueError, match="crop_scale"):
+        export_weights(tmp_path / "bare.pt", tmp_path / "bad.pt", crop_scale=0.9)

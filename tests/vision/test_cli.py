@@ -55,6 +55,6 @@ def test_estimate_with_a_box(capsys: pytest.CaptureFixture[str]) -> None:
     assert len(json.loads(capsys.readouterr().out)["joints"]) == 15
     with pytest.raises(SystemExit) as exc:
         main(["estimate", str(DATA / f"{PERSON}.png"), "--box", "1,2,3"])
-    assert exc.value.code == 2 and "expected X0,Y0,X1,Y1" in capsys.readouterr().err
+    assert exc.value.code == 2 and "a person box is X0,Y0,X1,Y1" in capsys.readouterr().err
     assert main(["estimate", str(DATA / f"{PERSON}.png"), "--box", "30,30,10,10"]) == 2
     assert "x0 < x1" in capsys.readouterr().err

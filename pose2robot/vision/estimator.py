@@ -116,7 +116,6 @@ class PoseEstimator(_Lifecycle):
         if "finder" in state:
             self._finder = PoseNetRunner(posenet_from_state(state["finder"], where), threads=threads)
         self._lifter = LifterRunner(state["lifter"], where) if "lifter" in state else None
-        self.input_size = self._runner.input_size  # of the refine pass; the finder may use another
 
     def close(self) -> None:
         self._runner.close()
@@ -176,7 +175,7 @@ class PoseEstimator(_Lifecycle):
         else:
             located, p1 = given_box(box, h, w), None
         for k in range(self.refine_passes):
-            affine = crop_transform(located.centre_px, self.crop_scale * located.size_px, self.input_size)
+            affine = crop_transform(located.centre_px, self.crop_scale * located.size_px, self._runner.input_size)
             pred2, kp2 = self._pass(rgb, affine, self.flip_test and k == self.refine_passes - 1)
             located = person_box(kp2)
         p2 = float(pred2.person[0])

@@ -34,6 +34,7 @@ from tqdm import tqdm
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.twins.human.joints import JOINT_NAMES, HumanJoint
 from pose2robot.vision.estimator import make_estimator
+from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
 from pose2robot.vision.metrics import mpjpe, pa_mpjpe, pck_hits
@@ -94,12 +95,12 @@ def _lspet_eval(est: Any, lspet_dir: Path, limit: int | None) -> dict[str, Any]:
 
 
 def _label_box(keypoints_px: np.ndarray, visible: np.ndarray) -> tuple[float, float, float, float]:
-    """The box of the labelled visible joints (all joints when fewer than two are visible), grown to at
-    least 8 px: the person box a perfect person finder would give."""
-    pts = keypoints_px[visible.astype(bool)] if visible.sum() >= 2 else keypoints_px
-    (x0, y0), (x1, y1) = pts.min(axis=0), pts.max(axis=0)
-    pad = max(0.0, 8.0 - max(x1 - x0, y1 - y0)) / 2.0
-    return float(x0 - pad), float(y0 - pad), float(x1 + pad), float(y1 + pad)
+    """The person box a perfect person finder would give: the box of the labelled visible joints
+    (:func:`.geometry.person_box`) as ``(x0, y0, x1, y1)``, at least the 8 px a given box needs."""
+    box = person_box(keypoints_px, visible)
+    half = 0.5 * max(box.size_px, 8.0)
+    (cx, cy) = box.centre_px
+    return float(cx - half), float(cy - half), float(cx + half), float(cy + half)
 
 
 def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:

@@ -27,9 +27,9 @@ import torch
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.model import PoseNet, PoseNetConfig
 
-# stage name -> its module path prefix per stage index of ``PoseNetConfig.blocks``
-_STAGES = ("stage4", "stage8", "stage16.0", "stage16.1")
 _PROJECT = 6  # index of the projection conv in InvertedResidual.body; 7 is its BatchNorm
+#: ``<stage>.<block>.body.<layer>.<tensor>`` of an inverted-residual block's parameter or buffer
+_BLOCK_KEY = re.compile(r"^(stage4|stage8|stage16\.[01])\.(\d+)\.body\.(\d+)\.(\w+)$")
 
 
 def check_growable(old: PoseNetConfig, new: PoseNetConfig) -> None:
@@ -52,13 +52,12 @@ def check_growable(old: PoseNetConfig, new: PoseNetConfig) -> None:
 def grow_state(state: dict[str, torch.Tensor], old: PoseNetConfig, new: PoseNetConfig, seed: int = 0) -> dict:
     """The state dict of a PoseNet(``new``) that computes what PoseNet(``old``) with ``state`` computes."""
     check_growable(old, new)
-    torch.manual_seed(seed)
-    grown = PoseNet(new).state_dict()  # fresh initialisation for everything new
-    old_keys = set(state)
-    block_key = re.compile(r"^(stage4|stage8|stage16\.[01])\.(\d+)\.body\.(\d+)\.(\w+)$")
+    with torch.random.fork_rng(devices=[]):  # seeded fresh initialisation, the caller's RNG untouched
+        torch.manual_seed(seed)
+        grown = PoseNet(new).state_dict()
     for key, fresh in grown.items():
-        if key not in old_keys:
-            m = block_key.match(key)
+        if key not in state:
+            m = _BLOCK_KEY.match(key)
             if m is None:
                 raise Pose2RobotError(f"cannot grow PoseNet: new parameter {key} is not inside a block")
             if int(m.group(3)) == _PROJECT + 1 and m.group(4) in ("weight", "bias"):
@@ -69,7 +68,7 @@ def grow_state(state: dict[str, torch.Tensor], old: PoseNetConfig, new: PoseNetC
             grown[key] = value.clone()
             continue
         # a widened hidden layer: old channels first, new ones fresh (projection columns zero)
-        m = block_key.match(key)
+        m = _BLOCK_KEY.match(key)
         if m is None:
             raise Pose2RobotError(f"cannot grow PoseNet: {key} changes shape outside a block")
         out = fresh.clone()

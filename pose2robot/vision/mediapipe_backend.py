@@ -69,7 +69,8 @@ class MediaPipeEstimator(_Lifecycle):
 
     def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
         """As :meth:`PoseEstimator.estimate`; with ``box`` MediaPipe runs on the image cut to the square of
-        ``CROP_SCALE`` x the box around its centre (clipped to the image), as our refine pass crops."""
+        :data:`CROP_SCALE` (1.5) x the box around its centre, clipped to the image (its own detector then
+        frames the person inside)."""
         check_rgb(rgb)
         if self._pose is None:
             raise Pose2RobotError("MediaPipeEstimator is closed")

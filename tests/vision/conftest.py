@@ -1,4 +1,5 @@
-"""Fixtures of the vision tests: a tiny LSPET-format folder of drawn stick figures."""
+"""Fixtures of the vision tests: a tiny LSPET-format folder of drawn stick figures; a PoseNet with
+trained-looking BatchNorm."""
 
 from __future__ import annotations
 
@@ -8,9 +9,26 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from pose2robot.twins.human.joints import PARENT
 from pose2robot.vision.lspet import LSPET_ORDER
+from pose2robot.vision.model import PoseNet, PoseNetConfig
+
+
+def trained_like(config: PoseNetConfig | None = None, seed: int = 0) -> PoseNet:
+    """A PoseNet with non-trivial BatchNorm statistics and scales (as after training; freezing and growing
+    must carry them), in eval mode."""
+    torch.manual_seed(seed)
+    net = PoseNet(config)
+    with torch.no_grad():
+        for m in net.modules():
+            if isinstance(m, torch.nn.BatchNorm2d):
+                m.weight.uniform_(0.5, 1.5)
+                m.bias.uniform_(-0.2, 0.2)
+                m.running_mean.uniform_(-0.5, 0.5)
+                m.running_var.uniform_(0.5, 2.0)
+    return net.eval()
 
 
 def draw_stick_figure(rng: np.random.Generator, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:

@@ -17,19 +17,7 @@ from pose2robot.vision.model import PoseNet, PoseNetConfig
 from pose2robot.vision.runtime import load_posenet
 from pose2robot.vision.train import TrainConfig, train
 
-
-def _trained_like(seed: int = 0) -> PoseNet:
-    """A PoseNet with non-trivial BatchNorm statistics and scales (as after training), in eval mode."""
-    torch.manual_seed(seed)
-    net = PoseNet()
-    with torch.no_grad():
-        for m in net.modules():
-            if isinstance(m, torch.nn.BatchNorm2d):
-                m.weight.uniform_(0.5, 1.5)
-                m.bias.uniform_(-0.2, 0.2)
-                m.running_mean.uniform_(-0.5, 0.5)
-                m.running_var.uniform_(0.5, 2.0)
-    return net.eval()
+from .conftest import trained_like
 
 
 def _outputs(net: PoseNet, x: torch.Tensor) -> list[torch.Tensor]:
@@ -49,7 +37,7 @@ def _outputs(net: PoseNet, x: torch.Tensor) -> list[torch.Tensor]:
     ids=["wider", "deeper", "both", "input96"],
 )
 def test_grown_network_computes_the_same_function(new: PoseNetConfig) -> None:
-    old = _trained_like()
+    old = trained_like()
     grown = grow_posenet(old, new)
     assert grown.config == new
     x = torch.rand(2, 3, new.input_size, new.input_size)
@@ -66,12 +54,12 @@ def test_a_fresh_network_of_the_new_size_differs() -> None:
     x = torch.rand(1, 3, 128, 128)
     torch.manual_seed(0)
     other = PoseNet(PoseNetConfig(expand=6))
-    assert not torch.allclose(_outputs(_trained_like(), x)[1], _outputs(other, x)[1], atol=1e-3)
+    assert not torch.allclose(_outputs(trained_like(), x)[1], _outputs(other, x)[1], atol=1e-3)
 
 
 def test_new_capacity_learns() -> None:
     """After one optimiser step the silent parts are no longer silent (they receive gradient)."""
-    grown = grow_posenet(_trained_like(), PoseNetConfig(expand=6, blocks=(2, 3, 3, 4)))
+    grown = grow_posenet(trained_like(), PoseNetConfig(expand=6, blocks=(2, 3, 3, 4)))
     project = grown.stage8[0].body[6].weight  # (32, 24*6, 1, 1): columns 72.. start at zero
     new_block_gamma = grown.stage16[1][3].body[7].weight  # the appended block's last BatchNorm
     assert project[:, 72:].abs().max() == 0 and new_block_gamma.abs().max() == 0

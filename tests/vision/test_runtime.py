@@ -6,23 +6,17 @@ import numpy as np
 import pytest
 import torch
 
-from pose2robot.vision.model import PoseNet, PoseNetConfig
+from pose2robot.vision.model import PoseNetConfig
 from pose2robot.vision.runtime import PoseNetRunner
+
+from .conftest import trained_like
 
 
 @pytest.mark.parametrize(
     "config", [PoseNetConfig(), PoseNetConfig(expand=6, blocks=(2, 3, 3, 4)), PoseNetConfig(input_size=96)]
 )
 def test_frozen_runner_equals_eager(config: PoseNetConfig) -> None:
-    torch.manual_seed(0)
-    net = PoseNet(config)
-    with torch.no_grad():  # non-trivial BatchNorm statistics, as after training (freezing folds them)
-        for m in net.modules():
-            if isinstance(m, torch.nn.BatchNorm2d):
-                m.running_mean.uniform_(-0.3, 0.3)
-                m.running_var.uniform_(0.5, 2.0)
-                m.weight.uniform_(0.5, 1.5)
-    net.eval()
+    net = trained_like(config)  # non-trivial BatchNorm (freezing folds it)
     s = config.input_size
     crops = np.random.default_rng(0).integers(0, 256, (2, s, s, 3), dtype=np.uint8)
     with torch.no_grad():

@@ -1,13 +1,20 @@
 // pose2robot operator page: plain JavaScript, no build step, nothing loaded from outside this server.
 // Query parameters (for demos and the browser test):
 //   ?demo=1                      upload the bundled demo photo on load
+//   &drag=x0,y0,x1,y1            then drag a person box on the photo (image pixels, by pointer events on the
+//                                canvas) and press "Recognise in box"
 //   &slider=left_elbow.y:-60     then move that slider (joint.axis:degrees; several separated by commas)
 "use strict";
 
 const $ = (id) => document.getElementById(id);
 const AXES = ["x", "y", "z"];
 const SIDE_COLOUR = { left: "#c0392b", right: "#2471a3" };
-const state = { transfer: null, twin: null, photo: null, health: null, viewerReady: false };
+const state = {
+  transfer: null, twin: null, health: null, viewerReady: false,
+  photo: null, blob: null, blobName: "", skeleton: null, scale: 1, // the shown photo and its recognised skeleton
+  box: null, drag: null, // person box [x0, y0, x1, y1] in image px (drawn on the photo); the drag in progress
+};
+const MIN_BOX_PX = 8; // as the API: at least 8 px on the longer side
 
 // ---- API ----------------------------------------------------------------------------------------
 async function api(method, path, { json, form, auth = false } = {}) {
@@ -50,33 +57,52 @@ async function loadHealth() {
   $("follow").disabled = !(h.plc.configured && h.robot_control);
 }
 
-// ---- photo and keypoints ------------------------------------------------------------------------
-async function uploadBlob(blob, name) {
+// ---- photo, keypoints and person box ------------------------------------------------------------
+// The photo is shown as soon as it is chosen, so that when recognition fails (or finds the wrong person)
+// the operator can drag a box around the person and recognise inside it (POST /api/transfers?box=...).
+async function uploadBlob(blob, name, box = null) {
   clearError();
-  $("photo-info").textContent = "recognising…";
+  state.blob = blob; state.blobName = name; state.skeleton = null; state.box = box;
+  try { state.photo = await createImageBitmap(blob); } catch (_) { state.photo = null; } // the server says why
+  if (state.photo) drawPhoto();
+  $("photo-info").textContent = box ? "recognising inside the box…" : "recognising…";
   const form = new FormData();
   form.append("image", blob, name);
+  const query = box ? "?box=" + box.map((v) => v.toFixed(1)).join(",") : "";
   try {
-    const t = await api("POST", "/api/transfers", { form });
-    state.photo = await createImageBitmap(blob);
+    const t = await api("POST", "/api/transfers" + query, { form });
+    state.skeleton = t.skeleton;
     showTransfer(t);
-    drawPhoto(t.skeleton);
+    drawPhoto();
+    $("photo").dataset.box = box ? box.map((v) => v.toFixed(1)).join(",") : "";
     await loadTwin(null, false); // sliders start from the recognised pose; the result stays the photo's
   } catch (e) {
-    $("photo-info").textContent = "no result";
+    $("photo-info").textContent = state.photo
+      ? "no result: drag a box around the person on the photo, then press “Recognise in box”"
+      : "no result";
     showError(e);
     throw e;
+  } finally {
+    updateBoxControls();
   }
 }
 
-function drawPhoto(skeleton) {
+function drawPhoto() {
   const canvas = $("photo");
   const img = state.photo;
-  const scale = Math.min(480 / img.width, 360 / img.height, 4);
+  const scale = state.scale = Math.min(480 / img.width, 360 / img.height, 4);
   canvas.width = Math.round(img.width * scale);
   canvas.height = Math.round(img.height * scale);
   const ctx = canvas.getContext("2d");
   ctx.drawImage(img, 0, 0, canvas.width, canvas.height);
+  const box = state.drag ? dragBox() : state.box;
+  if (box) {
+    ctx.setLineDash([6, 4]); ctx.lineWidth = 2; ctx.strokeStyle = "#f1c40f";
+    ctx.strokeRect(box[0] * scale, box[1] * scale, (box[2] - box[0]) * scale, (box[3] - box[1]) * scale);
+    ctx.setLineDash([]);
+  }
+  const skeleton = state.skeleton;
+  if (!skeleton) { canvas.dataset.keypoints = "0"; return; }
   const kp = skeleton.keypoints_2d, conf = skeleton.confidence;
   const at = (n) => [kp[n][0] * scale, kp[n][1] * scale];
   ctx.lineWidth = 3;
@@ -91,8 +117,56 @@ function drawPhoto(skeleton) {
     drawn += 1;
   }
   canvas.dataset.keypoints = String(drawn);
-  $("photo-info").textContent = `${img.width}×${img.height} px · person score ${fmt(skeleton.person_score)} · ` +
+  const used = state.box ? ` · in the box ${state.box.map((v) => v.toFixed(0)).join(",")} px` : "";
+  $("photo-info").textContent = `${img.width}×${img.height} px${used} · person score ${fmt(skeleton.person_score)} · ` +
     `mean keypoint confidence ${fmt(Object.values(conf).reduce((s, c) => s + c, 0) / drawn)}`;
+}
+
+// Box dragging on the canvas: pointer position -> image pixels (the canvas may be shown scaled by CSS).
+function imagePoint(ev) {
+  const canvas = $("photo"), r = canvas.getBoundingClientRect();
+  const x = (ev.clientX - r.left) * (canvas.width / r.width) / state.scale;
+  const y = (ev.clientY - r.top) * (canvas.height / r.height) / state.scale;
+  return [Math.min(Math.max(x, 0), state.photo.width), Math.min(Math.max(y, 0), state.photo.height)];
+}
+function dragBox() {
+  const [a, b] = [state.drag.from, state.drag.to];
+  return [Math.min(a[0], b[0]), Math.min(a[1], b[1]), Math.max(a[0], b[0]), Math.max(a[1], b[1])];
+}
+function updateBoxControls() {
+  const ready = Boolean(state.photo && state.blob && state.box);
+  $("box-btn").disabled = !ready;
+  $("box-clear").disabled = !state.box;
+  $("box-info").textContent = state.box
+    ? `person box ${state.box.map((v) => v.toFixed(0)).join(", ")} px`
+    : (state.photo ? "drag on the photo to box the person (optional)" : "");
+}
+function setupBoxDrawing() {
+  const canvas = $("photo");
+  canvas.addEventListener("pointerdown", (ev) => {
+    if (!state.photo) return;
+    const p = imagePoint(ev);
+    state.drag = { from: p, to: p };
+    try { canvas.setPointerCapture(ev.pointerId); } catch (_) { /* not an active pointer (scripted) */ }
+  });
+  canvas.addEventListener("pointermove", (ev) => {
+    if (!state.drag) return;
+    state.drag.to = imagePoint(ev);
+    drawPhoto();
+  });
+  const finish = (ev) => {
+    if (!state.drag) return;
+    state.drag.to = imagePoint(ev);
+    const box = dragBox();
+    state.drag = null;
+    if (Math.max(box[2] - box[0], box[3] - box[1]) >= MIN_BOX_PX) state.box = box; // a click is no box
+    drawPhoto();
+    updateBoxControls();
+  };
+  canvas.addEventListener("pointerup", finish);
+  canvas.addEventListener("pointercancel", () => { state.drag = null; drawPhoto(); });
+  $("box-btn").addEventListener("click", () => uploadBlob(state.blob, state.blobName, state.box).catch(() => {}));
+  $("box-clear").addEventListener("click", () => { state.box = null; drawPhoto(); updateBoxControls(); });
 }
 
 // ---- result -------------------------------------------------------------------------------------
@@ -269,6 +343,7 @@ async function demo(params) {
   const blob = await (await fetch("/static/demo.jpg")).blob();
   await uploadBlob(blob, "demo.jpg");
   document.body.dataset.demo = "done";
+  if (params.get("drag")) await demoDrag(params.get("drag").split(",").map(Number));
   for (const item of (params.get("slider") || "").split(",").filter(Boolean)) {
     const [key, value] = item.split(":");
     const [joint, axis] = key.split(".");
@@ -282,7 +357,22 @@ async function demo(params) {
   }
 }
 
+// The drag of a person box as a user makes it (pointer events at the canvas's screen positions of the image
+// pixels ``box``), then "Recognise in box".
+async function demoDrag(box) {
+  const canvas = $("photo"), r = canvas.getBoundingClientRect();
+  const at = (x, y) => ({ clientX: r.left + x * state.scale * r.width / canvas.width,
+    clientY: r.top + y * state.scale * r.height / canvas.height, pointerId: 1, bubbles: true });
+  canvas.dispatchEvent(new PointerEvent("pointerdown", at(box[0], box[1])));
+  canvas.dispatchEvent(new PointerEvent("pointermove", at((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)));
+  canvas.dispatchEvent(new PointerEvent("pointerup", at(box[2], box[3])));
+  if ($("box-btn").disabled) throw new Error(`the drag ${box} gave no person box`);
+  await uploadBlob(state.blob, state.blobName, state.box);
+  document.body.dataset.drag = "done";
+}
+
 async function main() {
+  setupBoxDrawing();
   $("file").addEventListener("change", (ev) => {
     const f = ev.target.files[0];
     if (f) uploadBlob(f, f.name).catch(() => {});

@@ -11,7 +11,10 @@
   (:mod:`pose2robot.mapping.accuracy`: the twin corrected to the label vs the twin corrected to the
   estimate, arms compared in the chest frame, mean over renders). When the weights ship a lifter, also
   the MPJPE of the lifter fed the *exact* 2D labels (``mpjpe_mm_lifter_exact_2d``): what the 3D stage
-  reaches with a perfect 2D stage, i.e. how the error splits between 2D and lifting.
+  reaches with a perfect 2D stage, i.e. how the error splits between 2D and lifting. And ``pck02_2d``:
+  PCK@0.2 of the estimated 2D keypoints on these renders against their exact 2D labels (same convention
+  as on the photos, joints the renderer marks visible; a render without a person found misses all),
+  i.e. how good the 2D stage is on the renders the 3D figures come from.
 * Latency: median wall time of ``estimate()`` (decoded image in, result out; both passes) per image, and
   of decode + estimate, in the same run for every backend.
 
@@ -108,22 +111,27 @@ def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
     if not files:
         return {"renders": 0, "note": f"no synth_val_*.npz in {synth_dir}"}
     pred_cam, pred_body, gt_cam, found, n = [], [], [], 0, 0
+    kp_pred, kp_gt, kp_vis = [], [], []
     lifted, lift_gt = [], []
     can_lift = getattr(est, "has_lifter", False)
     for f in files:
         with np.load(f) as z:
-            images, labels, labels_2d = z["images"], z["kp3d_cam"], z["kp2d"]
-        for img, lab, lab2 in zip(images, labels, labels_2d, strict=True):
+            images, labels, labels_2d, vis = z["images"], z["kp3d_cam"], z["kp2d"], z["vis"]
+        for img, lab, lab2, v in zip(images, labels, labels_2d, vis, strict=True):
             if limit and n >= limit:
                 break
             n += 1
             if can_lift:
                 lifted.append(est.lift(lab2.astype(float)))
                 lift_gt.append(normalise_root_relative(lab.astype(float)))
+            kp_gt.append(lab2.astype(float))
+            kp_vis.append(v.astype(bool))
             try:
                 res = est.estimate(np.ascontiguousarray(img))
             except NoPersonDetected:
+                kp_pred.append(np.full((15, 2), np.inf))
                 continue
+            kp_pred.append(res.keypoints_2d_px)
             found += 1
             pred_cam.append(res.joints_camera_m)
             pred_body.append(res.joints_body_m)
@@ -134,9 +142,11 @@ def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
     gb = np.stack([camera_to_body(g) for g in gc])
     type_i = _type_i(pb, gb)
     extra = {"mpjpe_mm_lifter_exact_2d": 1000.0 * mpjpe(np.stack(lifted), np.stack(lift_gt))} if lifted else {}
+    hits_2d = pck_hits(np.stack(kp_pred), np.stack(kp_gt), np.stack(kp_vis), 0.2)
     return {
         "renders": n,
         "detected": found / n,
+        "pck02_2d": float(np.nanmean(hits_2d[:, list(LSPET_ORDER)])),
         **extra,
         "mpjpe_mm": 1000.0 * mpjpe(pc, gc),
         "pa_mpjpe_mm": 1000.0 * pa_mpjpe(pc, gc),

@@ -68,8 +68,10 @@ def _render_shard(folder: Path, n: int = 3) -> tuple[dict[bytes, np.ndarray], di
     kp3d = np.stack([_camera_rest() + rng.normal(0, 0.02, (15, 3)) for _ in range(n)])
     kp2d = rng.uniform(10, 50, (n, 15, 2))
     folder.mkdir(exist_ok=True)
+    vis = np.ones((n, 15), bool)
+    vis[:, 3] = False  # a joint the renderer marks hidden is not counted
     np.savez(folder / "synth_val_000.npz", images=images, kp3d_cam=kp3d.astype(np.float32),
-             kp2d=kp2d.astype(np.float32))  # fmt: skip
+             kp2d=kp2d.astype(np.float32), vis=vis)  # fmt: skip
     keys = [im.tobytes() for im in images]
     labels_3d = {k: normalise_root_relative(kp3d[i].astype(np.float32).astype(float)) for i, k in enumerate(keys)}
     return dict(zip(keys, kp2d, strict=True)), labels_3d
@@ -81,8 +83,11 @@ def test_render_mpjpe_uses_the_labels(tmp_path: Path) -> None:
     assert exact["renders"] == 3 and exact["detected"] == 1.0
     assert exact["mpjpe_mm"] < 1e-3 and exact["pa_mpjpe_mm"] < 1e-3 and exact["mpjpe_body_frame_mm"] < 1e-3
     assert exact["accuracy_type_i_pct_mean"] == pytest.approx(100.0, abs=1e-6)
+    assert exact["pck02_2d"] == pytest.approx(1.0)
     rest = evaluate._synth_eval(LabelBackend(labels_2d), tmp_path / "synth", None)  # always the rest pose
     assert rest["mpjpe_mm"] > 5.0  # the labels are the rest pose plus 2 cm noise
+    far = evaluate._synth_eval(LabelBackend(labels_2d, labels_3d, offset_px=500.0), tmp_path / "synth", None)
+    assert far["pck02_2d"] == pytest.approx(0.0) and far["mpjpe_mm"] < 1e-3  # 2D alone is judged
 
 
 def test_evaluate_command_writes_its_outputs(tiny_lspet: Path, tmp_path: Path,

@@ -1,4 +1,5 @@
-"""``pose2robot plc-sim`` (PLC + YuMi emulator) and ``pose2robot send`` (deliver one joint set to a PLC)."""
+"""``pose2robot plc-sim`` (PLC + YuMi emulator), ``pose2robot send`` (deliver one joint set to a PLC) and
+``pose2robot stop`` (controlled stop)."""
 
 from __future__ import annotations
 
@@ -54,6 +55,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     send.add_argument("--no-wait", action="store_true", help="return once delivered, not at target")
     send.add_argument("--json", action="store_true", help="print the result as JSON")
     send.set_defaults(func=_send)
+
+    stop = sub.add_parser("stop", help="controlled stop of the robot (the PLC discards its target and holds)")
+    stop.add_argument("--plc", required=True, help="HOST:PORT of the PLC's Modbus TCP server")
+    stop.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
+    stop.add_argument("--timeout", type=float, default=0.5, help="seconds to wait for the acknowledgement")
+    stop.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
+    stop.add_argument("--json", action="store_true", help="print the read-back as JSON")
+    stop.set_defaults(func=_stop)
 
 
 def _plc_sim(args: argparse.Namespace) -> int:
@@ -143,4 +152,25 @@ def _send(args: argparse.Namespace) -> int:
         )
         for name, qt, qa in zip(URDF_JOINT_NAMES, result.q_target_rad, result.q_actual_rad, strict=True):
             print(f"  {name:<14} target {np.rad2deg(qt):9.3f}°  actual {np.rad2deg(qa):9.3f}°")
+    return 0
+
+
+def _stop(args: argparse.Namespace) -> int:
+    """Exit 0 once the robot is stopped: the PLC acknowledged the STOP, or it is faulted (a fault has
+    stopped the robot already; nothing is written and the fault is printed); 4 when the PLC is
+    unreachable or does not acknowledge."""
+    host, port = parse_host_port(args.plc)
+    if not args.verbose:
+        logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
+    with PlcClient(
+        host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
+    ) as plc:
+        fb = plc.stop(timeout_s=args.timeout)
+    out = fb.as_dict()
+    if args.json:
+        json.dump({"stopped": True, **out}, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    how = f"already stopped by its fault: {fb.fault_text}" if out["fault"] else f"stop acknowledged (ack {fb.ack_seq})"
+    print(f"robot stopped and holding; PLC {host}:{port} {how}, status {'|'.join(out['status']) or '-'}")
     return 0

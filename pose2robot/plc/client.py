@@ -340,6 +340,21 @@ class PlcClient:
             raise PlcError(f"{self.where} is holding: its watchdog saw a stale PC heartbeat")
         return fb
 
+    def stop(self, timeout_s: float = 0.5) -> Feedback:
+        """Controlled stop: STOP with a fresh cmd_seq, so the PLC discards the latched target, the robot
+        stops and holds, and the watchdog disarms. A faulted PLC has stopped the robot already: nothing is
+        written. The connection stays open; a later send takes control again. Returns the read-back that
+        acknowledges the stop (or shows the fault); PlcError when unreachable or not acknowledged within
+        ``timeout_s``."""
+
+        def attempt() -> Feedback:
+            fb = self._read()
+            if fb.status & StatusBits.FAULT:
+                return fb
+            return self._command(fb.q_actual_rad, CommandBits.STOP, time.monotonic() + timeout_s)[1]
+
+        return self._with_reconnect(attempt)[0]
+
     def reset(self, timeout_s: float = 0.5) -> Feedback:
         """Clear a latched fault: RESET with a fresh cmd_seq; the robot holds its actual position."""
 

@@ -153,6 +153,17 @@ class Feedback:
         text = FaultCode.describe(self.fault_code)
         return text if self.fault_joint is None else f"{text} ({self.fault_joint.urdf_name})"
 
+    def as_dict(self) -> dict:
+        """JSON-ready view: actual joints by URDF name (rad), status bit names, fault."""
+        return {
+            "actual": {j.urdf_name: float(q) for j, q in zip(YumiJoint, self.q_actual_rad, strict=True)},
+            "units": "rad",
+            "status": [b.name for b in StatusBits if b & self.status],
+            "ack_seq": self.ack_seq,
+            "plc_heartbeat": self.plc_heartbeat,
+            "fault": None if not self.fault_code else {"code": int(self.fault_code), "text": self.fault_text},
+        }
+
 
 def encode_feedback(fb: Feedback) -> list[int]:
     """Feedback -> 32 input-register words."""

@@ -12,7 +12,6 @@ from pose2robot.errors import InvalidInput
 from pose2robot.mapping.retarget import robot_pose_accuracy
 from pose2robot.service.api_transfers import ERRORS, service_of
 from pose2robot.service.auth import require_token
-from pose2robot.service.robot import feedback_json
 from pose2robot.service.schemas import RobotSend, RobotStateOut, TransferOut
 from pose2robot.service.views import transfer_json
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
@@ -21,7 +20,7 @@ router = APIRouter(prefix="/api/robot", tags=["robot"])
 
 
 def _state_json(service, fb) -> dict[str, Any]:  # noqa: ANN001
-    out = feedback_json(fb)
+    out = fb.as_dict()
     out["plc"] = service.robot.address
     last = service.session.latest(delivered=True)
     if last is not None:  # how well the robot's actual pose matches the last delivered twin

@@ -9,8 +9,9 @@ targets on the straight joint-space line, each at most 0.9 x the step limit ahea
 waiting for AT_TARGET while re-sending it as the heartbeat — written here with the public client API so
 that :meth:`RobotLink.stop` can cut a move short between two commands: a stop bumps a generation counter;
 every move (running or queued) started under an older generation ends with :class:`MotionStopped` at its
-next step, and the stop then latches the actual position and releases control (ENABLE off: the PLC
-treats it like STOP and holds). Reading the state uses its own connection and never waits for a move.
+next step, and the stop then sends the PLC a controlled stop (``PlcClient.stop``: STOP, the latched
+target discarded, the robot holds, the watchdog disarmed). Reading the state uses its own connection and
+never waits for a move.
 """
 
 from __future__ import annotations
@@ -150,18 +151,15 @@ class RobotLink:
 
     # ---- stop / reset ------------------------------------------------------------------------------
     def stop(self) -> Feedback:
-        """Cut short every running or queued move of this service, latch the actual position and release
-        control: the robot holds. A faulted PLC has stopped the robot already and is left as it is."""
+        """Cut short every running or queued move of this service and send a controlled stop (STOP: the
+        robot holds, the watchdog disarms). A faulted PLC has stopped the robot already and is left as it is."""
         with self._gen_lock:
             self._generation += 1
         with self._command_lock:  # the running move ends within one step (~10 ms)
 
             def hold() -> Feedback:
                 with self._client() as plc:
-                    fb = plc.read_feedback()
-                    if not fb.status & StatusBits.FAULT:
-                        plc.send_targets(fb.q_actual_rad, timeout_s=self.ack_timeout_s)
-                return plc.last_feedback  # read with the release (ENABLE off) as the connection closed
+                    return plc.stop(timeout_s=self.ack_timeout_s)
 
             return self._record(hold)
 
@@ -189,15 +187,3 @@ def _checked(q_rad: np.ndarray) -> np.ndarray:
         cls = InvalidInput if not np.all(np.isfinite(q)) else JointLimitError
         raise cls("refusing to send joint targets: " + "; ".join(problems))
     return q32
-
-
-def feedback_json(fb: Feedback) -> dict[str, Any]:
-    """JSON view of a read-back: actual joints by URDF name (rad), status bit names, fault."""
-    return {
-        "actual": dict(zip(URDF_JOINT_NAMES, map(float, fb.q_actual_rad), strict=True)),
-        "units": "rad",
-        "status": [b.name for b in StatusBits if b & fb.status],
-        "ack_seq": fb.ack_seq,
-        "plc_heartbeat": fb.plc_heartbeat,
-        "fault": None if not fb.fault_code else {"code": int(fb.fault_code), "text": fb.fault_text},
-    }

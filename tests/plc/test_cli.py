@@ -128,3 +128,29 @@ def test_example_script_runs():
     res = subprocess.run(cmd, cwd=REPO, text=True, capture_output=True, timeout=30)
     assert res.returncode == 0, res.stderr
     assert "delivered cmd_seq" in res.stderr and "yumi_joint_6_r   20.000°" in res.stderr
+
+
+def stop(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, "stop", *args], cwd=REPO, text=True, capture_output=True, timeout=20)
+
+
+def test_stop_is_acknowledged(sim_port):
+    res = stop("--plc", f"127.0.0.1:{sim_port}", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["stopped"] and out["fault"] is None and out["ack_seq"] >= 1 and "IN_MOTION" not in out["status"]
+    assert set(out["actual"]) == set(URDF_JOINT_NAMES)
+    res = stop("--plc", f"127.0.0.1:{sim_port}")
+    assert res.returncode == 0 and "stop acknowledged" in res.stdout
+
+
+def test_stop_of_a_faulted_plc_reports_the_fault_and_unreachable_exits_4(tmp_path):
+    proc, port = start_sim("--reject", "ROBOT_FAULT")
+    try:
+        assert send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}").returncode == 4
+        res = stop("--plc", f"127.0.0.1:{port}")
+        assert res.returncode == 0 and "already stopped by its fault" in res.stdout, res.stderr
+    finally:
+        assert stop_sim(proc) == 0
+    res = stop("--plc", f"127.0.0.1:{port}", "--connect-timeout", "0.3")
+    assert res.returncode == 4 and "unreachable" in res.stderr and "Traceback" not in res.stderr

@@ -215,3 +215,32 @@ def test_close_releases_so_the_watchdog_does_not_fault():
         time.sleep(FAST_WATCHDOG.watchdog_fault_s + 0.1)
         fb = sim.logic.feedback()
         assert fb.fault_code == 0 and sim.logic.accepted[-1].bits == CommandBits(0)
+
+
+def test_stop_is_a_controlled_stop_and_the_robot_holds():
+    with PlcEmulator(port=0, safety=FAST_WATCHDOG, speed_scale=0.1) as sim:
+        with PlcClient("127.0.0.1", sim.port, safety=FAST_WATCHDOG) as plc:
+            plc.send_targets(np.full(14, np.deg2rad(20)))  # 20° at 18°/s: still moving when stopped
+            assert wait_until(lambda: plc.read_feedback().status & StatusBits.IN_MOTION)
+            fb = plc.stop()
+            assert fb.ack_seq == sim.logic.accepted[-1].cmd_seq and sim.logic.accepted[-1].bits == CommandBits.STOP
+            assert sim.logic.target_rad is None  # the latched target is discarded
+            time.sleep(0.05)
+            held = plc.read_feedback()
+            assert not held.status & StatusBits.IN_MOTION and np.all(held.q_actual_rad < np.deg2rad(19))
+            time.sleep(FAST_WATCHDOG.watchdog_fault_s + 0.1)  # no heartbeat: the stop disarmed the watchdog
+            later = plc.read_feedback()
+            assert later.fault_code == 0 and not later.status & StatusBits.WATCHDOG
+            np.testing.assert_array_equal(later.q_actual_rad, held.q_actual_rad)
+            result = plc.send_targets(held.q_actual_rad + 0.01)  # a later send takes control again
+            assert result.ack_seq == result.cmd_seq and sim.logic.accepted[-1].bits == CommandBits.ENABLE
+
+
+def test_stop_on_a_faulted_plc_writes_nothing(plc, sim):
+    sim.injection.reject_code = FaultCode.ROBOT_FAULT
+    with pytest.raises(PlcError):
+        plc.send_targets(np.zeros(14))
+    writes = sim.writes
+    fb = plc.stop()
+    assert fb.status & StatusBits.FAULT and fb.fault_code == FaultCode.ROBOT_FAULT
+    assert sim.writes == writes

@@ -93,14 +93,21 @@ def _blocks(text: str) -> tuple[int, ...]:
 
 
 def _train_lifter(args: argparse.Namespace) -> int:
+    from pose2robot.errors import InvalidInput
     from pose2robot.vision.lifter import LifterConfig, LifterTrainConfig, NoiseConfig, train_lifter
 
-    cfg = LifterTrainConfig(
-        mocap_dir=Path(args.mocap), out_dir=Path(args.out), pairs=args.pairs, steps=args.steps,
-        batch_size=args.batch_size, seed=args.seed, threads=args.threads, model=LifterConfig(width=args.width),
-        noise=NoiseConfig(sigma_max=args.noise_sigma, p_outlier=args.noise_outliers,
-                          outlier_max=args.noise_outlier_max, p_limb_swap=args.noise_limb_swap),
-    )  # fmt: skip
+    try:
+        cfg = LifterTrainConfig(
+            mocap_dir=Path(args.mocap), out_dir=Path(args.out), pairs=args.pairs, steps=args.steps,
+            batch_size=args.batch_size, lr=args.lr, seed=args.seed, threads=args.threads,
+            model=LifterConfig(width=args.width),
+            noise=NoiseConfig(sigma_max=args.noise_sigma, p_outlier=args.noise_outliers,
+                              outlier_max=args.noise_outlier_max, p_limb_swap=args.noise_limb_swap),
+            detections=Path(args.detections) if args.detections else None,
+            detected_fraction=args.detected_fraction, init=Path(args.init) if args.init else None,
+        )  # fmt: skip
+    except ValueError as exc:
+        raise InvalidInput(f"train-lifter: {exc}") from None
     print(f"lifter weights in {train_lifter(cfg)}", file=sys.stderr)
     return 0
 
@@ -177,6 +184,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lt.add_argument("--noise-outliers", type=float, default=0.05, help="per-joint probability of a 2D jump")
     lt.add_argument("--noise-outlier-max", type=float, default=0.6, help="largest 2D jump (normalised)")
     lt.add_argument("--noise-limb-swap", type=float, default=0.0, help="per-limb probability of a L/R swap")
+    lt.add_argument("--lr", type=float, default=1e-3, help="peak learning rate (cosine decay)")
+    lt.add_argument("--detections", help="the estimator's 2D on training renders (scripts/detect_renders.py)")
+    lt.add_argument("--detected-fraction", type=float, default=0.5, help="share of each batch from --detections")
+    lt.add_argument("--init", help="start from this lifter (lifter.pt or a weights file; its width is kept)")
     lt.add_argument("--seed", type=int, default=0)
     lt.add_argument("--threads", type=int, default=1)
     lt.set_defaults(func=_train_lifter)

@@ -14,6 +14,13 @@ focal length drop out). Output: 15 x 3 root-relative joints in the camera-aligne
 stature (:mod:`.skeleton3d`), i.e. the same convention as the CNN's 3D head, so either can feed
 :func:`pose2robot.vision.skeleton3d.camera_to_body`.
 
+*Detections* (optional, ``train-lifter --detections FILE --init LIFTER``): the estimator's own 2D
+keypoints on training renders (:func:`detection_pairs`, ``scripts/detect_renders.py``) paired with the
+renders' exact 3D, a share of every batch; the rest stays synthetic pairs with the noise above. The noise
+model is a guess at the CNN's errors; its detections are the real thing (Martinez et al. likewise trained
+on a detector's 2D). Best step by the MPJPE on the last 10 % of the detections (frames the training does
+not see; the held-out renders of ``pose2robot evaluate`` stay unseen).
+
 Network: linear 30 -> W, then ``blocks`` residual blocks of two (linear W -> W, LayerNorm, ReLU, dropout)
 layers, linear W -> 45. 0.62 M parameters at W = 384, 1.09 M at W = 512 (shipped); the shipped one runs in
 0.33 ms per pose (median, one CPU thread, this 2-core machine).
@@ -33,6 +40,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
+from pose2robot.errors import Pose2RobotError
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.vision.augment import SWAP
 from pose2robot.vision.skeleton3d import normalise_root_relative
@@ -156,10 +164,15 @@ class LifterTrainConfig:
     threads: int = 1
     model: LifterConfig = LifterConfig()
     noise: NoiseConfig = NoiseConfig()
+    detections: Path | None = None  # detection_pairs() file: the estimator's 2D on training renders
+    detected_fraction: float = 0.5  # of every batch, when detections are given
+    init: Path | None = None  # start from this lifter (a lifter.pt or a weights file with a lifter part)
 
     def __post_init__(self) -> None:
         if self.pairs < self.batch_size or self.steps < 1 or self.batch_size < 2:
             raise ValueError("pairs >= batch_size >= 2 and steps >= 1 are required")
+        if not 0.0 < self.detected_fraction < 1.0:
+            raise ValueError(f"detected_fraction must be in (0, 1), got {self.detected_fraction}")
 
 
 def _config_dict(cfg: LifterTrainConfig) -> dict:
@@ -179,24 +192,30 @@ def train_lifter(cfg: LifterTrainConfig) -> Path:
     train_pool = MocapPool.load(cfg.mocap_dir, "train")
     val_pool = MocapPool.load(cfg.mocap_dir, "val")
     log.info("mocap frames: %d train, %d held-out", len(train_pool), len(val_pool))
+    det = _load_detections(cfg.detections) if cfg.detections is not None else None  # bad files fail first
+    n_det = int(round(cfg.batch_size * cfg.detected_fraction)) if det is not None else 0
+    model = _initial_model(cfg)
     x_tr, y_tr = make_pairs(rng, train_pool.positions_m, cfg.pairs)
     vrng = np.random.default_rng([cfg.seed, 1])
     x_va, y_va = make_pairs(vrng, val_pool.positions_m, 5000)
     x_va_noisy = corrupt(vrng, x_va, cfg.noise)
-    model = Lifter(cfg.model)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=1e-4)
     best, path = float("inf"), out / "lifter.pt"
     with (out / "metrics.csv").open("w", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["step", "wall_s", "lr", "loss", "val_mpjpe_mm_clean", "val_mpjpe_mm_noisy"])
+        writer.writerow(["step", "wall_s", "lr", "loss", "val_mpjpe_mm_clean", "val_mpjpe_mm_noisy",
+                         "val_mpjpe_mm_detected"])  # fmt: skip
         t0, running = time.monotonic(), []
         for step in tqdm(range(1, cfg.steps + 1), desc="lifter", unit="step", mininterval=30.0):
             lr = cfg.lr * 0.5 * (1 + math.cos(math.pi * step / cfg.steps))
             for g in opt.param_groups:
                 g["lr"] = lr
-            idx = rng.integers(0, len(x_tr), cfg.batch_size)
-            x = torch.from_numpy(corrupt(rng, x_tr[idx], cfg.noise))
-            y = torch.from_numpy(y_tr[idx])
+            idx = rng.integers(0, len(x_tr), cfg.batch_size - n_det)
+            x, y = corrupt(rng, x_tr[idx], cfg.noise), y_tr[idx]
+            if det is not None:
+                d = rng.integers(0, len(det["x_train"]), n_det)
+                x, y = np.concatenate([x, det["x_train"][d]]), np.concatenate([y, det["y_train"][d]])
+            x, y = torch.from_numpy(x), torch.from_numpy(y)
             model.train()
             loss = (model(x) - y).abs().sum(dim=-1).mean()
             opt.zero_grad(set_to_none=True)
@@ -205,16 +224,75 @@ def train_lifter(cfg: LifterTrainConfig) -> Path:
             running.append(loss.item())
             if step % 1000 == 0 or step == cfg.steps:
                 clean, noisy = (1000 * evaluate_lifter(model, xv, y_va) for xv in (x_va, x_va_noisy))
+                detected = 1000 * evaluate_lifter(model, det["x_val"], det["y_val"]) if det is not None else None
+                shown = "" if detected is None else f"{detected:.1f}"
                 writer.writerow([step, round(time.monotonic() - t0, 1), f"{lr:.2e}", f"{np.mean(running):.4f}",
-                                 f"{clean:.1f}", f"{noisy:.1f}"])  # fmt: skip
+                                 f"{clean:.1f}", f"{noisy:.1f}", shown])  # fmt: skip
                 fh.flush()
                 running = []
-                if noisy < best:
-                    best = noisy
-                    torch.save({"model": model.state_dict(), "model_config": asdict(cfg.model), "step": step,
-                                "val_mpjpe_mm_noisy": noisy, "train_config": _config_dict(cfg)}, path)  # fmt: skip
-    log.info("lifter: best held-out MPJPE %.1f mm (noisy 2D)", best)
+                score = noisy if detected is None else detected
+                if score < best:
+                    best = score
+                    saved = {"model": model.state_dict(), "model_config": asdict(model.config), "step": step,
+                             "val_mpjpe_mm_noisy": noisy, "val_mpjpe_mm_clean": clean,
+                             "val_mpjpe_mm_detected": detected, "train_config": _config_dict(cfg)}  # fmt: skip
+                    torch.save(saved, path)
+    what = "noisy held-out 2D" if det is None else "the detections' validation part"
+    log.info("lifter: best MPJPE %.1f mm (%s)", best, what)
     return path
+
+
+def _initial_model(cfg: LifterTrainConfig) -> Lifter:
+    """A fresh Lifter(cfg.model), or the one of ``cfg.init`` (its own width; Pose2RobotError if unreadable)."""
+    if cfg.init is None:
+        return Lifter(cfg.model)
+    from pose2robot.vision.runtime import read_weights
+
+    state = read_weights(cfg.init)
+    state = state.get("lifter", state)  # a shipped weights file carries the lifter as a part
+    try:
+        return load_lifter(state).train()
+    except (KeyError, RuntimeError, TypeError) as exc:
+        raise Pose2RobotError(f"{cfg.init} holds no lifter ({exc})") from None
+
+
+def _load_detections(path: Path) -> dict[str, np.ndarray]:
+    """A :func:`detection_pairs` file split into training and validation (its last 10 %) pairs."""
+    try:
+        with np.load(path) as z:
+            x, y = z["kp2d_normalised"].astype(np.float32), z["kp3d"].astype(np.float32)
+    except (OSError, KeyError, ValueError) as exc:
+        raise Pose2RobotError(f"{path} is not a detections file of scripts/detect_renders.py ({exc})") from None
+    if x.ndim != 3 or x.shape[1:] != (N_JOINTS, 2) or y.shape != (len(x), N_JOINTS, 3) or len(x) < 10:
+        raise Pose2RobotError(f"{path}: expected >= 10 pairs of (15, 2) and (15, 3) arrays, got {x.shape}, {y.shape}")
+    n_val = max(1, len(x) // 10)
+    return {"x_train": x[:-n_val], "y_train": y[:-n_val], "x_val": x[-n_val:], "y_val": y[-n_val:]}
+
+
+def detection_pairs(estimator, shards: list[Path], limit: int | None = None) -> dict[str, np.ndarray]:  # noqa: ANN001
+    """The estimator's keypoints on the renders of ``shards`` (``synth_*.npz``), normalised, with the renders'
+    root-relative 3D labels: ``{"kp2d_normalised": (n, 15, 2), "kp3d": (n, 15, 3)}`` (renders where it found
+    nobody are skipped)."""
+    from pose2robot.errors import NoPersonDetected
+    from pose2robot.vision.skeleton3d import normalise_root_relative as rel
+
+    xs, ys, n = [], [], 0
+    for shard in tqdm(shards, desc="detecting renders", unit="shard", disable=len(shards) < 2):
+        with np.load(shard) as z:
+            images, labels = z["images"], z["kp3d_cam"]
+        for img, lab in zip(images, labels, strict=True):
+            if limit is not None and n >= limit:
+                break
+            n += 1
+            try:
+                found = estimator.estimate(np.ascontiguousarray(img))
+            except NoPersonDetected:
+                continue
+            xs.append(normalise_2d(found.keypoints_2d_px))
+            ys.append(rel(lab.astype(np.float64)))
+    x = np.stack(xs) if xs else np.zeros((0, N_JOINTS, 2))
+    y = np.stack(ys) if ys else np.zeros((0, N_JOINTS, 3))
+    return {"kp2d_normalised": x.astype(np.float32), "kp3d": y.astype(np.float32)}
 
 
 @torch.inference_mode()

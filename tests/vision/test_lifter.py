@@ -105,3 +105,83 @@ def test_lift_without_a_shipped_lifter_is_refused(tmp_path: Path) -> None:
         assert not est.has_lifter
         with pytest.raises(Pose2RobotError, match="ships no lifter"):
             est.lift(np.zeros((15, 2)))
+
+
+class _KeypointsOf:
+    """Estimator stand-in: answers each render with fixed keypoints (NoPersonDetected for a black one)."""
+
+    def __init__(self, keypoints_px: np.ndarray) -> None:
+        self.keypoints_px = keypoints_px
+
+    def estimate(self, rgb: np.ndarray):  # noqa: ANN201
+        from types import SimpleNamespace
+
+        from pose2robot.errors import NoPersonDetected
+
+        if not rgb.any():
+            raise NoPersonDetected("fake: nobody")
+        return SimpleNamespace(keypoints_2d_px=self.keypoints_px * (1.0 + rgb[0, 0, 0] / 100.0))
+
+
+def _detections_shard(folder: Path, n: int = 12) -> Path:
+    rng = np.random.default_rng(3)
+    images = np.full((n, 16, 16, 3), 1 + np.arange(n)[:, None, None, None], np.uint8)
+    images[0] = 0  # nobody found there: skipped
+    kp3d = rng.normal(0, 0.3, (n, 15, 3)).astype(np.float32)
+    folder.mkdir(exist_ok=True)
+    np.savez(folder / "synth_train_000.npz", images=images, kp3d_cam=kp3d)
+    return folder / "synth_train_000.npz"
+
+
+def test_detection_pairs_are_the_estimators_normalised_2d_with_the_3d_labels(tmp_path: Path) -> None:
+    from pose2robot.vision.lifter import detection_pairs
+    from pose2robot.vision.skeleton3d import normalise_root_relative
+
+    shard = _detections_shard(tmp_path / "synth")
+    kp = np.random.default_rng(4).uniform(0, 100, (15, 2))
+    pairs = detection_pairs(_KeypointsOf(kp), [shard])
+    assert pairs["kp2d_normalised"].shape == (11, 15, 2) and pairs["kp3d"].shape == (11, 15, 3)
+    np.testing.assert_allclose(pairs["kp2d_normalised"][0], normalise_2d(kp * 1.02), atol=1e-6)
+    with np.load(shard) as z:
+        np.testing.assert_allclose(pairs["kp3d"][3], normalise_root_relative(z["kp3d_cam"][4].astype(float)),
+                                   atol=1e-6)  # fmt: skip
+    assert len(detection_pairs(_KeypointsOf(kp), [shard], limit=5)["kp3d"]) == 4
+
+
+def test_train_lifter_on_detections_from_an_init(tiny_mocap: Path, tmp_path: Path) -> None:
+    from pose2robot.cli.main import main
+    from pose2robot.resources import asset_path
+    from pose2robot.vision.lifter import detection_pairs
+
+    pairs = detection_pairs(_KeypointsOf(np.random.default_rng(5).uniform(0, 100, (15, 2))),
+                            [_detections_shard(tmp_path / "synth")])  # fmt: skip
+    np.savez(tmp_path / "det.npz", **pairs)
+    shipped = asset_path("weights", "posenet.pt")
+    out = tmp_path / "lift"
+    assert main(["train-lifter", "--mocap", str(tiny_mocap), "--out", str(out), "--pairs", "200", "--steps", "20",
+                 "--batch-size", "32", "--init", str(shipped), "--detections", str(tmp_path / "det.npz"),
+                 "--lr", "1e-4"]) == 0  # fmt: skip
+    saved = torch.load(out / "lifter.pt", weights_only=False)
+    assert np.isfinite(saved["val_mpjpe_mm_detected"]) and saved["train_config"]["init"] == str(shipped)
+    from pose2robot.vision.runtime import read_weights
+
+    assert saved["model_config"] == read_weights(shipped)["lifter"]["model_config"]  # the init's width
+    assert (out / "metrics.csv").read_text().splitlines()[0].endswith("val_mpjpe_mm_detected")
+
+
+@pytest.mark.parametrize("bad", ["missing", "not-npz", "fraction"])
+def test_train_lifter_bad_detections_exit_2(tiny_mocap: Path, tmp_path: Path, bad: str,
+                                            capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
+    from pose2robot.cli.main import main
+
+    det = tmp_path / "det.npz"
+    if bad == "not-npz":
+        det.write_text("hello")
+    args = ["train-lifter", "--mocap", str(tiny_mocap), "--out", str(tmp_path / "lift"), "--pairs", "200",
+            "--steps", "5", "--batch-size", "32", "--detections", str(det)]  # fmt: skip
+    if bad == "fraction":
+        np.savez(det, kp2d_normalised=np.zeros((20, 15, 2)), kp3d=np.zeros((20, 15, 3)))
+        args += ["--detected-fraction", "1.5"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert ("detected_fraction" in err) if bad == "fraction" else ("not a detections file" in err)

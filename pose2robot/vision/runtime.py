@@ -130,11 +130,15 @@ class LifterRunner:
     """Runs a lifter (the ``lifter`` part of a weights file): (15, 2) keypoints in pixels -> (15, 3)
     root-relative camera-axis joints."""
 
-    def __init__(self, state: dict, where: str = "weights") -> None:
+    def __init__(self, state: dict, where: str = "weights", freeze: bool = True) -> None:
         try:
-            self._model = load_lifter(state)
+            model = load_lifter(state)
         except (KeyError, RuntimeError, TypeError) as exc:
             raise Pose2RobotError(f"cannot load the lifter from {where}: {exc}") from None
+        self._model: torch.nn.Module = model
+        if freeze:  # traced and frozen like PoseNet: no per-module Python dispatch (~0.1 ms of ~0.4 ms)
+            with torch.inference_mode(), _quiet_tracer():
+                self._model = torch.jit.freeze(torch.jit.trace(model, torch.zeros(1, 15, 2)))
 
     def run(self, keypoints_px: np.ndarray) -> np.ndarray:
         x = torch.from_numpy(normalise_2d(np.asarray(keypoints_px, np.float64))[None].astype(np.float32))

@@ -26,3 +26,17 @@ def test_frozen_runner_equals_eager(config: PoseNetConfig) -> None:
     np.testing.assert_allclose(got.joints_3d, o.joints_3d.numpy(), atol=1e-4)
     np.testing.assert_allclose(got.confidence, torch.sigmoid(o.confidence_logits).numpy(), atol=1e-4)
     np.testing.assert_allclose(got.person, torch.sigmoid(o.person_logit).numpy(), atol=1e-4)
+
+
+def test_frozen_lifter_equals_eager() -> None:
+    from pose2robot.vision.lifter import Lifter, LifterConfig, normalise_2d
+    from pose2robot.vision.runtime import LifterRunner
+
+    torch.manual_seed(0)
+    lifter = Lifter(LifterConfig(width=64)).eval()
+    state = {"model": lifter.state_dict(), "model_config": {"width": 64, "blocks": 2, "dropout": 0.1}}
+    kp = np.random.default_rng(1).uniform(0, 200, (15, 2))
+    with torch.no_grad():
+        eager = lifter(torch.from_numpy(normalise_2d(kp)[None].astype(np.float32)))[0].numpy()
+    np.testing.assert_allclose(LifterRunner(state).run(kp), eager, atol=1e-5)
+    np.testing.assert_allclose(LifterRunner(state, freeze=False).run(kp), eager, atol=1e-6)

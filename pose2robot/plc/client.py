@@ -351,7 +351,12 @@ class PlcClient:
             fb = self._read()
             if fb.status & StatusBits.FAULT:
                 return fb
-            return self._command(fb.q_actual_rad, CommandBits.STOP, time.monotonic() + timeout_s)[1]
+            try:
+                return self._command(fb.q_actual_rad, CommandBits.STOP, time.monotonic() + timeout_s)[1]
+            except PlcError:
+                if self.last_feedback is not None and self.last_feedback.status & StatusBits.FAULT:
+                    return self.last_feedback  # faulted while stopping: the fault has stopped the robot
+                raise
 
         return self._with_reconnect(attempt)[0]
 

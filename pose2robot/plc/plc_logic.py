@@ -7,8 +7,8 @@
    command. RESET clears a fault and holds; while faulted nothing else is accepted; STOP and "enable off"
    hold and are acknowledged; an enable command is checked (``safety.check_target``) and either latched and
    acknowledged (``ack_seq = cmd_seq``) or refused with a latched fault (``ack_seq`` unchanged).
-2. Watchdog, armed by the last accepted command having ENABLE: heartbeat older than ``watchdog_hold_s`` ->
-   hold (latched target discarded, so only a fresh ``cmd_seq`` moves the robot again); older than
+2. Watchdog, armed by the last accepted command having ENABLE without STOP: heartbeat older than
+   ``watchdog_hold_s`` -> hold (latched target discarded, so only a fresh ``cmd_seq`` moves the robot again); older than
    ``watchdog_fault_s`` -> stop and latch WATCHDOG_TIMEOUT (RESET required).
 3. Move the robot one scan toward the latched target; publish actuals, ack, status, heartbeat, fault.
 
@@ -115,7 +115,7 @@ class PlcLogic:
             self._accept(cmd, cmd.q_target_rad, now_s)
 
     def _accept(self, cmd: Command, target: np.ndarray | None, now_s: float) -> None:
-        armed = bool(cmd.bits & CommandBits.ENABLE)
+        armed = bool(cmd.bits & CommandBits.ENABLE) and not cmd.bits & CommandBits.STOP  # STOP disarms
         if armed and not self._armed:
             self._hb_changed_s = now_s
         self._armed = armed

@@ -244,3 +244,18 @@ def test_stop_on_a_faulted_plc_writes_nothing(plc, sim):
     fb = plc.stop()
     assert fb.status & StatusBits.FAULT and fb.fault_code == FaultCode.ROBOT_FAULT
     assert sim.writes == writes
+
+
+def test_stop_returns_the_fault_that_stopped_the_robot_while_it_waited(plc, sim, raw):
+    plc.send_targets(np.zeros(14))
+    sim.injection.ack_delay_s = 0.3  # the stop waits for its ack ...
+    answer = {}
+    stopper = threading.Thread(target=lambda: answer.setdefault("fb", plc.stop(timeout_s=1.0)))
+    stopper.start()
+    time.sleep(0.05)
+    words = frame(np.zeros(14), 999, hb=999)
+    words[31] ^= 0x8000  # ... and meanwhile a corrupted frame faults the PLC (the STOP is never acknowledged)
+    assert not raw.write_registers(0, words, device_id=1).isError()
+    stopper.join(timeout=3.0)
+    assert not stopper.is_alive() and "fb" in answer  # no PlcError: the fault has stopped the robot
+    assert answer["fb"].status & StatusBits.FAULT and answer["fb"].fault_code == FaultCode.BAD_CRC

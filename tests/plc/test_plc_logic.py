@@ -177,6 +177,15 @@ def test_stop_discards_the_target():
     np.testing.assert_array_equal(fb.q_actual_rad, stopped)
 
 
+@pytest.mark.parametrize("bits", [CommandBits.STOP, CommandBits.STOP | CommandBits.ENABLE], ids=["stop", "stop+enable"])
+def test_stop_disarms_the_watchdog(bits):
+    rig = Rig()
+    rig.run(frame(q_with(J1_L=5), 1), 0.1, heartbeat_from=1)
+    fb = rig.run(frame(q_with(J1_L=5), 2, bits), 3.0)  # stopped, then silence for 3 x the fault time
+    assert fb.ack_seq == 2 and fb.status & StatusBits.READY and fb.fault_code == 0
+    assert not fb.status & StatusBits.WATCHDOG
+
+
 def test_ack_delay_injection():
     rig = Rig()
     rig.logic.injection.ack_delay_s = 0.05

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pose2robot.plc.emulator import PlcEmulator
-from pose2robot.plc.registers import FaultCode
+from pose2robot.plc.registers import CommandBits, FaultCode
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
 from .helpers import AUTH, TOKEN, assert_error, make_client
@@ -144,6 +144,7 @@ def test_stop_cuts_a_move_short_and_the_robot_holds():
         assert stop.status_code == 200, stop.text
         assert time.monotonic() - t_stop < 1.0
         assert_error(answer["r"], 409, "MotionStopped", "stop")
+        assert slow.logic.accepted[-1].bits == CommandBits.STOP  # a controlled stop, not just a release
         held = slow.q_actual_rad()[0]
         time.sleep(0.3)
         assert slow.q_actual_rad()[0] == pytest.approx(held, abs=1e-4)  # not moving any more

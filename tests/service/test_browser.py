@@ -9,6 +9,9 @@ tests/artifacts/service_page.png.
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import cv2
 import numpy as np
 import pytest
 from PIL import Image
@@ -29,6 +32,7 @@ pytestmark = [
     ),
 ]
 DEMO = "/?demo=1&slider=left_elbow.y:-120"
+DEMO_PHOTO = Path(__file__).resolve().parents[2] / "pose2robot" / "service" / "static" / "demo.jpg"
 
 
 @pytest.fixture(scope="module")
@@ -82,25 +86,29 @@ def test_page_runs_the_demo_and_the_slider_moves_the_robot(server):
     assert dom.counts.get("polyline", 0) == 2 * 14 + 2 * 3  # front and side: 14 human bones, 3 robot lines
 
 
-DRAG = (60.0, 20.0, 260.0, 300.0)  # a person box on the demo photo (its size: 320 px high), image pixels
+DRAG_CSS = (68.0, 22.0, 292.0, 338.0)  # a drag on the photo canvas: CSS px from its content's top-left corner
 
 
 def test_a_box_dragged_on_the_photo_goes_to_the_estimator(server):
-    """``&drag=`` makes the page dispatch pointer events on the photo canvas at the screen positions of those
-    image pixels and press "Recognise in box": the estimator must receive that box (to the canvas's pixel
-    rounding: the demo photo is shown at its scale), and the page must show the recognition from it."""
+    """``&drag=`` makes the page dispatch pointer events at those CSS pixels of the photo canvas and press
+    "Recognise in box": the estimator must receive the box in image pixels, converted here independently
+    of the page's own mapping (canvas width in CSS px vs the demo photo's width), and the page must show
+    the recognition from it."""
     url, _, estimator = server
     dom = None
     for _ in range(3):  # reload when the virtual-time budget ran out (see _dump_when_ready)
         before = len(estimator.boxes)
-        dom = Dom(chromium(url + "/?demo=1&drag=" + ",".join(f"{v:g}" for v in DRAG), "--dump-dom", budget_ms=15000))
+        query = "/?demo=1&drag=" + ",".join(f"{v:g}" for v in DRAG_CSS)
+        dom = Dom(chromium(url + query, "--dump-dom", budget_ms=15000))
         if dom.body.get("data-drag") == "done" or "hidden" not in dom.by_id["errors"]:
             break
     assert "hidden" in dom.by_id["errors"], f"the page shows an error: {dom.text['errors']!r}"
     assert dom.body.get("data-drag") == "done"
+    photo_width = cv2.imread(str(DEMO_PHOTO)).shape[1]
+    image_per_css = photo_width / float(dom.by_id["photo"]["width"])  # the canvas is shown unscaled by CSS
     calls = estimator.boxes[before:]
     assert calls[0] is None and calls[-1] is not None  # the demo photo first without, then with the box
-    np.testing.assert_allclose(calls[-1], DRAG, atol=1.0)
+    np.testing.assert_allclose(calls[-1], np.array(DRAG_CSS) * image_per_css, atol=0.5)
     assert dom.by_id["photo"]["data-box"] == ",".join(f"{v:.1f}" for v in calls[-1])
     assert dom.by_id["photo"]["data-keypoints"] == "15"
     assert "in the box" in dom.text["photo-info"] and "person box" in dom.text["box-info"]

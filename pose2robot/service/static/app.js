@@ -1,8 +1,8 @@
 // pose2robot operator page: plain JavaScript, no build step, nothing loaded from outside this server.
 // Query parameters (for demos and the browser test):
 //   ?demo=1                      upload the bundled demo photo on load
-//   &drag=x0,y0,x1,y1            then drag a person box on the photo (image pixels, by pointer events on the
-//                                canvas) and press "Recognise in box"
+//   &drag=x0,y0,x1,y1            then drag a person box on the photo (pointer events at those CSS pixels from
+//                                the canvas content's top-left corner) and press "Recognise in box"
 //   &slider=left_elbow.y:-60     then move that slider (joint.axis:degrees; several separated by commas)
 "use strict";
 
@@ -13,6 +13,7 @@ const state = {
   transfer: null, twin: null, health: null, viewerReady: false,
   photo: null, blob: null, blobName: "", skeleton: null, scale: 1, // the shown photo and its recognised skeleton
   box: null, drag: null, // person box [x0, y0, x1, y1] in image px (drawn on the photo); the drag in progress
+  usedBox: null, // the box the shown recognition was made with
 };
 const MIN_BOX_PX = 8; // as the API: at least 8 px on the longer side
 
@@ -60,31 +61,56 @@ async function loadHealth() {
 // ---- photo, keypoints and person box ------------------------------------------------------------
 // The photo is shown as soon as it is chosen, so that when recognition fails (or finds the wrong person)
 // the operator can drag a box around the person and recognise inside it (POST /api/transfers?box=...).
+let uploads = 0; // number of the newest upload: the answer to an older one, arriving late, is dropped
+
 async function uploadBlob(blob, name, box = null) {
   clearError();
-  state.blob = blob; state.blobName = name; state.skeleton = null; state.box = box;
-  try { state.photo = await createImageBitmap(blob); } catch (_) { state.photo = null; } // the server says why
-  if (state.photo) drawPhoto();
+  const mine = ++uploads;
+  state.blob = blob; state.blobName = name; state.skeleton = null; state.box = box; state.usedBox = null;
+  forgetTransfer(); // what is on show belongs to the previous photo: nothing may be sent from it now
+  let photo = null;
+  try { photo = await createImageBitmap(blob); } catch (_) { /* not decodable here: the server says why */ }
+  if (mine !== uploads) return;
+  state.photo = photo;
+  if (photo) drawPhoto(); else clearPhoto();
+  $("photo").dataset.box = "";
   $("photo-info").textContent = box ? "recognising inside the box…" : "recognising…";
   const form = new FormData();
   form.append("image", blob, name);
   const query = box ? "?box=" + box.map((v) => v.toFixed(1)).join(",") : "";
   try {
     const t = await api("POST", "/api/transfers" + query, { form });
-    state.skeleton = t.skeleton;
+    if (mine !== uploads) return; // a newer photo was chosen meanwhile
+    state.skeleton = t.skeleton; state.usedBox = box;
     showTransfer(t);
     drawPhoto();
     $("photo").dataset.box = box ? box.map((v) => v.toFixed(1)).join(",") : "";
     await loadTwin(null, false); // sliders start from the recognised pose; the result stays the photo's
   } catch (e) {
+    if (mine !== uploads) return;
     $("photo-info").textContent = state.photo
       ? "no result: drag a box around the person on the photo, then press “Recognise in box”"
       : "no result";
     showError(e);
     throw e;
   } finally {
-    updateBoxControls();
+    if (mine === uploads) updateBoxControls();
   }
+}
+
+function forgetTransfer() {
+  state.transfer = null;
+  $("send-btn").disabled = true;
+  for (const id of ["result-id", "result-source", "acc-left", "acc-right", "acc-mean", "acc-actual-left",
+    "acc-actual-right", "acc-actual-mean", "timings", "saturated"]) $(id).textContent = "–";
+  for (const id of ["report-link", "viewer-link"]) $(id).hidden = true;
+  $("robot-joints").tBodies[0].innerHTML = "";
+}
+
+function clearPhoto() {
+  const canvas = $("photo");
+  canvas.getContext("2d").clearRect(0, 0, canvas.width, canvas.height);
+  canvas.dataset.keypoints = "0";
 }
 
 function drawPhoto() {
@@ -117,16 +143,17 @@ function drawPhoto() {
     drawn += 1;
   }
   canvas.dataset.keypoints = String(drawn);
-  const used = state.box ? ` · in the box ${state.box.map((v) => v.toFixed(0)).join(",")} px` : "";
+  const used = state.usedBox ? ` · in the box ${state.usedBox.map((v) => v.toFixed(0)).join(",")} px` : "";
   $("photo-info").textContent = `${img.width}×${img.height} px${used} · person score ${fmt(skeleton.person_score)} · ` +
     `mean keypoint confidence ${fmt(Object.values(conf).reduce((s, c) => s + c, 0) / drawn)}`;
 }
 
-// Box dragging on the canvas: pointer position -> image pixels (the canvas may be shown scaled by CSS).
+// Box dragging on the canvas: pointer position -> image pixels (inside the canvas's border; the canvas
+// may be shown scaled by CSS).
 function imagePoint(ev) {
   const canvas = $("photo"), r = canvas.getBoundingClientRect();
-  const x = (ev.clientX - r.left) * (canvas.width / r.width) / state.scale;
-  const y = (ev.clientY - r.top) * (canvas.height / r.height) / state.scale;
+  const x = (ev.clientX - r.left - canvas.clientLeft) * (canvas.width / canvas.clientWidth) / state.scale;
+  const y = (ev.clientY - r.top - canvas.clientTop) * (canvas.height / canvas.clientHeight) / state.scale;
   return [Math.min(Math.max(x, 0), state.photo.width), Math.min(Math.max(y, 0), state.photo.height)];
 }
 function dragBox() {
@@ -144,7 +171,7 @@ function updateBoxControls() {
 function setupBoxDrawing() {
   const canvas = $("photo");
   canvas.addEventListener("pointerdown", (ev) => {
-    if (!state.photo) return;
+    if (!state.photo || ev.button !== 0) return; // the primary button (or touch, pen) drags
     const p = imagePoint(ev);
     state.drag = { from: p, to: p };
     try { canvas.setPointerCapture(ev.pointerId); } catch (_) { /* not an active pointer (scripted) */ }
@@ -357,16 +384,16 @@ async function demo(params) {
   }
 }
 
-// The drag of a person box as a user makes it (pointer events at the canvas's screen positions of the image
-// pixels ``box``), then "Recognise in box".
-async function demoDrag(box) {
+// The drag of a person box as a user makes it, then "Recognise in box": pointer events at ``css``
+// (x0, y0, x1, y1): CSS pixels from the top-left corner of the canvas's content (inside its border).
+async function demoDrag(css) {
   const canvas = $("photo"), r = canvas.getBoundingClientRect();
-  const at = (x, y) => ({ clientX: r.left + x * state.scale * r.width / canvas.width,
-    clientY: r.top + y * state.scale * r.height / canvas.height, pointerId: 1, bubbles: true });
-  canvas.dispatchEvent(new PointerEvent("pointerdown", at(box[0], box[1])));
-  canvas.dispatchEvent(new PointerEvent("pointermove", at((box[0] + box[2]) / 2, (box[1] + box[3]) / 2)));
-  canvas.dispatchEvent(new PointerEvent("pointerup", at(box[2], box[3])));
-  if ($("box-btn").disabled) throw new Error(`the drag ${box} gave no person box`);
+  const at = (x, y) => ({ clientX: r.left + canvas.clientLeft + x, clientY: r.top + canvas.clientTop + y,
+    pointerId: 1, bubbles: true, button: 0 });
+  canvas.dispatchEvent(new PointerEvent("pointerdown", at(css[0], css[1])));
+  canvas.dispatchEvent(new PointerEvent("pointermove", at((css[0] + css[2]) / 2, (css[1] + css[3]) / 2)));
+  canvas.dispatchEvent(new PointerEvent("pointerup", at(css[2], css[3])));
+  if ($("box-btn").disabled) throw new Error(`the drag ${css} gave no person box`);
   await uploadBlob(state.blob, state.blobName, state.box);
   document.body.dataset.drag = "done";
 }

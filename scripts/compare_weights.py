@@ -17,6 +17,7 @@ import argparse
 import json
 import sys
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +30,7 @@ from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.estimator import PoseEstimator  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices  # noqa: E402
-from pose2robot.vision.metrics import pck_hits  # noqa: E402
+from pose2robot.vision.metrics import pck  # noqa: E402
 
 
 def _pck(est: PoseEstimator, images: list[np.ndarray], labels: np.ndarray, visible: np.ndarray) -> float:
@@ -39,7 +40,7 @@ def _pck(est: PoseEstimator, images: list[np.ndarray], labels: np.ndarray, visib
             pred[k] = est.estimate(rgb).keypoints_2d_px
         except NoPersonDetected:
             pass
-    return float(np.nanmean(pck_hits(pred, labels, visible, 0.2)[:, list(LSPET_ORDER)]))
+    return pck(pred, labels, visible, 0.2, LSPET_ORDER)
 
 
 def _latency(estimators: dict[str, PoseEstimator], images: list[np.ndarray], repeat: int) -> dict[str, float]:
@@ -73,16 +74,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.train_every > 0:
         sets["train"] = train[:: args.train_every]
     photos = {name: [read_image(data.files[i]) for i in idx] for name, idx in sets.items()}
-    estimators = {
-        f"{w}@{s if s else 'own'}": PoseEstimator(w, threads=args.threads, crop_scale=s)
-        for w in args.weights
-        for s in (args.crop_scale or [None])
-    }
-    result: dict[str, dict[str, float]] = {name: {} for name in estimators}
-    for name, est in tqdm(estimators.items(), desc="PCK", unit="setting"):
-        for set_name, idx in sets.items():
-            result[name][f"pck02_{set_name}"] = _pck(est, photos[set_name], data.keypoints_px[idx], data.visible[idx])
-    latency = _latency(estimators, photos["val"][: args.latency_images], args.repeat)
+    with ExitStack() as stack:
+        estimators = {
+            f"{w}@{s if s else 'own'}": stack.enter_context(PoseEstimator(w, threads=args.threads, crop_scale=s))
+            for w in args.weights
+            for s in (args.crop_scale or [None])
+        }
+        result: dict[str, dict[str, float]] = {name: {} for name in estimators}
+        for name, est in tqdm(estimators.items(), desc="PCK", unit="setting"):
+            for set_name, idx in sets.items():
+                labels, visible = data.keypoints_px[idx], data.visible[idx]
+                result[name][f"pck02_{set_name}"] = _pck(est, photos[set_name], labels, visible)
+        latency = _latency(estimators, photos["val"][: args.latency_images], args.repeat)
     first = next(iter(latency.values()))
     for name, ms in latency.items():
         result[name]["latency_ms_median"] = ms

@@ -40,7 +40,7 @@ from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
-from pose2robot.vision.metrics import mpjpe, pa_mpjpe, pck_hits
+from pose2robot.vision.metrics import mpjpe, pa_mpjpe, pck, pck_hits
 from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
 
 log = logging.getLogger(__name__)
@@ -136,17 +136,17 @@ def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
             pred_cam.append(res.joints_camera_m)
             pred_body.append(res.joints_body_m)
             gt_cam.append(normalise_root_relative(lab.astype(float)))
+    pck_2d = pck(np.stack(kp_pred), np.stack(kp_gt), np.stack(kp_vis), 0.2, LSPET_ORDER) if kp_gt else float("nan")
     if not gt_cam:
-        return {"renders": n, "detected": 0.0}
+        return {"renders": n, "detected": 0.0, "pck02_2d": pck_2d}  # every joint missed: 0
     pc, pb, gc = np.stack(pred_cam), np.stack(pred_body), np.stack(gt_cam)
     gb = np.stack([camera_to_body(g) for g in gc])
     type_i = _type_i(pb, gb)
     extra = {"mpjpe_mm_lifter_exact_2d": 1000.0 * mpjpe(np.stack(lifted), np.stack(lift_gt))} if lifted else {}
-    hits_2d = pck_hits(np.stack(kp_pred), np.stack(kp_gt), np.stack(kp_vis), 0.2)
     return {
         "renders": n,
         "detected": found / n,
-        "pck02_2d": float(np.nanmean(hits_2d[:, list(LSPET_ORDER)])),
+        "pck02_2d": pck_2d,
         **extra,
         "mpjpe_mm": 1000.0 * mpjpe(pc, gc),
         "pa_mpjpe_mm": 1000.0 * pa_mpjpe(pc, gc),

@@ -18,8 +18,8 @@ stature (:mod:`.skeleton3d`), i.e. the same convention as the CNN's 3D head, so 
 keypoints on training renders (:func:`detection_pairs`, ``scripts/detect_renders.py``) paired with the
 renders' exact 3D, a share of every batch; the rest stays synthetic pairs with the noise above. The noise
 model is a guess at the CNN's errors; its detections are the real thing (Martinez et al. likewise trained
-on a detector's 2D). Best step by the MPJPE on the last 10 % of the detections (frames the training does
-not see; the held-out renders of ``pose2robot evaluate`` stay unseen).
+on a detector's 2D). Best step by the MPJPE on the last 10 % of the detections (renders the training does
+not see, though of the same training takes; the held-out renders of ``pose2robot evaluate`` stay unseen).
 
 Network: linear 30 -> W, then ``blocks`` residual blocks of two (linear W -> W, LayerNorm, ReLU, dropout)
 layers, linear W -> 45. 0.62 M parameters at W = 384, 1.09 M at W = 512 (shipped); the shipped one runs in
@@ -32,6 +32,7 @@ import csv
 import logging
 import math
 import time
+import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -261,7 +262,7 @@ def _load_detections(path: Path) -> dict[str, np.ndarray]:
     try:
         with np.load(path) as z:
             x, y = z["kp2d_normalised"].astype(np.float32), z["kp3d"].astype(np.float32)
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
         raise Pose2RobotError(f"{path} is not a detections file of scripts/detect_renders.py ({exc})") from None
     if x.ndim != 3 or x.shape[1:] != (N_JOINTS, 2) or y.shape != (len(x), N_JOINTS, 3) or len(x) < 10:
         raise Pose2RobotError(f"{path}: expected >= 10 pairs of (15, 2) and (15, 3) arrays, got {x.shape}, {y.shape}")
@@ -278,6 +279,8 @@ def detection_pairs(estimator, shards: list[Path], limit: int | None = None) -> 
 
     xs, ys, n = [], [], 0
     for shard in tqdm(shards, desc="detecting renders", unit="shard", disable=len(shards) < 2):
+        if limit is not None and n >= limit:
+            break
         with np.load(shard) as z:
             images, labels = z["images"], z["kp3d_cam"]
         for img, lab in zip(images, labels, strict=True):

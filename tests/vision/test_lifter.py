@@ -120,7 +120,9 @@ class _KeypointsOf:
 
         if not rgb.any():
             raise NoPersonDetected("fake: nobody")
-        return SimpleNamespace(keypoints_2d_px=self.keypoints_px * (1.0 + rgb[0, 0, 0] / 100.0))
+        moved = self.keypoints_px.copy()
+        moved[J.LEFT_WRIST] += [3.0 * rgb[0, 0, 0], 0.0]  # a different 2D pose for every render
+        return SimpleNamespace(keypoints_2d_px=moved)
 
 
 def _detections_shard(folder: Path, n: int = 12) -> Path:
@@ -141,10 +143,13 @@ def test_detection_pairs_are_the_estimators_normalised_2d_with_the_3d_labels(tmp
     kp = np.random.default_rng(4).uniform(0, 100, (15, 2))
     pairs = detection_pairs(_KeypointsOf(kp), [shard])
     assert pairs["kp2d_normalised"].shape == (11, 15, 2) and pairs["kp3d"].shape == (11, 15, 3)
-    np.testing.assert_allclose(pairs["kp2d_normalised"][0], normalise_2d(kp * 1.02), atol=1e-6)
     with np.load(shard) as z:
-        np.testing.assert_allclose(pairs["kp3d"][3], normalise_root_relative(z["kp3d_cam"][4].astype(float)),
-                                   atol=1e-6)  # fmt: skip
+        for k in (0, 3, 10):  # pair k is render k + 1 (render 0 found nobody): its 2D and its 3D
+            moved = kp.copy()
+            moved[J.LEFT_WRIST] += [3.0 * (k + 2), 0.0]
+            np.testing.assert_allclose(pairs["kp2d_normalised"][k], normalise_2d(moved), atol=1e-6)
+            np.testing.assert_allclose(pairs["kp3d"][k], normalise_root_relative(z["kp3d_cam"][k + 1].astype(float)),
+                                       atol=1e-6)  # fmt: skip
     assert len(detection_pairs(_KeypointsOf(kp), [shard], limit=5)["kp3d"]) == 4
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 import pytest
 import torch
@@ -34,7 +36,7 @@ def test_frozen_lifter_equals_eager() -> None:
 
     torch.manual_seed(0)
     lifter = Lifter(LifterConfig(width=64)).eval()
-    state = {"model": lifter.state_dict(), "model_config": {"width": 64, "blocks": 2, "dropout": 0.1}}
+    state = {"model": lifter.state_dict(), "model_config": asdict(lifter.config)}
     kp = np.random.default_rng(1).uniform(0, 200, (15, 2))
     with torch.no_grad():
         eager = lifter(torch.from_numpy(normalise_2d(kp)[None].astype(np.float32)))[0].numpy()

@@ -130,14 +130,19 @@ def load_joints(path: Path) -> np.ndarray:
     return np.array([float(joints[n]) for n in URDF_JOINT_NAMES])
 
 
-def _send(args: argparse.Namespace) -> int:
-    q = load_joints(args.joints)
+def _plc_client(args: argparse.Namespace) -> PlcClient:
+    """The client of ``--plc HOST:PORT``, ``--unit-id`` and ``--connect-timeout`` (not yet connected)."""
     host, port = parse_host_port(args.plc)
     if not args.verbose:
         logging.getLogger("pymodbus").setLevel(logging.CRITICAL)  # our PlcError says it in one line
-    with PlcClient(
+    return PlcClient(
         host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
-    ) as plc:
+    )
+
+
+def _send(args: argparse.Namespace) -> int:
+    q = load_joints(args.joints)
+    with _plc_client(args) as plc:
         if args.reset:
             plc.reset()
         result = plc.move_to(q, timeout_s=args.timeout, wait=not args.no_wait)
@@ -159,12 +164,7 @@ def _stop(args: argparse.Namespace) -> int:
     """Exit 0 once the robot is stopped: the PLC acknowledged the STOP, or it is faulted (a fault has
     stopped the robot already; nothing is written and the fault is printed); 4 when the PLC is
     unreachable or does not acknowledge."""
-    host, port = parse_host_port(args.plc)
-    if not args.verbose:
-        logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
-    with PlcClient(
-        host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
-    ) as plc:
+    with _plc_client(args) as plc:
         fb = plc.stop(timeout_s=args.timeout)
     out = fb.as_dict()
     if args.json:
@@ -172,5 +172,5 @@ def _stop(args: argparse.Namespace) -> int:
         sys.stdout.write("\n")
         return 0
     how = f"already stopped by its fault: {fb.fault_text}" if out["fault"] else f"stop acknowledged (ack {fb.ack_seq})"
-    print(f"robot stopped and holding; PLC {host}:{port} {how}, status {'|'.join(out['status']) or '-'}")
+    print(f"robot stopped and holding; {plc.where} {how}, status {'|'.join(out['status']) or '-'}")
     return 0

@@ -8,8 +8,8 @@
    hold and are acknowledged; an enable command is checked (``safety.check_target``) and either latched and
    acknowledged (``ack_seq = cmd_seq``) or refused with a latched fault (``ack_seq`` unchanged).
 2. Watchdog, armed by the last accepted command having ENABLE without STOP: heartbeat older than
-   ``watchdog_hold_s`` -> hold (latched target discarded, so only a fresh ``cmd_seq`` moves the robot again); older than
-   ``watchdog_fault_s`` -> stop and latch WATCHDOG_TIMEOUT (RESET required).
+   ``watchdog_hold_s`` -> hold (latched target discarded, so only a fresh ``cmd_seq`` moves the robot
+   again); older than ``watchdog_fault_s`` -> stop and latch WATCHDOG_TIMEOUT (RESET required).
 3. Move the robot one scan toward the latched target; publish actuals, ack, status, heartbeat, fault.
 
 Fault injection for tests (``Injection``) lives here too, because it changes what a scan does.

@@ -23,7 +23,7 @@ not see, though of the same training takes; the held-out renders of ``pose2robot
 
 Network: linear 30 -> W, then ``blocks`` residual blocks of two (linear W -> W, LayerNorm, ReLU, dropout)
 layers, linear W -> 45. 0.62 M parameters at W = 384, 1.09 M at W = 512 (shipped); the shipped one runs in
-0.33 ms per pose (median, one CPU thread, this 2-core machine).
+0.30 ms per pose (traced and frozen; median, one CPU thread, this 2-core machine).
 """
 
 from __future__ import annotations
@@ -271,19 +271,18 @@ def _load_detections(path: Path) -> dict[str, np.ndarray]:
 
 
 def detection_pairs(estimator, shards: list[Path], limit: int | None = None) -> dict[str, np.ndarray]:  # noqa: ANN001
-    """The estimator's keypoints on the renders of ``shards`` (``synth_*.npz``), normalised, with the renders'
-    root-relative 3D labels: ``{"kp2d_normalised": (n, 15, 2), "kp3d": (n, 15, 3)}`` (renders where it found
-    nobody are skipped)."""
+    """The estimator's keypoints on the renders of ``shards`` (``synth_*.npz``, read one at a time by
+    :func:`.synth_data.load_shards`), normalised, with the renders' root-relative 3D labels:
+    ``{"kp2d_normalised": (n, 15, 2), "kp3d": (n, 15, 3)}`` (renders where it found nobody are skipped)."""
     from pose2robot.errors import NoPersonDetected
-    from pose2robot.vision.skeleton3d import normalise_root_relative as rel
+    from pose2robot.vision.synth_data import load_shards
 
     xs, ys, n = [], [], 0
     for shard in tqdm(shards, desc="detecting renders", unit="shard", disable=len(shards) < 2):
         if limit is not None and n >= limit:
             break
-        with np.load(shard) as z:
-            images, labels = z["images"], z["kp3d_cam"]
-        for img, lab in zip(images, labels, strict=True):
+        bank = load_shards([shard], shard.name)
+        for img, j3 in zip(bank.images, bank.joints_3d, strict=True):
             if limit is not None and n >= limit:
                 break
             n += 1
@@ -292,7 +291,7 @@ def detection_pairs(estimator, shards: list[Path], limit: int | None = None) -> 
             except NoPersonDetected:
                 continue
             xs.append(normalise_2d(found.keypoints_2d_px))
-            ys.append(rel(lab.astype(np.float64)))
+            ys.append(j3)
     x = np.stack(xs) if xs else np.zeros((0, N_JOINTS, 2))
     y = np.stack(ys) if ys else np.zeros((0, N_JOINTS, 3))
     return {"kp2d_normalised": x.astype(np.float32), "kp3d": y.astype(np.float32)}

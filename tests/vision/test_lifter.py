@@ -131,7 +131,8 @@ def _detections_shard(folder: Path, n: int = 12) -> Path:
     images[0] = 0  # nobody found there: skipped
     kp3d = rng.normal(0, 0.3, (n, 15, 3)).astype(np.float32)
     folder.mkdir(exist_ok=True)
-    np.savez(folder / "synth_train_000.npz", images=images, kp3d_cam=kp3d)
+    np.savez(folder / "synth_train_000.npz", images=images, kp3d_cam=kp3d, kp2d=np.zeros((n, 15, 2)),
+             vis=np.ones((n, 15)))  # fmt: skip
     return folder / "synth_train_000.npz"
 
 

@@ -46,7 +46,8 @@ def test_detect_renders_writes_pairs_of_the_shipped_estimator(tmp_path: Path,
     images = np.stack([cv2.resize(person, (128, 128)), np.zeros((128, 128, 3), np.uint8)])
     kp3d = np.random.default_rng(0).normal(0, 0.3, (2, 15, 3)).astype(np.float32)
     (tmp_path / "synth").mkdir()
-    np.savez(tmp_path / "synth" / "synth_train_000.npz", images=images, kp3d_cam=kp3d)
+    np.savez(tmp_path / "synth" / "synth_train_000.npz", images=images, kp3d_cam=kp3d, kp2d=np.zeros((2, 15, 2)),
+             vis=np.ones((2, 15)))  # fmt: skip
     out = tmp_path / "det.npz"
     assert _script("detect_renders").main(["--synth", str(tmp_path / "synth"), "--out", str(out)]) == 0
     assert "1 detections" in capsys.readouterr().out  # the black render has nobody

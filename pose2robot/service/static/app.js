@@ -62,6 +62,7 @@ async function loadHealth() {
 // The photo is shown as soon as it is chosen, so that when recognition fails (or finds the wrong person)
 // the operator can drag a box around the person and recognise inside it (POST /api/transfers?box=...).
 let uploads = 0; // number of the newest upload: the answer to an older one, arriving late, is dropped
+const boxParam = (box) => box.map((v) => v.toFixed(1)).join(","); // X0,Y0,X1,Y1 as the API takes it
 
 async function uploadBlob(blob, name, box = null) {
   clearError();
@@ -77,14 +78,14 @@ async function uploadBlob(blob, name, box = null) {
   $("photo-info").textContent = box ? "recognising inside the box…" : "recognising…";
   const form = new FormData();
   form.append("image", blob, name);
-  const query = box ? "?box=" + box.map((v) => v.toFixed(1)).join(",") : "";
+  const query = box ? "?box=" + boxParam(box) : "";
   try {
     const t = await api("POST", "/api/transfers" + query, { form });
     if (mine !== uploads) return; // a newer photo was chosen meanwhile
     state.skeleton = t.skeleton; state.usedBox = box;
     showTransfer(t);
     drawPhoto();
-    $("photo").dataset.box = box ? box.map((v) => v.toFixed(1)).join(",") : "";
+    $("photo").dataset.box = box ? boxParam(box) : "";
     await loadTwin(null, false); // sliders start from the recognised pose; the result stays the photo's
   } catch (e) {
     if (mine !== uploads) return;

@@ -87,8 +87,9 @@ class Pipeline:
         t0 = time.perf_counter()
         mapping = map_skeleton(p_m, config or self.config)
         t_map = _ms(t0)
-        return Transfer(_new_id(), "skeleton", mapping, {"map": t_map, "total": t_map},
-                        skeleton_m=np.asarray(p_m, dtype=float))
+        return Transfer(
+            _new_id(), "skeleton", mapping, {"map": t_map, "total": t_map}, skeleton_m=np.asarray(p_m, dtype=float)
+        )
 
     def from_twin(self, pose: TwinPose, config: MappingConfig | None = None) -> Transfer:
         t0 = time.perf_counter()

@@ -45,8 +45,7 @@ class Skeleton:
         return self.p_m[joint]
 
     def to_json(self) -> dict[str, Any]:
-        return {"joints": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)},
-                "units": "m"}
+        return {"joints": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)}, "units": "m"}
 
     @classmethod
     def from_json(cls, obj: Any, where: str = "skeleton") -> Skeleton:
@@ -91,8 +90,9 @@ def validate_positions(p: np.ndarray) -> None:
 def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
     """(15, 3) metres from a decoded JSON object; every problem becomes an ``InvalidSkeleton``."""
     if not isinstance(obj, Mapping):
-        raise InvalidSkeleton(f'{where}: expected a JSON object {{"joints": {{name: [x, y, z]}}, "units": "m"}}, '
-                              f"got {type(obj).__name__}")
+        raise InvalidSkeleton(
+            f'{where}: expected a JSON object {{"joints": {{name: [x, y, z]}}, "units": "m"}}, got {type(obj).__name__}'
+        )
     unknown_keys = set(obj) - {"joints", "units"}
     if "joints" not in obj:
         raise InvalidSkeleton(f'{where}: missing "joints" (an object mapping the 15 joint names to [x, y, z])')
@@ -114,16 +114,21 @@ def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
     rows = []
     for name in JOINT_NAMES:
         v = joints[name]
-        if (not isinstance(v, list | tuple) or len(v) != 3
-                or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in v)):
+        if (
+            not isinstance(v, list | tuple)
+            or len(v) != 3
+            or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in v)
+        ):
             raise InvalidSkeleton(f"{where}: joint {name} must be a list of 3 numbers [x, y, z], got {v!r}")
         try:
             finite = all(math.isfinite(float(c)) for c in v)
         except OverflowError:  # an integer literal too large for a float
             finite = False
         if not finite:
-            raise InvalidSkeleton(f"{where}: joint {name} has a non-finite coordinate (NaN, inf or too large) "
-                                  f"{str(v)[:80]}; coordinates must be finite numbers")
+            raise InvalidSkeleton(
+                f"{where}: joint {name} has a non-finite coordinate (NaN, inf or too large) "
+                f"{str(v)[:80]}; coordinates must be finite numbers"
+            )
         rows.append(v)
     del unknown_keys  # other top-level keys (e.g. "confidence" from `estimate`) are allowed and ignored
     p = np.asarray(rows, dtype=float) * UNIT_TO_M[units]
@@ -162,7 +167,9 @@ def read_skeleton_file(path: str | Path) -> Iterator[tuple[str, np.ndarray]]:
             except RecursionError:
                 raise InvalidSkeleton(f"{path}:{lineno}: JSON nested too deeply; expected a skeleton object") from None
             except json.JSONDecodeError as exc:
-                raise InvalidSkeleton(f"{path}:{lineno}: not valid JSON ({exc.msg} at column {exc.colno}); "
-                                      "expected one skeleton object per line") from None
+                raise InvalidSkeleton(
+                    f"{path}:{lineno}: not valid JSON ({exc.msg} at column {exc.colno}); "
+                    "expected one skeleton object per line"
+                ) from None
     parsed = [(where, parse_skeleton_json(obj, where)) for where, obj in docs]
     yield from parsed

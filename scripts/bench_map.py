@@ -44,8 +44,9 @@ def time_one(p: np.ndarray, config: MappingConfig, repeat: int) -> dict[str, flo
     result = map_skeleton(p, config)  # warm-up, and the arms for the accuracy timing
     target = mirror_skeleton(p) if config.mirror else p
     pose = correct_twin(target)
-    acc_ms = _median_ms(lambda: accuracy(result.human_arms_chest, result.robot_arms_body, config.d,
-                                         config.arm_length_cm), repeat)
+    acc_ms = _median_ms(
+        lambda: accuracy(result.human_arms_chest, result.robot_arms_body, config.d, config.arm_length_cm), repeat
+    )
     map_twin_ms = _median_ms(lambda: map_twin(pose, config), repeat)
     return {
         "total": _median_ms(lambda: map_skeleton(p, config), repeat),
@@ -59,31 +60,34 @@ def time_one(p: np.ndarray, config: MappingConfig, repeat: int) -> dict[str, flo
 def _stats(x: list[float]) -> dict[str, float]:
     if not x:
         return {}
-    return {"median_ms": round(float(np.median(x)), 4), "p99_ms": round(float(np.percentile(x, 99)), 4),
-            "n": len(x)}
+    return {"median_ms": round(float(np.median(x)), 4), "p99_ms": round(float(np.percentile(x, 99)), 4), "n": len(x)}
 
 
 def summarise(rows: list[dict]) -> dict:
     out: dict = {"load_avg_1min": round(os.getloadavg()[0], 2), "cpus": os.cpu_count()}
-    for label, keep in (("all", lambda r: True), ("reachable", lambda r: r["reachable"]),
-                        ("unreachable", lambda r: not r["reachable"])):
+    for label, keep in (
+        ("all", lambda r: True),
+        ("reachable", lambda r: r["reachable"]),
+        ("unreachable", lambda r: not r["reachable"]),
+    ):
         sel = [r for r in rows if keep(r)]
-        out[label] = {stage: _stats([r[stage] for r in sel])
-                      for stage in ("total", "correction", "arm_solving", "accuracy")}
+        out[label] = {
+            stage: _stats([r[stage] for r in sel]) for stage in ("total", "correction", "arm_solving", "accuracy")
+        }
     return out
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--skeletons", type=Path, default=DEFAULT_SKELETONS,
-                    help="skeleton JSON / JSON-lines file")
+    ap.add_argument("--skeletons", type=Path, default=DEFAULT_SKELETONS, help="skeleton JSON / JSON-lines file")
     ap.add_argument("--repeat", type=int, default=5, help="timings per skeleton (median kept)")
     ap.add_argument("--mirror", action="store_true")
     args = ap.parse_args()
     skeletons = [p for _, p in read_skeleton_file(args.skeletons)]
     config = MappingConfig(mirror=args.mirror)
-    log.info("%d skeletons from %s, %d repeats, load %.2f", len(skeletons), args.skeletons, args.repeat,
-             os.getloadavg()[0])
+    log.info(
+        "%d skeletons from %s, %d repeats, load %.2f", len(skeletons), args.skeletons, args.repeat, os.getloadavg()[0]
+    )
     rows = [time_one(p, config, args.repeat) for p in skeletons]
     print(json.dumps(summarise(rows), indent=1))
 

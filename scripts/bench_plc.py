@@ -57,9 +57,7 @@ def bench_stream(plc: PlcClient, seconds: float) -> dict:
     t0 = time.perf_counter()
     n, rtts = 0, []
     while (t := time.perf_counter() - t0) < seconds:
-        q = np.full(
-            14, 0.2 * np.sin(2 * np.pi * 0.5 * t)
-        )  # ≤ 36°/s: far below the axis speeds and step limit
+        q = np.full(14, 0.2 * np.sin(2 * np.pi * 0.5 * t))  # ≤ 36°/s: far below the axis speeds and step limit
         rtts.append(plc.send_targets(q).round_trip_s)
         n += 1
     elapsed = time.perf_counter() - t0
@@ -80,9 +78,7 @@ def main() -> int:
         host, port = args.plc.rsplit(":", 1)[0], int(args.plc.rsplit(":", 1)[1])
     else:
         cmd = [sys.executable, "-m", "pose2robot", "plc-sim", "--port", "0"]
-        proc = subprocess.Popen(
-            cmd, cwd=Path(__file__).resolve().parents[1], stdout=subprocess.PIPE, text=True
-        )
+        proc = subprocess.Popen(cmd, cwd=Path(__file__).resolve().parents[1], stdout=subprocess.PIPE, text=True)
         line = proc.stdout.readline()
         host, port = "127.0.0.1", int(line.split()[3].rsplit(":", 1)[1])
     try:

@@ -45,8 +45,9 @@ def main() -> None:
     sim = None
     if args.plc is None:
         port = _free_port()
-        sim = subprocess.Popen([sys.executable, "-m", "pose2robot", "plc-sim", "--port", str(port)],
-                               stdout=subprocess.PIPE, text=True)
+        sim = subprocess.Popen(
+            [sys.executable, "-m", "pose2robot", "plc-sim", "--port", str(port)], stdout=subprocess.PIPE, text=True
+        )
         sim.stdout.readline()  # "plc-sim listening on ..."
         host = "127.0.0.1"
     else:

@@ -37,8 +37,14 @@ def time_calls_us(fn, inputs: np.ndarray, warmup: int = 200) -> np.ndarray:
 
 
 def _report(name: str, us: np.ndarray, per: int = 1) -> None:
-    log.info("%-34s median %8.2f µs   p99 %8.2f µs   (n=%d%s)", name, np.median(us), np.percentile(us, 99),
-             len(us), f", {per} rows per call -> median {np.median(us) / per:.2f} µs/row" if per > 1 else "")
+    log.info(
+        "%-34s median %8.2f µs   p99 %8.2f µs   (n=%d%s)",
+        name,
+        np.median(us),
+        np.percentile(us, 99),
+        len(us),
+        f", {per} rows per call -> median {np.median(us) / per:.2f} µs/row" if per > 1 else "",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,12 +59,17 @@ def main(argv: list[str] | None = None) -> int:
     q14 = rng.uniform(LOWER_RAD, UPPER_RAD, size=(args.calls, 14))
     q_left = np.ascontiguousarray(q14[:, arm_slice("left")])
     _report("arm_frames('left', q7)", time_calls_us(lambda q: model.arm_frames("left", q), q_left))
-    _report("arm_frames both arms", time_calls_us(
-        lambda q: (model.arm_frames("left", q[:7]), model.arm_frames("right", q[7:])), q14))
+    _report(
+        "arm_frames both arms",
+        time_calls_us(lambda q: (model.arm_frames("left", q[:7]), model.arm_frames("right", q[7:])), q14),
+    )
     _report("fk(q14) all links", time_calls_us(model.fk, q14[: max(args.calls // 10, 1)]))
     batches = rng.uniform(LOWER_RAD[:7], UPPER_RAD[:7], size=(50, args.batch, 7))
-    _report(f"arm_frames_batch (N={args.batch})",
-            time_calls_us(lambda Q: model.arm_frames_batch("left", Q), batches, warmup=5), per=args.batch)
+    _report(
+        f"arm_frames_batch (N={args.batch})",
+        time_calls_us(lambda Q: model.arm_frames_batch("left", Q), batches, warmup=5),
+        per=args.batch,
+    )
     return 0
 
 

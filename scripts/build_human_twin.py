@@ -22,25 +22,43 @@ def twin_description() -> dict:
     twin = HumanTwin()
     return {
         "description": "pose2robot human digital twin: 15-joint kinematic tree, rest pose in the body frame "
-                       "(x forward, y left, z up, origin pelvis), metres, default stature",
+        "(x forward, y left, z up, origin pelvis), metres, default stature",
         "stature_m": DEFAULT_STATURE_M,
         "ratios_of_stature": RATIOS,
         "ratios_source": "Drillis & Contini (1966) via Winter, Biomechanics and Motor Control of Human "
-                         "Movement, 4th ed. (2009), Fig. 4.1",
+        "Movement, 4th ed. (2009), Fig. 4.1",
         "joints": [
-            {"name": name, "parent": None if PARENT[j] is None else PARENT[j].key,
-             "segment": SEGMENT_OF.get(j), "rest_position_m": [round(float(v), 6) for v in twin.rest_positions_m[j]],
-             "segment_length_m": round(float(twin.segment_lengths_m[j]), 6)}
+            {
+                "name": name,
+                "parent": None if PARENT[j] is None else PARENT[j].key,
+                "segment": SEGMENT_OF.get(j),
+                "rest_position_m": [round(float(v), 6) for v in twin.rest_positions_m[j]],
+                "segment_length_m": round(float(twin.segment_lengths_m[j]), 6),
+            }
             for j, name in zip(PARENT, JOINT_NAMES, strict=True)
         ],
         "range_of_motion_deg": {
-            j.key: {"rest_dir": lim.rest_dir, "axis_a": lim.axis_a, "axis_b": lim.axis_b,
-                    "swing_a_pos": lim.a_pos, "swing_a_neg": lim.a_neg, "swing_b_pos": lim.b_pos,
-                    "swing_b_neg": lim.b_neg, "twist": [lim.twist_min, lim.twist_max]}
+            j.key: {
+                "rest_dir": lim.rest_dir,
+                "axis_a": lim.axis_a,
+                "axis_b": lim.axis_b,
+                "swing_a_pos": lim.a_pos,
+                "swing_a_neg": lim.a_neg,
+                "swing_b_pos": lim.b_pos,
+                "swing_b_neg": lim.b_neg,
+                "twist": [lim.twist_min, lim.twist_max],
+            }
             for j, lim in RANGE_OF_MOTION.items()
         },
-        "parts": [{"name": s.name, "carrier_joint": s.carrier.key, "anchor_joint": PARENT[s.carrier].key,
-                   "file": f"meshes/{s.name}.stl"} for s in part_specs()],
+        "parts": [
+            {
+                "name": s.name,
+                "carrier_joint": s.carrier.key,
+                "anchor_joint": PARENT[s.carrier].key,
+                "file": f"meshes/{s.name}.stl",
+            }
+            for s in part_specs()
+        ],
     }
 
 

@@ -58,16 +58,19 @@ def export_test_data(reference_dir: Path, tests_data_dir: Path) -> None:
     out["copied_from"] = "reference yumi/fk_samples.json by scripts/build_yumi_model.py --test-data"
     out["samples"] = [{k: v for k, v in smp.items() if k != "q_abb_order_deg"} for smp in ref["samples"]]
     (tests_data_dir / "yumi_fk_samples.json").write_text(json.dumps(out, indent=1) + "\n")
-    log.info("wrote yumi_chain.json and yumi_fk_samples.json (%d samples) to %s",
-             len(out["samples"]), tests_data_dir)
+    log.info("wrote yumi_chain.json and yumi_fk_samples.json (%d samples) to %s", len(out["samples"]), tests_data_dir)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("reference_dir", type=Path, help="folder with yumi_chain.json")
     parser.add_argument("--out", type=Path, default=REPO_ROOT / "models" / "yumi", help="output folder")
-    parser.add_argument("--test-data", type=Path, default=None,
-                        help="also refresh tests/data/yumi_chain.json and yumi_fk_samples.json there")
+    parser.add_argument(
+        "--test-data",
+        type=Path,
+        default=None,
+        help="also refresh tests/data/yumi_chain.json and yumi_fk_samples.json there",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     chain_json = args.reference_dir / "yumi_chain.json"

@@ -48,13 +48,23 @@ def main() -> None:
                 failed.append((f"{path.name}#{f}", str(exc)))
                 continue
             acc = r.accuracy
-            rows.append({
-                "take": path.name, "frame": f * args.stride, "source": path.parent.name,
-                "type_ii": acc.mean_pct, "nan": bool(not np.all(np.isfinite(r.q_rad))),
-                "limits_ok": not limit_violations(r.q_rad), "saturated": list(r.saturated),
-                "dir_err": [acc.left.upper_arm_direction_error_deg, acc.left.forearm_direction_error_deg,
-                            acc.right.upper_arm_direction_error_deg, acc.right.forearm_direction_error_deg],
-            })
+            rows.append(
+                {
+                    "take": path.name,
+                    "frame": f * args.stride,
+                    "source": path.parent.name,
+                    "type_ii": acc.mean_pct,
+                    "nan": bool(not np.all(np.isfinite(r.q_rad))),
+                    "limits_ok": not limit_violations(r.q_rad),
+                    "saturated": list(r.saturated),
+                    "dir_err": [
+                        acc.left.upper_arm_direction_error_deg,
+                        acc.left.forearm_direction_error_deg,
+                        acc.right.upper_arm_direction_error_deg,
+                        acc.right.forearm_direction_error_deg,
+                    ],
+                }
+            )
     summary = summarise(rows, failed)
     (args.out / "summary.json").write_text(json.dumps(summary, indent=1))
     plot(rows, args.out / "mapping_accuracy.png")
@@ -64,8 +74,13 @@ def main() -> None:
 def _stats(x: np.ndarray) -> dict[str, float]:
     if len(x) == 0:
         return {}
-    return {"median": float(np.median(x)), "p90": float(np.percentile(x, 90)), "mean": float(np.mean(x)),
-            "min": float(np.min(x)), "max": float(np.max(x))}
+    return {
+        "median": float(np.median(x)),
+        "p90": float(np.percentile(x, 90)),
+        "mean": float(np.mean(x)),
+        "min": float(np.min(x)),
+        "max": float(np.max(x)),
+    }
 
 
 def summarise(rows: list[dict], failed: list) -> dict:
@@ -78,10 +93,16 @@ def summarise(rows: list[dict], failed: list) -> dict:
         for j in r["saturated"]:
             sat_counts[j] = sat_counts.get(j, 0) + 1
     return {
-        "poses": len(rows), "takes": len({r["take"] for r in rows}), "failed": failed[:20], "n_failed": len(failed),
-        "any_nan": any(r["nan"] for r in rows), "all_within_limits": all(r["limits_ok"] for r in rows),
+        "poses": len(rows),
+        "takes": len({r["take"] for r in rows}),
+        "failed": failed[:20],
+        "n_failed": len(failed),
+        "any_nan": any(r["nan"] for r in rows),
+        "all_within_limits": all(r["limits_ok"] for r in rows),
         "reachable_fraction": float(reach.mean()) if len(rows) else 0.0,
-        "type_ii_all": _stats(t2), "type_ii_reachable": _stats(t2[reach]), "type_ii_saturated": _stats(t2[~reach]),
+        "type_ii_all": _stats(t2),
+        "type_ii_reachable": _stats(t2[reach]),
+        "type_ii_saturated": _stats(t2[~reach]),
         "upper_arm_dir_err_deg_reachable": _stats(dirs[reach][:, [0, 2]].ravel()),
         "forearm_dir_err_deg_reachable": _stats(dirs[reach][:, [1, 3]].ravel()),
         "upper_arm_dir_err_deg_all": _stats(dirs[:, [0, 2]].ravel()),

@@ -72,9 +72,7 @@ def client(url: str, images: list[tuple[str, bytes]], n: int, send: bool, token:
             name, data = images[i % len(images)]
             t0 = time.perf_counter()
             try:
-                r = http.post(
-                    "/api/transfers", params={"send": str(send).lower()}, files={"image": (name, data)}
-                )
+                r = http.post("/api/transfers", params={"send": str(send).lower()}, files={"image": (name, data)})
                 status, body = (
                     r.status_code,
                     (r.json() if r.headers.get("content-type", "").startswith("application/json") else {}),

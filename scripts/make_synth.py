@@ -68,11 +68,7 @@ def main(argv: list[str] | None = None) -> int:
             body=args.body,
         )
         pool = MocapPool.load(args.mocap, args.split) if args.mocap else None
-        bank = (
-            BackgroundBank.from_lspet(args.lspet, args.split, args.size, seed=args.seed)
-            if args.lspet
-            else None
-        )
+        bank = BackgroundBank.from_lspet(args.lspet, args.split, args.size, seed=args.seed) if args.lspet else None
     except Pose2RobotError as exc:
         parser.error(str(exc))
     if pool is not None:

@@ -45,8 +45,12 @@ def skeleton_lines(mocap_dir: Path, total: int) -> list[str]:
         mocap = load_mocap(path)
         for f in frame_indices(len(mocap), n_pick):
             p = mocap.positions_m[f]
-            obj = {"joints": {name: [round(float(v), 6) for v in p[i]] for i, name in enumerate(JOINT_NAMES)},
-                   "units": "m", "take": mocap.take, "frame": f}
+            obj = {
+                "joints": {name: [round(float(v), 6) for v in p[i]] for i, name in enumerate(JOINT_NAMES)},
+                "units": "m",
+                "take": mocap.take,
+                "frame": f,
+            }
             lines.append(json.dumps(obj, separators=(",", ":")))
         log.info("%s: %d frames, %d picked", path.name, len(mocap), n_pick)
     return lines

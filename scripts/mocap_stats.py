@@ -56,8 +56,7 @@ def summarise(
         keys = takes[0].segment_lengths_m().keys()
         per_key = {k: np.concatenate([t.segment_lengths_m()[k] for t in takes]) for k in keys}
         lines += [
-            f"   {k:28s} median {np.median(v):.3f} m  (p5 {np.percentile(v, 5):.3f}, "
-            f"p95 {np.percentile(v, 95):.3f})"
+            f"   {k:28s} median {np.median(v):.3f} m  (p5 {np.percentile(v, 5):.3f}, p95 {np.percentile(v, 95):.3f})"
             for k, v in per_key.items()
         ]
         heights = np.concatenate([t.positions_m[:, 2, 2] - t.positions_m[:, :, 2].min(axis=1) for t in takes])
@@ -95,11 +94,7 @@ def main(argv: list[str] | None = None) -> int:
             failures[source].append(f"{path.name}: {exc}")
         seconds[source].append(time.perf_counter() - t0)
     for source in sorted(seconds):
-        print(
-            summarise(
-                source, takes[source], seconds[source], failures[source], re.compile(args.forward_takes)
-            )
-        )
+        print(summarise(source, takes[source], seconds[source], failures[source], re.compile(args.forward_takes)))
     return 0
 
 

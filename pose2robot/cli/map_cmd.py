@@ -14,13 +14,18 @@ from pose2robot.skeleton import read_skeleton_file
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "map", help="map a 15-joint skeleton to YuMi joint targets",
+        "map",
+        help="map a 15-joint skeleton to YuMi joint targets",
         description="Correct the human twin to a skeleton and map its arms onto the YuMi twin. FILE is JSON "
-                    '{"joints": {name: [x, y, z]}, "units": "m"} with the 15 joint names, or JSON lines '
-                    "with one such object per line (one answer per line). Exit 0 on success, 2 on bad input.")
+        '{"joints": {name: [x, y, z]}, "units": "m"} with the 15 joint names, or JSON lines '
+        "with one such object per line (one answer per line). Exit 0 on success, 2 on bad input.",
+    )
     p.add_argument("--skeleton", required=True, metavar="FILE", help="skeleton JSON or JSON-lines file")
-    p.add_argument("--mirror", action="store_true",
-                   help="operator faces the robot: the person's left arm drives the robot's right arm")
+    p.add_argument(
+        "--mirror",
+        action="store_true",
+        help="operator faces the robot: the person's left arm drives the robot's right arm",
+    )
     p.add_argument("--json", action="store_true", help="print JSON (one object per input skeleton)")
     p.set_defaults(func=run)
 
@@ -43,11 +48,15 @@ def _table(where: str, r: MappingResult) -> str:
     lines = [f"{where}:", "  YuMi joint targets (deg):"]
     for name, v in r.robot_joints().items():
         lines.append(f"    {name:16s} {np.degrees(v):9.3f}")
-    lines.append(f"  accuracy type II: left {acc.left.accuracy_pct:.2f} %, right {acc.right.accuracy_pct:.2f} %, "
-                 f"mean {acc.mean_pct:.2f} %")
+    lines.append(
+        f"  accuracy type II: left {acc.left.accuracy_pct:.2f} %, right {acc.right.accuracy_pct:.2f} %, "
+        f"mean {acc.mean_pct:.2f} %"
+    )
     for side, a in (("left", acc.left), ("right", acc.right)):
-        lines.append(f"    {side}: mean position error {a.mean_position_error_mm:.1f} mm, direction error "
-                     f"upper arm {a.upper_arm_direction_error_deg:.2f}°, forearm {a.forearm_direction_error_deg:.2f}°")
+        lines.append(
+            f"    {side}: mean position error {a.mean_position_error_mm:.1f} mm, direction error "
+            f"upper arm {a.upper_arm_direction_error_deg:.2f}°, forearm {a.forearm_direction_error_deg:.2f}°"
+        )
     if r.saturated:
         lines.append(f"  at joint limits (pose not fully reachable): {', '.join(r.saturated)}")
     return "\n".join(lines)

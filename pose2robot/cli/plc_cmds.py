@@ -42,14 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.set_defaults(func=_plc_sim)
 
     send = sub.add_parser("send", help="send one YuMi joint set to the PLC and print the read-back")
-    send.add_argument(
-        "--joints", required=True, type=Path, help='JSON {"joints": {urdf_name: rad}} or map output'
-    )
+    send.add_argument("--joints", required=True, type=Path, help='JSON {"joints": {urdf_name: rad}} or map output')
     send.add_argument("--plc", required=True, help="HOST:PORT of the PLC's Modbus TCP server")
     send.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
-    send.add_argument(
-        "--timeout", type=float, default=None, help="seconds for the whole move (default: auto)"
-    )
+    send.add_argument("--timeout", type=float, default=None, help="seconds for the whole move (default: auto)")
     send.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
     send.add_argument("--reset", action="store_true", help="clear a latched PLC fault before sending")
     send.add_argument("--no-wait", action="store_true", help="return once delivered, not at target")
@@ -122,9 +118,7 @@ def load_joints(path: Path) -> np.ndarray:
         raise InvalidInput(
             f"{path}: missing joints {missing}, unknown joints {extra}; valid names: {list(URDF_JOINT_NAMES)}"
         )
-    bad = [
-        n for n in URDF_JOINT_NAMES if isinstance(joints[n], bool) or not isinstance(joints[n], int | float)
-    ]
+    bad = [n for n in URDF_JOINT_NAMES if isinstance(joints[n], bool) or not isinstance(joints[n], int | float)]
     if bad:
         raise InvalidInput(f"{path}: joint values must be numbers (radians), not for {bad}")
     return np.array([float(joints[n]) for n in URDF_JOINT_NAMES])

@@ -20,15 +20,17 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
     """IMAGE | --skeleton FILE, --mirror and the estimator options (shared with ``view``)."""
     p.add_argument("image", nargs="?", metavar="IMAGE", help="photo of one person (JPEG, PNG, ...)")
     p.add_argument("--skeleton", metavar="FILE", help="skeleton JSON instead of an image")
-    p.add_argument("--mirror", action="store_true",
-                   help="operator faces the robot: the person's left arm drives the robot's right arm")
+    p.add_argument(
+        "--mirror",
+        action="store_true",
+        help="operator faces the robot: the person's left arm drives the robot's right arm",
+    )
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator (images)")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
 
 
-def load_transfers(args: argparse.Namespace, config: MappingConfig
-                   ) -> list[tuple[Any, np.ndarray | None, dict]]:
+def load_transfers(args: argparse.Namespace, config: MappingConfig) -> list[tuple[Any, np.ndarray | None, dict]]:
     """[(transfer, rgb or None, source facts)] of IMAGE (one) or --skeleton FILE (one per skeleton)."""
     from pose2robot.pipeline import Pipeline
     from pose2robot.skeleton import read_skeleton_file
@@ -37,8 +39,9 @@ def load_transfers(args: argparse.Namespace, config: MappingConfig
         raise InvalidInput("give exactly one input: an IMAGE or --skeleton FILE")
     if args.skeleton is not None:
         pipeline = Pipeline(None, config)
-        return [(pipeline.from_skeleton(p), None, {"skeleton": where})
-                for where, p in read_skeleton_file(args.skeleton)]
+        return [
+            (pipeline.from_skeleton(p), None, {"skeleton": where}) for where, p in read_skeleton_file(args.skeleton)
+        ]
     from pose2robot.vision.estimator import make_estimator
     from pose2robot.vision.image_io import read_image
 
@@ -50,12 +53,14 @@ def load_transfers(args: argparse.Namespace, config: MappingConfig
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "report", help="accuracy report (type I/II, MPJPE, figures) of an image, a skeleton or a folder",
+        "report",
+        help="accuracy report (type I/II, MPJPE, figures) of an image, a skeleton or a folder",
         description="Map an image (or skeleton) to the YuMi twin and write report.json, report.html and "
-                    "figures to --out. With --ground-truth (a skeleton JSON of the same pose) also accuracy "
-                    "type I and joint errors. --batch FOLDER reports every image of a folder (ground truth: "
-                    "a JSON with the same stem) as one table with means. Exit 0 ok, 2 bad input, 3 no person "
-                    "(single image). See docs/reports.md.")
+        "figures to --out. With --ground-truth (a skeleton JSON of the same pose) also accuracy "
+        "type I and joint errors. --batch FOLDER reports every image of a folder (ground truth: "
+        "a JSON with the same stem) as one table with means. Exit 0 ok, 2 bad input, 3 no person "
+        "(single image). See docs/reports.md.",
+    )
     add_input_arguments(p)
     p.add_argument("--ground-truth", metavar="SKELETON.json", help="ground-truth skeleton of the same pose")
     p.add_argument("--batch", metavar="FOLDER", help="report every image in FOLDER (instead of IMAGE)")
@@ -75,8 +80,9 @@ def run(args: argparse.Namespace) -> int:
     gt = read_ground_truth(Path(args.ground_truth)) if args.ground_truth else None
     loaded = load_transfers(args, config)
     if len(loaded) != 1:
-        raise InvalidInput(f"{args.skeleton} holds {len(loaded)} skeletons; a report takes one "
-                           "(use --batch FOLDER for many images)")
+        raise InvalidInput(
+            f"{args.skeleton} holds {len(loaded)} skeletons; a report takes one (use --batch FOLDER for many images)"
+        )
     transfer, rgb, source = loaded[0]
     source["ground_truth"] = args.ground_truth
     report = build_report(transfer, config, gt, rgb, source, scene_html=not args.no_scene)
@@ -100,16 +106,17 @@ def _batch(args: argparse.Namespace, config: MappingConfig) -> int:
     from pose2robot.vision.estimator import make_estimator
 
     if args.image is not None or args.skeleton is not None or args.ground_truth is not None:
-        raise InvalidInput("--batch FOLDER takes no IMAGE, --skeleton or --ground-truth "
-                           "(ground truths are FOLDER/<image stem>.json)")
+        raise InvalidInput(
+            "--batch FOLDER takes no IMAGE, --skeleton or --ground-truth (ground truths are FOLDER/<image stem>.json)"
+        )
     list_images(args.batch)  # fail on a bad folder before the estimator loads
     with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
-        doc = run_batch(args.batch, args.out, Pipeline(est, config), config, progress=True,
-                        per_image=args.per_image)
+        doc = run_batch(args.batch, args.out, Pipeline(est, config), config, progress=True, per_image=args.per_image)
     s = doc["summary"]
     m = s["means"]
-    parts = [f"{s['ok']} of {s['images']} images transferred ({s['no_person']} without a person, "
-             f"{s['invalid']} unreadable)"]
+    parts = [
+        f"{s['ok']} of {s['images']} images transferred ({s['no_person']} without a person, {s['invalid']} unreadable)"
+    ]
     if m["type_i"]["mean"] is not None:
         parts.append(f"mean type I {m['type_i']['mean']:.2f} %")
     if m["type_ii"]["mean"] is not None:

@@ -19,10 +19,12 @@ from pose2robot.vision.image_io import read_image
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "run", help="photo -> YuMi joint targets -> PLC (end to end)",
+        "run",
+        help="photo -> YuMi joint targets -> PLC (end to end)",
         description="Estimate the person's skeleton, correct the human twin, map it to the YuMi twin and "
-                    "deliver the targets to the PLC, waiting for its acknowledgement. Exit codes: 0 delivered, "
-                    "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.")
+        "deliver the targets to the PLC, waiting for its acknowledgement. Exit codes: 0 delivered, "
+        "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.",
+    )
     p.add_argument("image", help="RGB photo (JPEG, PNG, ...)")
     p.add_argument("--plc", default="127.0.0.1:502", help="HOST:PORT of the PLC (default 127.0.0.1:502)")
     p.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
@@ -31,8 +33,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dry-run", action="store_true", help="compute the targets but do not contact the PLC")
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator")
     p.add_argument("--weights", default=None, help="PoseNet weights file (default: the shipped weights/)")
-    p.add_argument("--box", type=person_box_arg, metavar="X0,Y0,X1,Y1",
-                   help="the person's extent in pixels when known (skips automatic person finding)")
+    p.add_argument(
+        "--box",
+        type=person_box_arg,
+        metavar="X0,Y0,X1,Y1",
+        help="the person's extent in pixels when known (skips automatic person finding)",
+    )
     p.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
     p.add_argument("--json", action="store_true", help="print the whole transfer as JSON")
     p.set_defaults(func=run)
@@ -48,8 +54,9 @@ def run(args: argparse.Namespace) -> int:
     if not args.dry_run:
         if not args.verbose:
             logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
-        with PlcClient(host, port, register_map=RegisterMap(unit_id=args.unit_id),
-                       reconnect_timeout_s=args.connect_timeout) as plc:
+        with PlcClient(
+            host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
+        ) as plc:
             transfer = deliver(transfer, plc, wait=args.wait)
     if args.json:
         print(json.dumps(transfer.to_json(), allow_nan=False))
@@ -60,8 +67,10 @@ def run(args: argparse.Namespace) -> int:
 
 def _summary(t: Transfer) -> str:
     acc = t.mapping.accuracy
-    lines = [f"transfer {t.id}: person score {t.estimate.person_score:.2f}",
-             f"  accuracy type II (twin -> robot twin): {acc.mean_pct:.2f} %"]
+    lines = [
+        f"transfer {t.id}: person score {t.estimate.person_score:.2f}",
+        f"  accuracy type II (twin -> robot twin): {acc.mean_pct:.2f} %",
+    ]
     if t.delivery is not None:
         d = t.delivery
         lines.append(f"  delivered: cmd_seq {d.cmd_seq} acknowledged; round trip {d.round_trip_s * 1e3:.2f} ms")

@@ -18,9 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Serve the API (OpenAPI at /docs) and the operator page at /. Robot-moving endpoints "
         "need the bearer token from $POSE2ROBOT_TOKEN or --token-file; without one robot control is off.",
     )
-    p.add_argument(
-        "--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1, loopback only)"
-    )
+    p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1, loopback only)")
     p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
     p.add_argument("--plc", metavar="HOST:PORT", help="the PLC's Modbus TCP server (no robot if omitted)")
     p.add_argument(
@@ -34,12 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="ours",
         help="pose estimator for photo uploads (default ours; none = semi-automatic mode only)",
     )
-    p.add_argument(
-        "--weights", metavar="FILE", help="PoseNet weights (default: the shipped weights/posenet.pt)"
-    )
-    p.add_argument(
-        "--mirror", action="store_true", help="operator faces the robot (left arm -> robot's right)"
-    )
+    p.add_argument("--weights", metavar="FILE", help="PoseNet weights (default: the shipped weights/posenet.pt)")
+    p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm -> robot's right)")
     p.add_argument("--max-upload-mb", type=float, default=20.0, help="request body limit in MiB (default 20)")
     p.set_defaults(func=run)
 

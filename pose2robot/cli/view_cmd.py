@@ -17,18 +17,25 @@ log = logging.getLogger(__name__)
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "view", help="show the human twin and the YuMi twin side by side in a browser (meshcat)",
+        "view",
+        help="show the human twin and the YuMi twin side by side in a browser (meshcat)",
         description="Map an image or skeleton and show the human twin, the mapped skeleton, the YuMi twin "
-                    "and both arms' Bezier curves. Starts meshcat's server on 127.0.0.1, prints its URL and "
-                    "serves until Ctrl-C; a JSON-lines --skeleton file is played pose by pose. With --html "
-                    "it writes a self-contained snapshot instead and exits. Exit 0 ok, 2 bad input or port "
-                    "in use, 3 no person.")
+        "and both arms' Bezier curves. Starts meshcat's server on 127.0.0.1, prints its URL and "
+        "serves until Ctrl-C; a JSON-lines --skeleton file is played pose by pose. With --html "
+        "it writes a self-contained snapshot instead and exits. Exit 0 ok, 2 bad input or port "
+        "in use, 3 no person.",
+    )
     add_input_arguments(p)
-    p.add_argument("--port", type=int, default=None,
-                   help="browser port on 127.0.0.1 (default: the first free port from 7000)")
+    p.add_argument(
+        "--port", type=int, default=None, help="browser port on 127.0.0.1 (default: the first free port from 7000)"
+    )
     p.add_argument("--html", metavar="OUT.html", help="write a static HTML snapshot and exit")
-    p.add_argument("--interval", type=float, default=1.0,
-                   help="seconds between the poses of a JSON-lines skeleton file (default 1)")
+    p.add_argument(
+        "--interval",
+        type=float,
+        default=1.0,
+        help="seconds between the poses of a JSON-lines skeleton file (default 1)",
+    )
     p.set_defaults(func=run)
 
 

@@ -120,8 +120,9 @@ def normalised_samples(arm: np.ndarray, arm_length_cm: float = DEFAULT_ARM_LENGT
     return _SAMPLE_WEIGHTS @ canonical_arm(arm, arm_length_cm)
 
 
-def arm_accuracy(reference: np.ndarray, other: np.ndarray, d: float = DEFAULT_D,
-                 arm_length_cm: float = DEFAULT_ARM_LENGTH_CM) -> ArmAccuracy:
+def arm_accuracy(
+    reference: np.ndarray, other: np.ndarray, d: float = DEFAULT_D, arm_length_cm: float = DEFAULT_ARM_LENGTH_CM
+) -> ArmAccuracy:
     """Compare two arms (3, 3): shoulder, elbow, wrist each, in corresponding frames."""
     p_ref = normalised_samples(reference, arm_length_cm)
     p_other = normalised_samples(other, arm_length_cm)
@@ -134,7 +135,11 @@ def arm_accuracy(reference: np.ndarray, other: np.ndarray, d: float = DEFAULT_D,
     )
 
 
-def accuracy(reference_arms: dict[str, np.ndarray], other_arms: dict[str, np.ndarray],
-             d: float = DEFAULT_D, arm_length_cm: float = DEFAULT_ARM_LENGTH_CM) -> Accuracy:
+def accuracy(
+    reference_arms: dict[str, np.ndarray],
+    other_arms: dict[str, np.ndarray],
+    d: float = DEFAULT_D,
+    arm_length_cm: float = DEFAULT_ARM_LENGTH_CM,
+) -> Accuracy:
     """Accuracy of ``other_arms`` against ``reference_arms`` (dicts side -> (3, 3))."""
     return Accuracy(*(arm_accuracy(reference_arms[s], other_arms[s], d, arm_length_cm) for s in SIDES))

@@ -108,16 +108,21 @@ def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
     return {side: (twin.p_m[list(ARM_JOINTS[side])] - origin) @ chest for side in SIDES}
 
 
-def map_skeleton(p: np.ndarray, config: MappingConfig = MappingConfig(),
-                 twin: HumanTwin | None = None, model: YumiModel | None = None) -> MappingResult:
+def map_skeleton(
+    p: np.ndarray,
+    config: MappingConfig = MappingConfig(),
+    twin: HumanTwin | None = None,
+    model: YumiModel | None = None,
+) -> MappingResult:
     """Map one skeleton (15, 3) to YuMi joint targets; see the module docstring."""
     p = np.asarray(p, dtype=float)
     twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p, twin)
     return map_twin(twin_pose, config, model)
 
 
-def map_twin(twin_pose: TwinPose, config: MappingConfig = MappingConfig(),
-             model: YumiModel | None = None) -> MappingResult:
+def map_twin(
+    twin_pose: TwinPose, config: MappingConfig = MappingConfig(), model: YumiModel | None = None
+) -> MappingResult:
     """Map an already corrected (or hand-set) human twin pose to YuMi joint targets."""
     model = model or YumiModel.default()
     human = chest_arms(twin_pose)
@@ -143,12 +148,12 @@ def robot_arm_bones(q_rad: np.ndarray, model: YumiModel | None = None) -> dict[s
     """Each robot arm's bones (3, 3) in yumi_body for a (14,) joint vector (e.g. a read-back pose)."""
     model = model or YumiModel.default()
     q = np.asarray(q_rad, dtype=float)
-    return {side: arm_bones(arm_geometry(side).key_points(model.arm_frames(side, q[arm_slice(side)])))
-            for side in SIDES}
+    return {
+        side: arm_bones(arm_geometry(side).key_points(model.arm_frames(side, q[arm_slice(side)]))) for side in SIDES
+    }
 
 
-def robot_pose_accuracy(result: MappingResult, q_actual_rad: np.ndarray, model: YumiModel | None = None
-                        ) -> Accuracy:
+def robot_pose_accuracy(result: MappingResult, q_actual_rad: np.ndarray, model: YumiModel | None = None) -> Accuracy:
     """Accuracy type II of a robot pose (e.g. the PLC's read-back) against the mapped human twin."""
     return accuracy(result.human_arms_chest, robot_arm_bones(q_actual_rad, model))
 
@@ -160,8 +165,9 @@ def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u / norm3(u), f / norm3(f)
 
 
-def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray, d_fore: np.ndarray,
-            wrist: np.ndarray) -> tuple[np.ndarray, list[int]]:
+def _choose(
+    geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray, d_fore: np.ndarray, wrist: np.ndarray
+) -> tuple[np.ndarray, list[int]]:
     """The closed-form candidate with the largest limit margin, or — when none is within limits — the
     best reachable pose: each candidate clipped to the limits, then refined by a bounded minimisation of
     the Bezier-sample distance (``_refine``); the best of those."""
@@ -188,8 +194,9 @@ def _choose(geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray,
     return q, at_limit
 
 
-def _refine(geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_upper: np.ndarray,
-            d_fore: np.ndarray) -> tuple[np.ndarray, float]:
+def _refine(
+    geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_upper: np.ndarray, d_fore: np.ndarray
+) -> tuple[np.ndarray, float]:
     """Minimise the squared distance between the canonical Bezier samples of the robot arm and of the
     target directions over joints 1, 2, 7, 3 within ABB's limits (L-BFGS-B, from ``q0``)."""
     sl = arm_slice(side)
@@ -203,8 +210,9 @@ def _refine(geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_up
         u, f = frames[2, :3, 2], frames[4, :3, 2]
         return float(np.sum((normalised_samples(np.stack([np.zeros(3), u, u + f])) - target) ** 2))
 
-    res = minimize(cost, q0[:4], method="L-BFGS-B", bounds=bounds,
-                   options={"maxiter": 200, "ftol": 1e-15, "gtol": 1e-10})
+    res = minimize(
+        cost, q0[:4], method="L-BFGS-B", bounds=bounds, options={"maxiter": 200, "ftol": 1e-15, "gtol": 1e-10}
+    )
     out = q0.copy()
     out[:4] = np.clip(res.x, LOWER_RAD[sl][:4], UPPER_RAD[sl][:4])
     return out, float(cost(out[:4]))

@@ -97,9 +97,7 @@ class PlcClient:
         self.backoff_s, self.backoff_max_s = backoff_s, backoff_max_s
         self.heartbeat_period_s = heartbeat_period_s
         self.plc_heartbeat_timeout_s = plc_heartbeat_timeout_s
-        self._modbus = ModbusTcpClient(
-            host, port=port, timeout=request_timeout_s, retries=0, reconnect_delay=0
-        )
+        self._modbus = ModbusTcpClient(host, port=port, timeout=request_timeout_s, retries=0, reconnect_delay=0)
         self._seq = 0
         self._pc_heartbeat = 0
         self._last_cmd: Command | None = None
@@ -153,9 +151,7 @@ class PlcClient:
     # ---- Modbus I/O (both failure channels) ----------------------------------------------------------
     def _write(self, cmd: Command) -> None:
         try:
-            rr = self._modbus.write_registers(
-                self.map.hr_base, encode_command(cmd), device_id=self.map.unit_id
-            )
+            rr = self._modbus.write_registers(self.map.hr_base, encode_command(cmd), device_id=self.map.unit_id)
         except (ModbusException, OSError) as exc:
             raise _LinkDown(f"FC16 write failed: {exc}") from exc
         if rr.isError():
@@ -164,9 +160,7 @@ class PlcClient:
 
     def _read(self) -> Feedback:
         try:
-            rr = self._modbus.read_input_registers(
-                self.map.ir_base, count=BLOCK_WORDS, device_id=self.map.unit_id
-            )
+            rr = self._modbus.read_input_registers(self.map.ir_base, count=BLOCK_WORDS, device_id=self.map.unit_id)
         except (ModbusException, OSError) as exc:
             raise _LinkDown(f"FC4 read failed: {exc}") from exc
         if rr.isError():
@@ -207,9 +201,7 @@ class PlcClient:
         if fb.status & StatusBits.FAULT:
             raise PlcError(f"{where} is faulted: {fb.fault_text} (code {fb.fault_code}); call reset() first")
 
-    def _command(
-        self, q_rad: np.ndarray, bits: CommandBits, deadline: float
-    ) -> tuple[Command, Feedback, float]:
+    def _command(self, q_rad: np.ndarray, bits: CommandBits, deadline: float) -> tuple[Command, Feedback, float]:
         """Write one new command and wait for its ack: (command, feedback carrying the ack, round trip s)."""
         self._seq = next_seq(self._seq)
         if self.last_feedback is not None and self._seq == self.last_feedback.ack_seq:
@@ -241,9 +233,7 @@ class PlcClient:
     def _checked(self, q_rad) -> np.ndarray:
         q = np.asarray(q_rad, dtype=float)
         if q.shape != (len(URDF_JOINT_NAMES),):
-            raise InvalidInput(
-                f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}"
-            )
+            raise InvalidInput(f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}")
         q32 = q.astype(np.float32).astype(float)  # what travels in the registers
         problems = limit_violations(q32, tol_rad=self.safety.limit_tol_rad)
         if problems:
@@ -333,9 +323,7 @@ class PlcClient:
         fb = self._read()
         self._raise_fault(fb, self.where)
         if fb.ack_seq != self._seq:
-            raise PlcError(
-                f"{self.where} lost the target while moving (ack_seq {fb.ack_seq}, status {fb.status!r})"
-            )
+            raise PlcError(f"{self.where} lost the target while moving (ack_seq {fb.ack_seq}, status {fb.status!r})")
         if fb.status & StatusBits.WATCHDOG:
             raise PlcError(f"{self.where} is holding: its watchdog saw a stale PC heartbeat")
         return fb

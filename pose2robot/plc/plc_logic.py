@@ -75,9 +75,7 @@ class PlcLogic:
         if cmd.cmd_seq == 0:
             return
         if changed and not rx.crc_ok:
-            self._fault(
-                FaultCode.BAD_CRC, None, f"CRC {rx.crc_received:#06x} != computed {rx.crc_computed:#06x}"
-            )
+            self._fault(FaultCode.BAD_CRC, None, f"CRC {rx.crc_received:#06x} != computed {rx.crc_computed:#06x}")
             return
         if not rx.crc_ok:
             return
@@ -164,9 +162,7 @@ class PlcLogic:
             status |= StatusBits.READY
         if moved:
             status |= StatusBits.IN_MOTION
-        if self.target_rad is not None and np.all(
-            np.abs(self.target_rad - q) <= self.safety.at_target_tol_rad
-        ):
+        if self.target_rad is not None and np.all(np.abs(self.target_rad - q) <= self.safety.at_target_tol_rad):
             status |= StatusBits.AT_TARGET
         if stale:
             status |= StatusBits.WATCHDOG

@@ -50,8 +50,7 @@ class SafetyConfig:
         object.__setattr__(self, "step_limit_rad", step)
         if not 0 < self.watchdog_hold_s < self.watchdog_fault_s:
             raise InvalidInput(
-                "need 0 < watchdog_hold_s < watchdog_fault_s, "
-                f"got {self.watchdog_hold_s}, {self.watchdog_fault_s}"
+                f"need 0 < watchdog_hold_s < watchdog_fault_s, got {self.watchdog_hold_s}, {self.watchdog_fault_s}"
             )
         if self.at_target_tol_rad <= 0 or self.limit_tol_rad < 0:
             raise InvalidInput("at_target_tol_rad must be > 0 and limit_tol_rad >= 0")
@@ -66,9 +65,7 @@ class Rejection:
     message: str
 
 
-def check_target(
-    q_target_rad: np.ndarray, q_actual_rad: np.ndarray | None, cfg: SafetyConfig
-) -> Rejection | None:
+def check_target(q_target_rad: np.ndarray, q_actual_rad: np.ndarray | None, cfg: SafetyConfig) -> Rejection | None:
     """First rule a (14,) target breaks, or None. ``q_actual_rad=None`` skips the step check."""
     q = np.asarray(q_target_rad, dtype=float)
     bad = np.flatnonzero(~np.isfinite(q))
@@ -100,9 +97,7 @@ def check_target(
     return None
 
 
-def step_toward(
-    q_from_rad: np.ndarray, q_to_rad: np.ndarray, cfg: SafetyConfig, fraction: float = 0.9
-) -> np.ndarray:
+def step_toward(q_from_rad: np.ndarray, q_to_rad: np.ndarray, cfg: SafetyConfig, fraction: float = 0.9) -> np.ndarray:
     """Point on the joint-space line from ``q_from`` to ``q_to`` whose largest per-axis step is at most
     ``fraction`` × the step limit (``q_to`` itself if it is already that close). Shapes (14,), rad."""
     q_from = np.asarray(q_from_rad, dtype=float)

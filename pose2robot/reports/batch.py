@@ -55,16 +55,24 @@ def read_ground_truth(path: Path) -> np.ndarray:
 
 
 def _arms(acc: Any) -> dict[str, float] | None:
-    return None if acc is None else {"left": acc.left.accuracy_pct, "right": acc.right.accuracy_pct,
-                                     "mean": acc.mean_pct}
+    return (
+        None if acc is None else {"left": acc.left.accuracy_pct, "right": acc.right.accuracy_pct, "mean": acc.mean_pct}
+    )
 
 
-def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None
-         ) -> tuple[dict, dict[str, bytes]]:
+def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None) -> tuple[dict, dict[str, bytes]]:
     gt_path = image.with_suffix(".json")
-    row: dict[str, Any] = {"image": image.name, "ground_truth": gt_path.name if gt_path.exists() else None,
-                           "status": "ok", "message": None, "type_i": None, "type_ii": None,
-                           "mpjpe_mm": None, "timings_ms": None, "saturated": []}
+    row: dict[str, Any] = {
+        "image": image.name,
+        "ground_truth": gt_path.name if gt_path.exists() else None,
+        "status": "ok",
+        "message": None,
+        "type_i": None,
+        "type_ii": None,
+        "mpjpe_mm": None,
+        "timings_ms": None,
+        "saturated": [],
+    }
     pics: dict[str, bytes] = {}
     try:
         rgb = read_image(image)
@@ -78,8 +86,12 @@ def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None
     ev = evaluate(transfer, gt, config)
     pics["thumb"] = input_picture(rgb, transfer.estimate.keypoints_2d_px, 160)
     pics["twins"] = twins_picture(build_scene(transfer, mirror=config.mirror, ground_truth_m=gt), 320, 240)
-    row.update(type_i=_arms(ev.type_i), type_ii=_arms(ev.type_ii), saturated=list(transfer.mapping.saturated),
-               timings_ms={k: transfer.timings_ms.get(k) for k in TIMING_KEYS})
+    row.update(
+        type_i=_arms(ev.type_i),
+        type_ii=_arms(ev.type_ii),
+        saturated=list(transfer.mapping.saturated),
+        timings_ms={k: transfer.timings_ms.get(k) for k in TIMING_KEYS},
+    )
     if gt is not None:
         row["mpjpe_mm"] = {"skeleton": ev.skeleton_errors.mpjpe_mm, "twin": ev.twin_errors.mpjpe_mm}
     if out is not None:
@@ -95,15 +107,27 @@ def _mean(rows: list[dict], key: str, sub: str) -> float | None:
 
 def summarise(rows: list[dict]) -> dict[str, Any]:
     """Counts per status and the means of every figure over the rows that have it."""
-    means = {key: {s: _mean(rows, key, s) for s in subs} for key, subs in (
-        ("type_i", ("left", "right", "mean")), ("type_ii", ("left", "right", "mean")),
-        ("mpjpe_mm", ("skeleton", "twin")), ("timings_ms", TIMING_KEYS))}
+    means = {
+        key: {s: _mean(rows, key, s) for s in subs}
+        for key, subs in (
+            ("type_i", ("left", "right", "mean")),
+            ("type_ii", ("left", "right", "mean")),
+            ("mpjpe_mm", ("skeleton", "twin")),
+            ("timings_ms", TIMING_KEYS),
+        )
+    }
     counts = {s: sum(r["status"] == s for r in rows) for s in ("ok", "no_person", "invalid")}
     return {"images": len(rows), **counts, "means": means}
 
 
-def run_batch(folder: str | Path, out_dir: str | Path, pipeline: Any, config: MappingConfig | None = None,
-              progress: bool = True, per_image: bool = False) -> dict[str, Any]:
+def run_batch(
+    folder: str | Path,
+    out_dir: str | Path,
+    pipeline: Any,
+    config: MappingConfig | None = None,
+    progress: bool = True,
+    per_image: bool = False,
+) -> dict[str, Any]:
     """Report every image of ``folder`` into ``out_dir`` (module docstring); returns the batch JSON."""
     config = config or MappingConfig()
     images = list_images(folder)
@@ -119,9 +143,14 @@ def run_batch(folder: str | Path, out_dir: str | Path, pipeline: Any, config: Ma
         pics.append(pic)
         if row["status"] != "ok":
             log.info("%s: %s", image.name, row["message"])
-    doc = {"pose2robot_batch_report": 1, "folder": str(folder), "mirror": config.mirror,
-           "summary": summarise(rows), "rows": rows,
-           "report_time_ms": (time.perf_counter() - t0) * 1e3}
+    doc = {
+        "pose2robot_batch_report": 1,
+        "folder": str(folder),
+        "mirror": config.mirror,
+        "summary": summarise(rows),
+        "rows": rows,
+        "report_time_ms": (time.perf_counter() - t0) * 1e3,
+    }
     (out / "batch.json").write_text(json.dumps(doc, indent=1, allow_nan=False) + "\n", encoding="utf-8")
     (out / "batch.html").write_text(batch_html(doc, pics), encoding="utf-8")
     return doc
@@ -133,19 +162,36 @@ def _cells(r: dict) -> list[str]:
 
     mp = r.get("mpjpe_mm") or {}
     tm = r.get("timings_ms") or {}
-    return (trio(r.get("type_i")) + trio(r.get("type_ii"))
-            + [H.fmt(mp.get("skeleton"), 1), H.fmt(mp.get("twin"), 1)]
-            + [H.fmt(tm.get(k), 1) for k in TIMING_KEYS])
+    return (
+        trio(r.get("type_i"))
+        + trio(r.get("type_ii"))
+        + [H.fmt(mp.get("skeleton"), 1), H.fmt(mp.get("twin"), 1)]
+        + [H.fmt(tm.get(k), 1) for k in TIMING_KEYS]
+    )
 
 
 def batch_html(doc: dict[str, Any], pics: list[dict[str, bytes]]) -> str:
-    header = ["image", "input (2D keypoints)", "twins", "type I L %", "type I R %", "type I %",
-              "type II L %", "type II R %", "type II %", "MPJPE est. mm", "MPJPE twin mm",
-              "estimate ms", "map ms", "total ms"]
+    header = [
+        "image",
+        "input (2D keypoints)",
+        "twins",
+        "type I L %",
+        "type I R %",
+        "type I %",
+        "type II L %",
+        "type II R %",
+        "type II %",
+        "MPJPE est. mm",
+        "MPJPE twin mm",
+        "estimate ms",
+        "map ms",
+        "total ms",
+    ]
     rows, classes = [], []
     for r, p in zip(doc["rows"], pics, strict=True):
-        name = H.fmt(r["image"]) + ("" if r["status"] == "ok" else f"<br><b>{H.fmt(r['status'])}</b>: "
-                                    f"{H.fmt(r['message'])}")
+        name = H.fmt(r["image"]) + (
+            "" if r["status"] == "ok" else f"<br><b>{H.fmt(r['status'])}</b>: {H.fmt(r['message'])}"
+        )
         thumb = f'<span class="thumb">{H.img(p["thumb"], r["image"])}</span>' if "thumb" in p else "–"
         twins = f'<span class="thumb">{H.img(p["twins"], "twins")}</span>' if "twins" in p else "–"
         rows.append([name, thumb, twins] + _cells(r))
@@ -153,7 +199,9 @@ def batch_html(doc: dict[str, Any], pics: list[dict[str, bytes]]) -> str:
     s = doc["summary"]
     rows.append([f"mean over {s['ok']} of {s['images']} images", "", ""] + _cells(s["means"]))
     classes.append("mean")
-    note = (f"<p>{s['ok']} transferred, {s['no_person']} without a person, {s['invalid']} unreadable. "
-            "Type I: ground truth vs human twin; type II: human twin vs robot (Eqs. 20–22 of paper 001, "
-            "docs/reports.md). MPJPE: root-aligned, scaled to the twin's stature, 14 non-root joints.</p>")
+    note = (
+        f"<p>{s['ok']} transferred, {s['no_person']} without a person, {s['invalid']} unreadable. "
+        "Type I: ground truth vs human twin; type II: human twin vs robot (Eqs. 20–22 of paper 001, "
+        "docs/reports.md). MPJPE: root-aligned, scaled to the twin's stature, 14 non-root joints.</p>"
+    )
     return H.page("pose2robot batch report", note + H.table(header, rows, classes))

@@ -84,8 +84,7 @@ def curves_figure(ev: Evaluation, dpi: int = 90) -> bytes:
             ax.grid(alpha=0.3)
     handles, names = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=3, fontsize=8, frameon=False)
-    fig.suptitle(f"Normalised arm curves (arm length {L:g} cm; + = shoulder; dots = samples C(k/6))",
-                 fontsize=10)
+    fig.suptitle(f"Normalised arm curves (arm length {L:g} cm; + = shoulder; dots = samples C(k/6))", fontsize=10)
     # fixed margins: tight_layout would cost ~0.8 s (it draws the figure once more to measure it)
     fig.subplots_adjust(left=0.08, right=0.98, bottom=0.14, top=0.9, wspace=0.25, hspace=0.42)
     buf = io.BytesIO()

@@ -37,8 +37,10 @@ def fmt(x: Any, digits: int = 2) -> str:
 
 
 def page(title: str, body: str) -> str:
-    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
-            f"<style>{_CSS}</style></head>\n<body>\n<h1>{html.escape(title)}</h1>\n{body}\n</body></html>\n")
+    return (
+        f'<!DOCTYPE html>\n<html><head><meta charset="utf-8"><title>{html.escape(title)}</title>'
+        f"<style>{_CSS}</style></head>\n<body>\n<h1>{html.escape(title)}</h1>\n{body}\n</body></html>\n"
+    )
 
 
 def table(header: list[str], rows: list[list[str]], row_classes: list[str] | None = None) -> str:
@@ -62,12 +64,14 @@ def accuracy_table(acc: dict[str, Any]) -> str:
             rows.append([label, "–", "–", "–", "–", "–", "–", "–"])
             continue
         mm, deg = a["mean_position_error_mm"], a["direction_error_deg"]
-        rows.append([label, fmt(a["left"]), fmt(a["right"]), fmt(a["mean"]), fmt(mm["left"], 1),
-                     fmt(mm["right"], 1)]
-                    + [f'{fmt(deg[s]["upper_arm"], 1)} / {fmt(deg[s]["forearm"], 1)}'
-                       for s in ("left", "right")])
-    return table(["accuracy", "left %", "right %", "mean %", "left mm", "right mm",
-                  "left upper/fore °", "right upper/fore °"], rows)
+        rows.append(
+            [label, fmt(a["left"]), fmt(a["right"]), fmt(a["mean"]), fmt(mm["left"], 1), fmt(mm["right"], 1)]
+            + [f"{fmt(deg[s]['upper_arm'], 1)} / {fmt(deg[s]['forearm'], 1)}" for s in ("left", "right")]
+        )
+    return table(
+        ["accuracy", "left %", "right %", "mean %", "left mm", "right mm", "left upper/fore °", "right upper/fore °"],
+        rows,
+    )
 
 
 def joint_error_table(errors: dict[str, Any]) -> str:
@@ -75,8 +79,15 @@ def joint_error_table(errors: dict[str, Any]) -> str:
     kinds = [k for k in ("skeleton", "twin") if errors.get(k)]
     header = ["joint"] + [f"{k} {q}" for k in kinds for q in ("mm", "segment °", "angle °")]
     names = list(errors[kinds[0]]["position_mm"]) if kinds else []
-    rows = [[fmt(n)] + [fmt(errors[k][q].get(n), 1) for k in kinds
-                        for q in ("position_mm", "segment_direction_deg", "joint_angle_deg")] for n in names]
+    rows = [
+        [fmt(n)]
+        + [
+            fmt(errors[k][q].get(n), 1)
+            for k in kinds
+            for q in ("position_mm", "segment_direction_deg", "joint_angle_deg")
+        ]
+        for n in names
+    ]
     means = ("mpjpe_mm", "mean_segment_direction_deg", "mean_joint_angle_deg")
     rows.append(["MPJPE / mean"] + [fmt(errors[k][q], 1) for k in kinds for q in means])
     return table(header, rows, [""] * len(names) + ["mean"])

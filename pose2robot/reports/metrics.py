@@ -38,10 +38,16 @@ from pose2robot.twins.human.model import HumanTwin
 
 J = HumanJoint
 #: Joints with one parent segment and exactly one child segment: (joint, child).
-ANGLE_JOINTS = ((J.LEFT_SHOULDER, J.LEFT_ELBOW), (J.LEFT_ELBOW, J.LEFT_WRIST),
-                (J.RIGHT_SHOULDER, J.RIGHT_ELBOW), (J.RIGHT_ELBOW, J.RIGHT_WRIST),
-                (J.LEFT_HIP, J.LEFT_KNEE), (J.LEFT_KNEE, J.LEFT_ANKLE),
-                (J.RIGHT_HIP, J.RIGHT_KNEE), (J.RIGHT_KNEE, J.RIGHT_ANKLE))
+ANGLE_JOINTS = (
+    (J.LEFT_SHOULDER, J.LEFT_ELBOW),
+    (J.LEFT_ELBOW, J.LEFT_WRIST),
+    (J.RIGHT_SHOULDER, J.RIGHT_ELBOW),
+    (J.RIGHT_ELBOW, J.RIGHT_WRIST),
+    (J.LEFT_HIP, J.LEFT_KNEE),
+    (J.LEFT_KNEE, J.LEFT_ANKLE),
+    (J.RIGHT_HIP, J.RIGHT_KNEE),
+    (J.RIGHT_KNEE, J.RIGHT_ANKLE),
+)
 _NON_ROOT = [j for j in J if PARENT_INDEX[j] >= 0]
 DEFAULT_CONFIG = MappingConfig()
 
@@ -72,18 +78,23 @@ class JointErrors:
         return float(np.mean(list(self.position_mm.values())))
 
     def to_json(self) -> dict[str, Any]:
-        return {"mpjpe_mm": self.mpjpe_mm, "position_mm": self.position_mm,
-                "segment_direction_deg": self.segment_direction_deg, "joint_angle_deg": self.joint_angle_deg,
-                "mean_segment_direction_deg": float(np.mean(list(self.segment_direction_deg.values()))),
-                "mean_joint_angle_deg": float(np.mean(list(self.joint_angle_deg.values())))}
+        return {
+            "mpjpe_mm": self.mpjpe_mm,
+            "position_mm": self.position_mm,
+            "segment_direction_deg": self.segment_direction_deg,
+            "joint_angle_deg": self.joint_angle_deg,
+            "mean_segment_direction_deg": float(np.mean(list(self.segment_direction_deg.values()))),
+            "mean_joint_angle_deg": float(np.mean(list(self.joint_angle_deg.values()))),
+        }
 
 
 def joint_errors(p: np.ndarray, ground_truth: np.ndarray, twin: HumanTwin | None = None) -> JointErrors:
     """Compare two (15, 3) skeletons of any frames and scales (module docstring)."""
     a, g = align_to_twin(p, twin), align_to_twin(ground_truth, twin)
     pos = np.linalg.norm(a - g, axis=1) * 1e3
-    seg = _angle_deg(a[_NON_ROOT] - a[[PARENT_INDEX[j] for j in _NON_ROOT]],
-                     g[_NON_ROOT] - g[[PARENT_INDEX[j] for j in _NON_ROOT]])
+    seg = _angle_deg(
+        a[_NON_ROOT] - a[[PARENT_INDEX[j] for j in _NON_ROOT]], g[_NON_ROOT] - g[[PARENT_INDEX[j] for j in _NON_ROOT]]
+    )
     ang = np.abs(_interior_angles_deg(a) - _interior_angles_deg(g))
     return JointErrors(
         position_mm={JOINT_NAMES[j]: float(pos[j]) for j in _NON_ROOT},
@@ -100,8 +111,9 @@ def skeleton_chest_arms(p: np.ndarray) -> dict[str, np.ndarray]:
     return {side: (p[list(ARM_JOINTS[side])] - p[J.NECK]) @ chest for side in SIDES}
 
 
-def type_i(ground_truth: np.ndarray, twin_arms_chest: dict[str, np.ndarray],
-           config: MappingConfig = DEFAULT_CONFIG) -> Accuracy:
+def type_i(
+    ground_truth: np.ndarray, twin_arms_chest: dict[str, np.ndarray], config: MappingConfig = DEFAULT_CONFIG
+) -> Accuracy:
     """Accuracy type I: ground-truth arms (reference) vs the twin's arms, each in its own chest frame.
     ``ground_truth`` is reflected first when ``config.mirror`` (the twin was corrected to the reflection)."""
     gt = mirror_skeleton(ground_truth) if config.mirror else np.asarray(ground_truth, dtype=float)
@@ -129,17 +141,27 @@ class Evaluation:
             return None if x is None else x.to_json()
 
         return {
-            "accuracy": {"type_i": opt(self.type_i), "type_ii": self.type_ii.to_json(), "units": "%",
-                         "d": self.config.d, "arm_length_cm": self.config.arm_length_cm},
-            "errors_vs_ground_truth": None if self.ground_truth_m is None else {
+            "accuracy": {
+                "type_i": opt(self.type_i),
+                "type_ii": self.type_ii.to_json(),
+                "units": "%",
+                "d": self.config.d,
+                "arm_length_cm": self.config.arm_length_cm,
+            },
+            "errors_vs_ground_truth": None
+            if self.ground_truth_m is None
+            else {
                 "alignment": "each skeleton in its own body frame (origin pelvis), scaled to the twin's "
-                             "total segment length; MPJPE over the 14 non-root joints",
-                "skeleton": opt(self.skeleton_errors), "twin": opt(self.twin_errors)},
+                "total segment length; MPJPE over the 14 non-root joints",
+                "skeleton": opt(self.skeleton_errors),
+                "twin": opt(self.twin_errors),
+            },
         }
 
 
-def evaluate(transfer: Any, ground_truth_m: np.ndarray | None = None,
-             config: MappingConfig = DEFAULT_CONFIG) -> Evaluation:
+def evaluate(
+    transfer: Any, ground_truth_m: np.ndarray | None = None, config: MappingConfig = DEFAULT_CONFIG
+) -> Evaluation:
     """Figures of a ``pipeline.Transfer`` mapped with ``config`` (its ``mirror`` matters)."""
     if ground_truth_m is None:
         return Evaluation(transfer, config)
@@ -153,7 +175,9 @@ def evaluate(transfer: Any, ground_truth_m: np.ndarray | None = None,
     elif transfer.skeleton_m is not None:
         skeleton = np.asarray(transfer.skeleton_m)
     return Evaluation(
-        transfer, config, gt,
+        transfer,
+        config,
+        gt,
         type_i=type_i(gt, transfer.mapping.human_arms_chest, config),
         skeleton_errors=None if skeleton is None else joint_errors(skeleton, gt, twin.twin),
         twin_errors=joint_errors(twin.p_m, gt_twin_side, twin.twin),

@@ -49,9 +49,14 @@ def _round(x: Any) -> Any:
     return x
 
 
-def build_report(transfer: Any, config: MappingConfig | None = None, ground_truth_m: np.ndarray | None = None,
-                 rgb: np.ndarray | None = None, source: dict[str, Any] | None = None,
-                 scene_html: bool = True) -> Report:
+def build_report(
+    transfer: Any,
+    config: MappingConfig | None = None,
+    ground_truth_m: np.ndarray | None = None,
+    rgb: np.ndarray | None = None,
+    source: dict[str, Any] | None = None,
+    scene_html: bool = True,
+) -> Report:
     """Report of a ``pipeline.Transfer`` mapped with ``config``. ``rgb``: the input image (image
     transfers) for the keypoint picture; ``source``: facts about the input shown as given (paths...)."""
     config = config or MappingConfig()
@@ -66,8 +71,10 @@ def build_report(transfer: Any, config: MappingConfig | None = None, ground_trut
 
     ev = timed("evaluate", evaluate, transfer, ground_truth_m, config)
     scene = timed("scene", lambda: build_scene(transfer, mirror=config.mirror, ground_truth_m=ground_truth_m))
-    files = {"curves.png": timed("curves_figure", curves_figure, ev),
-             "twins.png": timed("twins_picture", twins_picture, scene)}
+    files = {
+        "curves.png": timed("curves_figure", curves_figure, ev),
+        "twins.png": timed("twins_picture", twins_picture, scene),
+    }
     if rgb is not None:
         kp = None if transfer.estimate is None else transfer.estimate.keypoints_2d_px
         files["input.png"] = timed("input_picture", input_picture, rgb, kp, 800)
@@ -109,34 +116,44 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
     """The HTML page of a report document (images embedded)."""
     tr = doc["transfer"]
     inp = doc["input"]
-    parts = ["<p>" + " · ".join(f"<b>{H.fmt(k)}</b>: {H.fmt(v)}" for k, v in inp.items()) +
-             f" · <b>transfer</b>: {H.fmt(tr['id'])}</p>"]
+    parts = [
+        "<p>"
+        + " · ".join(f"<b>{H.fmt(k)}</b>: {H.fmt(v)}" for k, v in inp.items())
+        + f" · <b>transfer</b>: {H.fmt(tr['id'])}</p>"
+    ]
     pics = []
     if "input.png" in files:
-        pics.append(f"<td>{H.img(files['input.png'], 'input image with estimated 2D keypoints')}<br>"
-                    "input image, estimated 2D keypoints</td>")
-    pics.append(f"<td>{H.img(files['twins.png'], 'human twin and YuMi twin')}<br>human twin (left, with the "
-                "mapped skeleton in blue and the ground truth in green) and YuMi twin (right); arm Bezier "
-                "curves: orange (human), magenta (robot)</td>")
+        pics.append(
+            f"<td>{H.img(files['input.png'], 'input image with estimated 2D keypoints')}<br>"
+            "input image, estimated 2D keypoints</td>"
+        )
+    pics.append(
+        f"<td>{H.img(files['twins.png'], 'human twin and YuMi twin')}<br>human twin (left, with the "
+        "mapped skeleton in blue and the ground truth in green) and YuMi twin (right); arm Bezier "
+        "curves: orange (human), magenta (robot)</td>"
+    )
     parts.append(f"<table><tr>{''.join(pics)}</tr></table>")
     parts.append("<h2>Accuracy</h2>" + H.accuracy_table(doc["accuracy"]))
     acc = doc["accuracy"]
-    parts.append('<p class="note">Eq. 20–22 of paper 001 with d = '
-                 f"{H.fmt(acc['d'], 0)}, arms normalised to {H.fmt(acc['arm_length_cm'], 0)} cm;"
-                 " mm = mean distance of the 7 sample points; ° = upper arm / forearm direction error. "
-                 "Definitions: docs/reports.md and docs/mapping.md.</p>")
+    parts.append(
+        '<p class="note">Eq. 20–22 of paper 001 with d = '
+        f"{H.fmt(acc['d'], 0)}, arms normalised to {H.fmt(acc['arm_length_cm'], 0)} cm;"
+        " mm = mean distance of the 7 sample points; ° = upper arm / forearm direction error. "
+        "Definitions: docs/reports.md and docs/mapping.md.</p>"
+    )
     if doc.get("errors_vs_ground_truth"):
         errs = doc["errors_vs_ground_truth"]
         parts.append("<h2>Errors against the ground truth</h2>" + H.joint_error_table(errs))
-        parts.append(f'<p class="note">{H.fmt(errs["alignment"])}; “skeleton” = the mapped input skeleton '
-                     "(estimate), “twin” = the corrected human twin; angle = interior joint angle.</p>")
+        parts.append(
+            f'<p class="note">{H.fmt(errs["alignment"])}; “skeleton” = the mapped input skeleton '
+            "(estimate), “twin” = the corrected human twin; angle = interior joint angle.</p>"
+        )
     parts.append("<h2>Arm curves</h2>" + H.img(files["curves.png"], "normalised arm Bezier curves"))
     joints = tr["robot"]["joints"]
     rows = [[H.fmt(n), H.fmt(float(np.degrees(v)), 2)] for n, v in joints.items()]
     parts.append("<h2>YuMi joint targets</h2>" + H.table(["joint", "deg"], rows))
     if tr.get("saturated"):
-        parts.append("<p>At joint limits (pose not fully reachable): "
-                     f"{H.fmt(', '.join(tr['saturated']))}</p>")
+        parts.append(f"<p>At joint limits (pose not fully reachable): {H.fmt(', '.join(tr['saturated']))}</p>")
     trows = [[H.fmt(k), H.fmt(v, 1)] for k, v in doc["timings_ms"].items()]
     parts.append("<h2>Timings (ms)</h2>" + H.table(["transfer stage", "ms"], trows))
     links = ['<a href="report.json">report.json</a>']

@@ -124,9 +124,7 @@ RIGS: tuple[RigMap, ...] = (
     # Classic CMU / MotionBuilder naming (LeftUpLeg, LeftArm, ...); its Head End Site is the vertex.
     RigMap(
         "cmu_classic",
-        _rig_joints(
-            "Neck", ("{s}Arm", "{s}ForeArm", "{s}Hand", "{s}UpLeg", "{s}Leg", "{s}Foot"), "Left", "Right"
-        ),
+        _rig_joints("Neck", ("{s}Arm", "{s}ForeArm", "{s}Hand", "{s}UpLeg", "{s}Leg", "{s}Foot"), "Left", "Right"),
         head_joint="Head",
         head_end_site_is_top=True,
     ),
@@ -139,8 +137,7 @@ def detect_rig(skeleton: BvhSkeleton) -> RigMap:
         if rig.matches(skeleton):
             return rig
     raise InvalidInput(
-        f"BVH joint names match no known rig (known: {[r.name for r in RIGS]}); first names: "
-        f"{skeleton.names[:10]}"
+        f"BVH joint names match no known rig (known: {[r.name for r in RIGS]}); first names: {skeleton.names[:10]}"
     )
 
 
@@ -217,8 +214,7 @@ def _unit_scale(p15: np.ndarray) -> float:
     name, scale = min(UNITS_M.items(), key=lambda kv: abs(np.log(leg * kv[1] / TYPICAL_LEG_M)))
     if abs(np.log(leg * scale / TYPICAL_LEG_M)) > np.log(1.6):
         raise InvalidInput(
-            f"leg length {leg:.4g} (file units) fits no unit of {sorted(UNITS_M)} "
-            f"(expected about {TYPICAL_LEG_M} m)"
+            f"leg length {leg:.4g} (file units) fits no unit of {sorted(UNITS_M)} (expected about {TYPICAL_LEG_M} m)"
         )
     log.debug("BVH unit %s (leg %.4g file units)", name, leg)
     return scale
@@ -275,14 +271,10 @@ def mocap_from_bvh(
         if n_skip and n_skip < len(p15):
             log.info("take %s: dropping %d leading T-pose frame(s)", take, n_skip)
             p15 = p15[n_skip:]
-    return MocapSkeletons(
-        p15[::stride], fps=1.0 / (frame_time_s * stride), source=source, take=take, rig=rig.name
-    )
+    return MocapSkeletons(p15[::stride], fps=1.0 / (frame_time_s * stride), source=source, take=take, rig=rig.name)
 
 
-def load_mocap(
-    path: str | Path, *, source: str = "", stride: int = 1, skip_tpose: bool = True
-) -> MocapSkeletons:
+def load_mocap(path: str | Path, *, source: str = "", stride: int = 1, skip_tpose: bool = True) -> MocapSkeletons:
     """Load a ``.bvh`` / ``.bvh.gz`` take as :class:`MocapSkeletons` (take = file name without suffixes)."""
     path = Path(path)
     skeleton, motion, frame_time = load_bvh(path)

@@ -22,9 +22,7 @@ router = APIRouter(prefix="/api", tags=["transfers"])
 ERRORS = {code: {"model": ErrorOut} for code in (400, 401, 403, 404, 413, 422, 503)}
 SendAsked = Annotated[bool, Depends(send_requested)]
 _FIELD = "image"
-_HOW = (
-    f'send multipart/form-data with the photo in a file field named "{_FIELD}" (curl -F {_FIELD}=@photo.jpg)'
-)
+_HOW = f'send multipart/form-data with the photo in a file field named "{_FIELD}" (curl -F {_FIELD}=@photo.jpg)'
 
 
 def service_of(request: Request) -> Service:
@@ -47,14 +45,10 @@ async def send_if_asked(service: Service, transfer: Transfer, send: bool) -> Tra
 async def _missing_image(request: Request) -> ServiceError:
     content_type = request.headers.get("content-type", "none").split(";")[0]
     if not content_type.startswith("multipart/form-data"):
-        return ServiceError(
-            400, "InvalidInput", f"no image: the request's content type is {content_type}; {_HOW}"
-        )
+        return ServiceError(400, "InvalidInput", f"no image: the request's content type is {content_type}; {_HOW}")
     form = await request.form()
     fields = ", ".join(sorted(set(form.keys()))) or "none"
-    return ServiceError(
-        400, "InvalidInput", f'no file field "{_FIELD}" in the upload (fields sent: {fields}); {_HOW}'
-    )
+    return ServiceError(400, "InvalidInput", f'no file field "{_FIELD}" in the upload (fields sent: {fields}); {_HOW}')
 
 
 @router.post(

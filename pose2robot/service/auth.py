@@ -25,8 +25,7 @@ def check_token(expected: str | None, credentials: HTTPAuthorizationCredentials 
         raise ServiceError(
             403,
             "RobotControlDisabled",
-            "robot control is off: the service was started without "
-            "a token (set POSE2ROBOT_TOKEN or use --token-file)",
+            "robot control is off: the service was started without a token (set POSE2ROBOT_TOKEN or use --token-file)",
         )
     if credentials is None:
         raise ServiceError(
@@ -40,8 +39,7 @@ def check_token(expected: str | None, credentials: HTTPAuthorizationCredentials 
         raise ServiceError(
             401,
             "Unauthorized",
-            "the robot token is wrong; use the token the service was "
-            "started with (POSE2ROBOT_TOKEN or --token-file)",
+            "the robot token is wrong; use the token the service was started with (POSE2ROBOT_TOKEN or --token-file)",
             _CHALLENGE,
         )
 

@@ -131,9 +131,7 @@ class BodySizeLimit:
         length = Headers(scope=scope).get("content-length")
         if length is not None and length.isdigit() and int(length) > self.max_bytes:
             exc = BodyTooLarge(self.max_bytes)
-            response = JSONResponse(
-                error_body(exc.type, exc.detail), status_code=413, headers={"Connection": "close"}
-            )
+            response = JSONResponse(error_body(exc.type, exc.detail), status_code=413, headers={"Connection": "close"})
             await response(scope, receive, send)
             return
         received = 0

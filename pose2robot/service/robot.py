@@ -42,8 +42,7 @@ class MotionStopped(ServiceError):
         super().__init__(
             409,
             "MotionStopped",
-            "the move was cut short by POST /api/robot/stop; the robot "
-            "holds where it stopped; send again to continue",
+            "the move was cut short by POST /api/robot/stop; the robot holds where it stopped; send again to continue",
         )
 
 
@@ -178,9 +177,7 @@ def _checked(q_rad: np.ndarray) -> np.ndarray:
     """The (14,) target as it will travel (float32), refused whole before any intermediate step is sent."""
     q = np.asarray(q_rad, dtype=float)
     if q.shape != (len(URDF_JOINT_NAMES),):
-        raise InvalidInput(
-            f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}"
-        )
+        raise InvalidInput(f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}")
     q32 = q.astype(np.float32).astype(float)
     problems = limit_violations(q32, tol_rad=SafetyConfig().limit_tol_rad)
     if problems:

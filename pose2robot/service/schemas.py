@@ -37,9 +37,7 @@ class SkeletonOut(_Open):
 class HumanTwinOut(_Open):
     joints: dict[str, list[float]] = Field(description="local rotation per joint, quaternion [w, x, y, z]")
     positions: dict[str, list[float]] = Field(description="joint positions, m")
-    euler_deg: dict[str, list[float]] = Field(
-        description="local rotations as intrinsic XYZ Euler angles, deg"
-    )
+    euler_deg: dict[str, list[float]] = Field(description="local rotations as intrinsic XYZ Euler angles, deg")
     quaternion_order: str = "wxyz"
     units: str = "m"
 
@@ -91,9 +89,7 @@ class JointRotation(BaseModel):
         return self
 
     def spec(self) -> dict[str, list[float]]:
-        return (
-            {"euler_deg": self.euler_deg} if self.euler_deg is not None else {"quaternion": self.quaternion}
-        )
+        return {"euler_deg": self.euler_deg} if self.euler_deg is not None else {"quaternion": self.quaternion}
 
 
 class TwinUpdate(BaseModel):

@@ -33,8 +33,7 @@ def view_json(twin: TwinPose, q_rad: np.ndarray) -> dict[str, Any]:
     p_body = twin.positions_in_body_frame()
     model = YumiModel.default()
     arms = {
-        side: [_r(T[:3, 3]) for T in model.arm_frames(side, np.asarray(q_rad)[arm_slice(side)])]
-        for side in ARM_SIDES
+        side: [_r(T[:3, 3]) for T in model.arm_frames(side, np.asarray(q_rad)[arm_slice(side)])] for side in ARM_SIDES
     }
     return {
         "human": {"points_body_m": {n: _r(p_body[i]) for i, n in enumerate(JOINT_NAMES)}, "bones": BONES},
@@ -93,9 +92,7 @@ def slider_ranges_deg() -> dict[str, list[list[float]]]:
     that the range of motion allows when that axis alone is turned. Combinations can still be refused."""
     out = {}
     for joint, limit in RANGE_OF_MOTION.items():
-        out[HumanJoint(joint).key] = [
-            [_reach(limit, axis, sign) for sign in (-1.0, 1.0)] for axis in range(3)
-        ]
+        out[HumanJoint(joint).key] = [[_reach(limit, axis, sign) for sign in (-1.0, 1.0)] for axis in range(3)]
     return dict(sorted(out.items(), key=lambda kv: NAME_TO_JOINT[kv[0]]))
 
 

@@ -103,8 +103,16 @@ def human_nodes(pose: TwinPose, layout: Layout) -> tuple[list[Node], np.ndarray]
         anchor = PARENT_INDEX[spec.carrier]
         T_input_part = _rigid(pose.g[spec.carrier] * scale, pose.p_m[anchor])
         mesh = rest[spec.name]
-        nodes.append(MeshNode(f"human/{spec.name}", mesh.vertices, mesh.faces, T_world_input @ T_input_part,
-                              layout.human_rgb, layout.human_opacity))
+        nodes.append(
+            MeshNode(
+                f"human/{spec.name}",
+                mesh.vertices,
+                mesh.faces,
+                T_world_input @ T_input_part,
+                layout.human_rgb,
+                layout.human_opacity,
+            )
+        )
     return nodes, T_world_input
 
 
@@ -124,17 +132,23 @@ def robot_nodes(q_rad: np.ndarray, layout: Layout, model: YumiModel | None = Non
         if vis.link not in poses:
             raise InvalidInput(f"URDF visual of link {vis.link} has no pose in the YuMi model")
         mesh = load_visual_mesh(vis.mesh_path, vis.scale)
-        nodes.append(MeshNode(f"robot/{vis.link}", mesh.vertices, mesh.faces,
-                              T_world_robot @ poses[vis.link] @ vis.T_link_visual,
-                              tuple(vis.rgba[:3]), min(vis.rgba[3], layout.robot_opacity)))
+        nodes.append(
+            MeshNode(
+                f"robot/{vis.link}",
+                mesh.vertices,
+                mesh.faces,
+                T_world_robot @ poses[vis.link] @ vis.T_link_visual,
+                tuple(vis.rgba[:3]),
+                min(vis.rgba[3], layout.robot_opacity),
+            )
+        )
     return nodes
 
 
 def skeleton_nodes(name: str, p_world: np.ndarray, rgb: RGB) -> list[Node]:
     """Bones as line segments and joints as points of a (15, 3) world-frame skeleton."""
     segs = np.array([[p_world[a], p_world[b]] for a, b in _BONES]).reshape(-1, 3)
-    return [LineNode(f"{name}/bones", segs, rgb, strip=False),
-            PointsNode(f"{name}/joints", p_world, rgb, size_m=0.03)]
+    return [LineNode(f"{name}/bones", segs, rgb, strip=False), PointsNode(f"{name}/joints", p_world, rgb, size_m=0.03)]
 
 
 def curve_nodes(owner: str, arms_world: dict[str, np.ndarray], rgb: RGB) -> list[Node]:
@@ -144,8 +158,9 @@ def curve_nodes(owner: str, arms_world: dict[str, np.ndarray], rgb: RGB) -> list
     nodes: list[Node] = []
     for side in SIDES:
         arm = arms_world[side]
-        nodes.append(LineNode(f"curves/{owner}/{side}", evaluate(equidistant_control_points(arm), u), rgb,
-                              width_px=3.0))
+        nodes.append(
+            LineNode(f"curves/{owner}/{side}", evaluate(equidistant_control_points(arm), u), rgb, width_px=3.0)
+        )
         nodes.append(PointsNode(f"curves/{owner}/{side}_samples", arm_samples(*arm), rgb, size_m=0.04))
     return nodes
 
@@ -157,8 +172,13 @@ def input_skeleton(transfer: Any) -> np.ndarray | None:
     return None if transfer.skeleton_m is None else np.asarray(transfer.skeleton_m)
 
 
-def build_scene(transfer: Any, layout: Layout = Layout(), mirror: bool = False,
-                ground_truth_m: np.ndarray | None = None, model: YumiModel | None = None) -> Scene:
+def build_scene(
+    transfer: Any,
+    layout: Layout = Layout(),
+    mirror: bool = False,
+    ground_truth_m: np.ndarray | None = None,
+    model: YumiModel | None = None,
+) -> Scene:
     """The scene of one ``pipeline.Transfer`` (module docstring). ``mirror``: the transfer was mapped
     with ``MappingConfig(mirror=True)`` (skeletons are then reflected like the mapping input)."""
     mapping = transfer.mapping
@@ -167,8 +187,10 @@ def build_scene(transfer: Any, layout: Layout = Layout(), mirror: bool = False,
     human, T_world_input = human_nodes(pose, layout)
     nodes += human
     T_world_body = layout.T_world_human_body(pose)
-    for name, p, rgb in (("skeleton", input_skeleton(transfer), layout.skeleton_rgb),
-                         ("ground_truth", ground_truth_m, layout.ground_truth_rgb)):
+    for name, p, rgb in (
+        ("skeleton", input_skeleton(transfer), layout.skeleton_rgb),
+        ("ground_truth", ground_truth_m, layout.ground_truth_rgb),
+    ):
         if p is not None:
             p = mirror_skeleton(p) if mirror else np.asarray(p, dtype=float)
             nodes += skeleton_nodes(name, _apply(T_world_body, align_to_twin(p, pose.twin)), rgb)
@@ -179,8 +201,10 @@ def build_scene(transfer: Any, layout: Layout = Layout(), mirror: bool = False,
     target = np.array([0.0, layout.human_y_m / 2.0, 1.0])
     camera = CameraView(eye=target + np.array([2.0, -0.7, 0.4]), target=target)
     acc = mapping.accuracy
-    info = {"transfer_id": transfer.id, "source": transfer.source,
-            "accuracy_type_ii_pct": {"left": acc.left.accuracy_pct, "right": acc.right.accuracy_pct,
-                                     "mean": acc.mean_pct},
-            "saturated": list(mapping.saturated)}
+    info = {
+        "transfer_id": transfer.id,
+        "source": transfer.source,
+        "accuracy_type_ii_pct": {"left": acc.left.accuracy_pct, "right": acc.right.accuracy_pct, "mean": acc.mean_pct},
+        "saturated": list(mapping.saturated),
+    }
     return Scene(tuple(nodes), camera, info)

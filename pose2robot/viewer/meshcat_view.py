@@ -112,12 +112,13 @@ def view_commands(scene: Scene) -> list[dict[str, Any]]:
     shift = np.eye(4)
     shift[:3, 3] = -scene.camera.target
     d = scene.camera.eye - scene.camera.target
-    return [SetTransform(shift, _meshcat_path(ROOT)).lower(),
-            SetTransform(shift, _meshcat_path("/Grid")).lower(),
-            SetTransform(np.eye(4), _meshcat_path(CAMERA)).lower(),
-            SetProperty("position", [float(d[0]), float(d[2]), float(-d[1])],
-                        _meshcat_path(CAMERA_OBJECT)).lower(),
-            SetProperty("visible", False, _meshcat_path("/Axes")).lower()]
+    return [
+        SetTransform(shift, _meshcat_path(ROOT)).lower(),
+        SetTransform(shift, _meshcat_path("/Grid")).lower(),
+        SetTransform(np.eye(4), _meshcat_path(CAMERA)).lower(),
+        SetProperty("position", [float(d[0]), float(d[2]), float(-d[1])], _meshcat_path(CAMERA_OBJECT)).lower(),
+        SetProperty("visible", False, _meshcat_path("/Axes")).lower(),
+    ]
 
 
 def lower_scene(scene: Scene) -> list[dict[str, Any]]:
@@ -176,8 +177,11 @@ def static_html(scene: Scene) -> str:
             node.properties.append(data)
     commands = ""
     for node in walk(tree):
-        for data in ([node.object] if node.object is not None else []) + node.properties + (
-                [node.transform] if node.transform is not None else []):
+        for data in (
+            ([node.object] if node.object is not None else [])
+            + node.properties
+            + ([node.transform] if node.transform is not None else [])
+        ):
             commands += _data_url_command(data)
     return _PAGE.format(mainminjs=VIEWER_JS.read_text(encoding="utf-8"), commands=commands)
 
@@ -269,8 +273,7 @@ class MeshcatView:
         try:
             self._vis.window.send(_Lowered(cmd))
         except zmq.ZMQError as exc:
-            raise ViewerError(f"the meshcat server at {self._url} did not answer ({exc}); "
-                              "restart the viewer") from None
+            raise ViewerError(f"the meshcat server at {self._url} did not answer ({exc}); restart the viewer") from None
 
     def _stop(self) -> None:
         if self._proc.poll() is None:
@@ -291,8 +294,9 @@ def _start_server(host: str, port: int | None, timeout_s: float) -> tuple[subpro
         args += ["--port", str(int(port))]
     stderr = tempfile.TemporaryFile()
     # bufsize=0: readline() on the raw pipe never reads past one line, so select() sees the next one
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=stderr, env=dict(os.environ),
-                            start_new_session=True, bufsize=0)
+    proc = subprocess.Popen(
+        args, stdout=subprocess.PIPE, stderr=stderr, env=dict(os.environ), start_new_session=True, bufsize=0
+    )
     urls: dict[str, str] = {}
     deadline = time.monotonic() + timeout_s
     with selectors.DefaultSelector() as sel:
@@ -308,8 +312,9 @@ def _start_server(host: str, port: int | None, timeout_s: float) -> tuple[subpro
         proc.wait()
         stderr.seek(0)
         detail = stderr.read().decode("utf-8", "replace").strip().splitlines()[-1:] or ["no output"]
-        raise ViewerError(f"the meshcat server did not start on {host}:{port or '7000+'} ({detail[0]}); "
-                          "choose a free --port")
+        raise ViewerError(
+            f"the meshcat server did not start on {host}:{port or '7000+'} ({detail[0]}); choose a free --port"
+        )
     stderr.close()
     log.info("meshcat server pid %d at %s", proc.pid, urls["web_url"])
     return proc, urls["zmq_url"], urls["web_url"]

@@ -24,15 +24,14 @@ _NEAR_M = 0.05
 def scene_camera(scene: Scene, width: int, height: int, fov_deg: float = 60.0) -> PinholeCamera:
     """Pinhole camera of the scene's view with a vertical field of view ``fov_deg``."""
     if not (width >= 16 and height >= 16 and 1.0 <= fov_deg <= 150.0):
-        raise InvalidInput(f"render size must be >= 16x16 and fov in [1, 150] deg, "
-                           f"got {width}x{height}, {fov_deg}")
+        raise InvalidInput(f"render size must be >= 16x16 and fov in [1, 150] deg, got {width}x{height}, {fov_deg}")
     focal = 0.5 * height / np.tan(np.radians(fov_deg) / 2.0)
-    return PinholeCamera(intrinsics(focal, width, height), look_at(scene.camera.eye, scene.camera.target),
-                         width, height)
+    return PinholeCamera(
+        intrinsics(focal, width, height), look_at(scene.camera.eye, scene.camera.target), width, height
+    )
 
 
-def _draw_segments(img: np.ndarray, cam: PinholeCamera, seg_world: np.ndarray, colour: tuple,
-                   width: int) -> None:
+def _draw_segments(img: np.ndarray, cam: PinholeCamera, seg_world: np.ndarray, colour: tuple, width: int) -> None:
     p_cam = cam.world_to_camera(seg_world.reshape(-1, 3)).reshape(seg_world.shape)
     for a, b in p_cam:
         if min(a[2], b[2]) <= _NEAR_M:
@@ -42,8 +41,13 @@ def _draw_segments(img: np.ndarray, cam: PinholeCamera, seg_world: np.ndarray, c
         cv2.line(img, pa, pb, colour, width, cv2.LINE_AA, shift=4)
 
 
-def render_scene(scene: Scene, width: int = 800, height: int = 600, fov_deg: float = 60.0,
-                 light_dir_camera: tuple[float, float, float] = (0.3, 0.6, 1.0)) -> np.ndarray:
+def render_scene(
+    scene: Scene,
+    width: int = 800,
+    height: int = 600,
+    fov_deg: float = 60.0,
+    light_dir_camera: tuple[float, float, float] = (0.3, 0.6, 1.0),
+) -> np.ndarray:
     """(height, width, 3) uint8 RGB picture of the scene."""
     cam = scene_camera(scene, width, height, fov_deg)
     meshes = scene.meshes()

@@ -76,9 +76,15 @@ def parse_link_visuals(urdf_path: str | Path) -> tuple[LinkVisual, ...]:
                 continue
             filename = mesh.get("filename").removeprefix("file://")
             scale = tuple(_vector(mesh.get("scale", "1 1 1"), f"{path}: link {name} mesh scale"))
-            out.append(LinkVisual(name, (path.parent / filename).resolve(),
-                                  _origin(visual.find("origin"), f"{path}: link {name} visual origin"),
-                                  _rgba(visual.find("material"), named), scale))
+            out.append(
+                LinkVisual(
+                    name,
+                    (path.parent / filename).resolve(),
+                    _origin(visual.find("origin"), f"{path}: link {name} visual origin"),
+                    _rgba(visual.find("material"), named),
+                    scale,
+                )
+            )
     return tuple(out)
 
 

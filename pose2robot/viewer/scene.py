@@ -79,8 +79,7 @@ class LineNode:
     def __post_init__(self) -> None:
         pts = _frozen(f"{self.path} points", self.points, (3,), float)
         if len(pts) < 2 or (not self.strip and len(pts) % 2):
-            raise InvalidInput(f"{self.path}: a line needs >= 2 points (an even number for segments), "
-                               f"got {len(pts)}")
+            raise InvalidInput(f"{self.path}: a line needs >= 2 points (an even number for segments), got {len(pts)}")
         object.__setattr__(self, "points", pts)
         _check_rgb(self.path, self.rgb)
 

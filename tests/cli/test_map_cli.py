@@ -103,14 +103,11 @@ BAD_CASES = [
     Case("extra_joint", _text(_with(left_toe=[0.0, 0.1, -0.9])), r"unknown joint\(s\) left_toe"),
     Case("nan_literal", _raw("head", "NaN"), r"joint head has a non-finite coordinate"),
     Case("inf_1e999", _raw("right_knee", "1e999"), r"joint right_knee has a non-finite coordinate"),
-    Case("coincident_joints", _text(_with(left_elbow=J["left_shoulder"])),
-         r"left_shoulder and left_elbow coincide"),
+    Case("coincident_joints", _text(_with(left_elbow=J["left_shoulder"])), r"left_shoulder and left_elbow coincide"),
     Case("two_coordinates", _text(_with(neck=[0.0, 0.5])), r"neck must be a list of 3 numbers"),
     Case("nested_coordinates", _text(_with(neck=[[0.0, 0.0, 0.5]])), r"neck must be a list of 3 numbers"),
-    Case("strings", _text(_with(left_wrist=["0.1", "0.2", "0.3"])),
-         r"left_wrist must be a list of 3 numbers"),
-    Case("units_furlong", _text({**GOOD, "units": "furlong"}),
-         r"'furlong'; valid units are \['cm', 'm', 'mm'\]"),
+    Case("strings", _text(_with(left_wrist=["0.1", "0.2", "0.3"])), r"left_wrist must be a list of 3 numbers"),
+    Case("units_furlong", _text({**GOOD, "units": "furlong"}), r"'furlong'; valid units are \['cm', 'm', 'mm'\]"),
     Case("empty_file", "", r"is empty"),
     Case("whitespace_only", "  \n\t\n   \n", r"is empty"),
     Case("not_json", "this is not json {", r"not valid JSON"),
@@ -120,30 +117,42 @@ BAD_CASES = [
     Case("nonexistent_path", None, r"does not exist"),
     Case("directory", None, r"cannot read", is_dir=True),
     Case("not_utf8", b"\xff\xfe\x00{bad", r"UTF-8"),
-    Case("jsonl_bad_json_line", "\n".join([*GOOD_LINES[:2], "{oops", *GOOD_LINES[2:]]),
-         r":3: not valid JSON"),
-    Case("jsonl_bad_skeleton_line", "\n".join([*GOOD_LINES[:3], _text(_without("head")), GOOD_LINES[3]]),
-         r":4: missing joint\(s\) head"),
+    Case("jsonl_bad_json_line", "\n".join([*GOOD_LINES[:2], "{oops", *GOOD_LINES[2:]]), r":3: not valid JSON"),
+    Case(
+        "jsonl_bad_skeleton_line",
+        "\n".join([*GOOD_LINES[:3], _text(_without("head")), GOOD_LINES[3]]),
+        r":4: missing joint\(s\) head",
+    ),
     Case("bad_input_table_mode", _text(_without("pelvis")), r"missing joint\(s\) pelvis", args=()),
 ]
 
 FORMER_BUG_CASES = [
-    (Case("units_not_a_string", _text({**GOOD, "units": ["m"]}), r"units"),
-     'BUG: skeleton.parse_skeleton_json: "units": ["m"] (unhashable) -> TypeError traceback, exit 1 '
-     "(`units not in UNIT_TO_M` on a list)"),
-    (Case("huge_integer", _raw("head", "1" + "0" * 400), r"head"),
-     "BUG: skeleton.parse_skeleton_json: an integer literal too large for a float (1 followed by 400 "
-     "zeros) -> OverflowError traceback from math.isfinite, exit 1"),
-    (Case("coincident_shoulders", _text(_with(right_shoulder=J["left_shoulder"])), r"shoulder"),
-     "BUG: left_shoulder == right_shoulder passes validation (only parent-child segments are checked); "
-     "the chest frame then fails: ValueError traceback from theorem._unit, exit 1"),
-    (Case("coincident_hips", _text(_with(right_hip=J["left_hip"])), r"hip"),
-     "BUG: left_hip == right_hip passes validation; the torso frame becomes NaN (RuntimeWarning lines "
-     "on stderr) and the error names the wrong problem ('left arm joint vector q7 contains non-finite "
-     "values')"),
-    (Case("deeply_nested_json", "[" * 100_000 + "]" * 100_000, r"JSON"),
-     "BUG: skeleton.read_skeleton_file: json.loads raises RecursionError (not JSONDecodeError) on deeply "
-     "nested input -> traceback, exit 1"),
+    (
+        Case("units_not_a_string", _text({**GOOD, "units": ["m"]}), r"units"),
+        'BUG: skeleton.parse_skeleton_json: "units": ["m"] (unhashable) -> TypeError traceback, exit 1 '
+        "(`units not in UNIT_TO_M` on a list)",
+    ),
+    (
+        Case("huge_integer", _raw("head", "1" + "0" * 400), r"head"),
+        "BUG: skeleton.parse_skeleton_json: an integer literal too large for a float (1 followed by 400 "
+        "zeros) -> OverflowError traceback from math.isfinite, exit 1",
+    ),
+    (
+        Case("coincident_shoulders", _text(_with(right_shoulder=J["left_shoulder"])), r"shoulder"),
+        "BUG: left_shoulder == right_shoulder passes validation (only parent-child segments are checked); "
+        "the chest frame then fails: ValueError traceback from theorem._unit, exit 1",
+    ),
+    (
+        Case("coincident_hips", _text(_with(right_hip=J["left_hip"])), r"hip"),
+        "BUG: left_hip == right_hip passes validation; the torso frame becomes NaN (RuntimeWarning lines "
+        "on stderr) and the error names the wrong problem ('left arm joint vector q7 contains non-finite "
+        "values')",
+    ),
+    (
+        Case("deeply_nested_json", "[" * 100_000 + "]" * 100_000, r"JSON"),
+        "BUG: skeleton.read_skeleton_file: json.loads raises RecursionError (not JSONDecodeError) on deeply "
+        "nested input -> traceback, exit 1",
+    ),
 ]
 
 GOOD_CASES = [
@@ -151,8 +160,11 @@ GOOD_CASES = [
     Case("good_table", _text(GOOD), "", args=()),
     Case("good_mirror", _text(GOOD), "", args=("--json", "--mirror")),
     Case("good_jsonl", "\n".join(GOOD_LINES) + "\n", ""),
-    Case("good_pretty_cm", json.dumps({"joints": {n: [100 * v for v in J[n]] for n in JOINT_NAMES},
-                                       "units": "cm"}, indent=2), ""),
+    Case(
+        "good_pretty_cm",
+        json.dumps({"joints": {n: [100 * v for v in J[n]] for n in JOINT_NAMES}, "units": "cm"}, indent=2),
+        "",
+    ),
 ]
 #: Cases that run in a subprocess by default; every other subprocess run is marked slow.
 DEFAULT_SUBPROCESS = {"jsonl_bad_skeleton_line", "good_jsonl"}

@@ -25,8 +25,9 @@ def _samples_by_hand(upper_dir: np.ndarray, fore_dir: np.ndarray, length_cm: flo
     for i in range(7):
         s = length_cm * i / 6
         cps.append(s * upper_dir if s <= a else a * upper_dir + (s - a) * fore_dir)
-    return np.array([sum(comb(6, i) * u**i * (1 - u) ** (6 - i) * cps[i] for i in range(7))
-                     for u in (k / 6 for k in range(7))])
+    return np.array(
+        [sum(comb(6, i) * u**i * (1 - u) ** (6 - i) * cps[i] for i in range(7)) for u in (k / 6 for k in range(7))]
+    )
 
 
 def test_straight_down_vs_straight_forward_in_closed_form() -> None:
@@ -67,8 +68,9 @@ def test_only_directions_matter_not_lengths_or_position() -> None:
     rng = np.random.default_rng(0)
     for _ in range(20):
         arm = rng.normal(size=(3, 3))
-        other = np.stack([arm[0], arm[0] + 2.5 * (arm[1] - arm[0]), arm[0] + 2.5 * (arm[1] - arm[0])
-                          + 0.3 * (arm[2] - arm[1])]) + rng.normal(size=3)
+        other = np.stack(
+            [arm[0], arm[0] + 2.5 * (arm[1] - arm[0]), arm[0] + 2.5 * (arm[1] - arm[0]) + 0.3 * (arm[2] - arm[1])]
+        ) + rng.normal(size=3)
         assert arm_accuracy(arm, other).error_pct == pytest.approx(0.0, abs=1e-9)
 
 

@@ -12,9 +12,7 @@ from pose2robot.plc.safety import SafetyConfig
 FAST_WATCHDOG = SafetyConfig(watchdog_hold_s=0.08, watchdog_fault_s=0.3)
 
 #: The golden pose of docs/plc.md's worked example (YumiJoint order, rad).
-GOLDEN_Q = np.array(
-    [np.pi / 2, -0.1, 0.5, -1.0, 2.0, 0.125, -2.5, -np.pi / 2, 0.1, 0.75, -1.5, 1.25, 1.75, 3.5]
-)
+GOLDEN_Q = np.array([np.pi / 2, -0.1, 0.5, -1.0, 2.0, 0.125, -2.5, -np.pi / 2, 0.1, 0.75, -1.5, 1.25, 1.75, 3.5])
 
 
 def frame(q, seq: int, bits: CommandBits = CommandBits.ENABLE, hb: int | None = None) -> list[int]:

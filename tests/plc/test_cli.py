@@ -63,9 +63,7 @@ def test_send_map_output_json(tmp_path, sim_port):
 
 def test_send_robot_object_text(tmp_path, sim_port):
     q = TARGET / 2
-    res = send(
-        "--joints", str(joints_file(tmp_path, q, whole_map_output=False)), "--plc", f"127.0.0.1:{sim_port}"
-    )
+    res = send("--joints", str(joints_file(tmp_path, q, whole_map_output=False)), "--plc", f"127.0.0.1:{sim_port}")
     assert res.returncode == 0, res.stderr
     assert "delivered cmd_seq" in res.stdout and "AT_TARGET" in res.stdout
     assert f"{np.rad2deg(q[YumiJoint.J4_L]):9.3f}°" in res.stdout
@@ -104,9 +102,7 @@ def test_send_unreachable_exits_4(tmp_path, sim_port):
 def test_send_never_acknowledged_exits_4(tmp_path):
     proc, port = start_sim("--never-ack")
     try:
-        res = send(
-            "--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}", "--timeout", "0.5"
-        )
+        res = send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}", "--timeout", "0.5")
     finally:
         assert stop_sim(proc) == 0
     assert res.returncode == 4 and "did not acknowledge" in res.stderr

@@ -40,9 +40,7 @@ def test_move_to_far_pose_streams_step_limited_commands_at_max_speed(plc, sim):
     t0 = time.monotonic()
     result = plc.move_to(q)
     elapsed = time.monotonic() - t0
-    fastest = max(
-        np.deg2rad(120) / MAX_SPEED_RAD_S[YumiJoint.J1_L], np.deg2rad(200) / MAX_SPEED_RAD_S[YumiJoint.J4_R]
-    )
+    fastest = max(np.deg2rad(120) / MAX_SPEED_RAD_S[YumiJoint.J1_L], np.deg2rad(200) / MAX_SPEED_RAD_S[YumiJoint.J4_R])
     assert result.status & StatusBits.AT_TARGET and sim.logic.fault_code == 0
     np.testing.assert_allclose(result.q_actual_rad, q, atol=sim.logic.safety.at_target_tol_rad)
     assert fastest <= elapsed < fastest + 1.0  # not faster than ABB's axis speeds, not much slower
@@ -75,9 +73,7 @@ def test_ack_never_arrives(plc, sim):
 
 
 def test_late_ack_within_timeout_is_delivered(plc, sim):
-    sim.injection.ack_delay_s = (
-        0.15  # longer than the heartbeat period: keep-alive frames must not re-trigger
-    )
+    sim.injection.ack_delay_s = 0.15  # longer than the heartbeat period: keep-alive frames must not re-trigger
     result = plc.send_targets(np.full(14, 0.01), timeout_s=1.0)
     assert result.ack_seq == result.cmd_seq and result.round_trip_s >= 0.15
 

@@ -75,9 +75,7 @@ def test_float_words_match_pymodbus_and_round_trip(values):
     words = floats_to_words(values)
     reference = []
     for v in values:
-        reference += ModbusClientMixin.convert_to_registers(
-            v, ModbusClientMixin.DATATYPE.FLOAT32, word_order="big"
-        )
+        reference += ModbusClientMixin.convert_to_registers(v, ModbusClientMixin.DATATYPE.FLOAT32, word_order="big")
     assert words == reference
     np.testing.assert_array_equal(words_to_floats(words), np.float32(values))
 

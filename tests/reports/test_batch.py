@@ -78,8 +78,7 @@ def test_per_image_reports(folder, tmp_path) -> None:
 
 
 def test_summarise_empty_figures() -> None:
-    s = summarise([{"status": "no_person", "type_i": None, "type_ii": None, "mpjpe_mm": None,
-                    "timings_ms": None}])
+    s = summarise([{"status": "no_person", "type_i": None, "type_ii": None, "mpjpe_mm": None, "timings_ms": None}])
     assert s["ok"] == 0 and s["means"]["type_ii"]["mean"] is None
 
 

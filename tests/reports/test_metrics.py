@@ -77,8 +77,10 @@ def test_known_forearm_error(angle) -> None:
 def test_larger_error_lower_type_i() -> None:
     p = _rotate_forearm(twin_pose_skeleton(3, 0.3), "right", 50.0)
     tr = Pipeline().from_skeleton(p)
-    scores = [type_i(_rotate_forearm(p, "right", a), tr.mapping.human_arms_chest).right.accuracy_pct
-              for a in (0.0, 10.0, 20.0, 40.0)]
+    scores = [
+        type_i(_rotate_forearm(p, "right", a), tr.mapping.human_arms_chest).right.accuracy_pct
+        for a in (0.0, 10.0, 20.0, 40.0)
+    ]
     assert scores[0] == pytest.approx(100.0, abs=1e-6)
     assert scores == sorted(scores, reverse=True) and scores[-1] < scores[1]
 

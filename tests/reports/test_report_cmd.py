@@ -43,13 +43,13 @@ def files(tmp_path):
 
 def test_skeleton_report(files, capsys) -> None:
     out = files["tmp"] / "rep"
-    assert main(["report", "--skeleton", str(files["pose"]), "--ground-truth", str(files["gt"]),
-                 "--out", str(out)]) == 0
+    assert (
+        main(["report", "--skeleton", str(files["pose"]), "--ground-truth", str(files["gt"]), "--out", str(out)]) == 0
+    )
     doc = json.loads((out / "report.json").read_text())
     assert doc["accuracy"]["type_i"]["mean"] == pytest.approx(100.0, abs=1e-3)
     assert doc["input"]["ground_truth"] == str(files["gt"])
-    assert {p.name for p in out.iterdir()} == {"report.json", "report.html", "curves.png", "twins.png",
-                                               "scene.html"}
+    assert {p.name for p in out.iterdir()} == {"report.json", "report.html", "curves.png", "twins.png", "scene.html"}
     assert "type I 100.00 %" in capsys.readouterr().out
 
 
@@ -62,17 +62,20 @@ def test_image_report_and_no_person(fake, images, files, capsys) -> None:
     assert "no person" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv", [
-    ["{corrupt}"],                                     # not an image
-    ["{tmp}/missing.png"],                             # no such image
-    [],                                                # no input
-    ["{person}", "--skeleton", "{pose}"],              # two inputs
-    ["--skeleton", "{two}"],                           # a report takes one skeleton
-    ["--skeleton", "{bad}"],                           # bad skeleton
-    ["--skeleton", "{pose}", "--ground-truth", "{bad}"],  # bad ground truth
-    ["--batch", "{tmp}/missing"],                      # no such folder
-    ["--batch", "{tmp}", "--skeleton", "{pose}"],      # batch takes no other input
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["{corrupt}"],  # not an image
+        ["{tmp}/missing.png"],  # no such image
+        [],  # no input
+        ["{person}", "--skeleton", "{pose}"],  # two inputs
+        ["--skeleton", "{two}"],  # a report takes one skeleton
+        ["--skeleton", "{bad}"],  # bad skeleton
+        ["--skeleton", "{pose}", "--ground-truth", "{bad}"],  # bad ground truth
+        ["--batch", "{tmp}/missing"],  # no such folder
+        ["--batch", "{tmp}", "--skeleton", "{pose}"],  # batch takes no other input
+    ],
+)
 def test_bad_input_exit_2(fake, argv, images, files, capsys) -> None:
     subs = {**{k: str(v) for k, v in images.items()}, **{k: str(v) for k, v in files.items()}}
     code = main(["report"] + [a.format(**subs) for a in argv] + ["--out", str(files["tmp"] / "o")])

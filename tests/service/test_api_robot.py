@@ -111,12 +111,8 @@ def test_unsafe_or_malformed_targets_are_refused_before_writing(robot_client, si
         "yumi_joint_6_r",
     )
     both = {"joints": {"yumi_joint_1_l": 0.0}, "transfer_id": "x"}
-    assert_error(
-        robot_client.post("/api/robot/send", json=both, headers=AUTH), 422, "ValidationError", "exactly one"
-    )
-    assert_error(
-        robot_client.post("/api/robot/send", json={"transfer_id": "nope"}, headers=AUTH), 404, "NotFound"
-    )
+    assert_error(robot_client.post("/api/robot/send", json=both, headers=AUTH), 422, "ValidationError", "exactly one")
+    assert_error(robot_client.post("/api/robot/send", json={"transfer_id": "nope"}, headers=AUTH), 404, "NotFound")
     assert sim.writes == writes
 
 

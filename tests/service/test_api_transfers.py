@@ -18,9 +18,7 @@ from .helpers import AUTH, assert_error, encode, fake_skeleton_m, make_client
 
 
 def upload(client, data: bytes, name: str = "photo.jpg", field: str = "image", **params):  # noqa: ANN001
-    return client.post(
-        "/api/transfers", files={field: (name, data, "application/octet-stream")}, params=params
-    )
+    return client.post("/api/transfers", files={field: (name, data, "application/octet-stream")}, params=params)
 
 
 def png_header_only(width: int, height: int) -> bytes:
@@ -31,12 +29,7 @@ def png_header_only(width: int, height: int) -> bytes:
         return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data))
 
     ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    return (
-        b"\x89PNG\r\n\x1a\n"
-        + chunk(b"IHDR", ihdr)
-        + chunk(b"IDAT", zlib.compress(b"\0" * 64))
-        + chunk(b"IEND", b"")
-    )
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b"")
 
 
 def test_upload_answers_skeleton_twin_robot_accuracy_timings(client, estimator, photo_jpg):
@@ -127,9 +120,7 @@ def test_bad_upload_is_a_4xx_json_error_naming_the_problem(client, estimator, ca
 
 
 def test_wrong_field_name_and_wrong_content_type(client, estimator, photo_jpg):
-    assert_error(
-        upload(client, photo_jpg, field="file"), 400, "InvalidInput", 'field "image"', "fields sent: file"
-    )
+    assert_error(upload(client, photo_jpg, field="file"), 400, "InvalidInput", 'field "image"', "fields sent: file")
     raw = client.post("/api/transfers", content=photo_jpg, headers={"content-type": "image/jpeg"})
     assert_error(raw, 400, "InvalidInput", "image/jpeg", "multipart/form-data", "-F image=@")
     assert estimator.calls == 0
@@ -150,9 +141,7 @@ def test_body_limit_is_checked_from_the_header_and_while_streaming(estimator):
             for _ in range(10):
                 yield b"\xff" * (16 * 1024)
 
-        r = c.post(
-            "/api/transfers", content=chunks(), headers={"content-type": "multipart/form-data; boundary=b"}
-        )
+        r = c.post("/api/transfers", content=chunks(), headers={"content-type": "multipart/form-data; boundary=b"})
         assert "content-length" not in {k.lower() for k in r.request.headers}
         assert_error(r, 413, "PayloadTooLarge", "larger than")
         assert upload(c, _jpeg()).status_code == 200  # small uploads still pass
@@ -206,9 +195,7 @@ def test_same_pose_through_api_cli_and_python_gives_identical_joints(client, tmp
 
 def test_bad_skeleton_json_names_the_joint(client):
     joints = {n: [0.0, 0.0, float(i)] for i, n in enumerate(JOINT_NAMES) if n != "left_wrist"}
-    assert_error(
-        client.post("/api/map", json={"joints": joints}), 400, "InvalidSkeleton", "missing", "left_wrist"
-    )
+    assert_error(client.post("/api/map", json={"joints": joints}), 400, "InvalidSkeleton", "missing", "left_wrist")
     r = client.post("/api/map", content=b'{"joints": ', headers={"content-type": "application/json"})
     assert_error(r, 422, "ValidationError", "not valid JSON")
 

@@ -54,9 +54,7 @@ def test_put_matches_the_python_api_and_keeps_other_joints(client, spec_kind):
     out = put(client, joints)
     assert out.status_code == 200, out.text
     out = out.json()
-    expected_pose = set_joints(
-        HumanTwin.default().rest_pose(), {"right_elbow": {"euler_deg": [-50, 0, 0]}, **joints}
-    )
+    expected_pose = set_joints(HumanTwin.default().rest_pose(), {"right_elbow": {"euler_deg": [-50, 0, 0]}, **joints})
     np.testing.assert_allclose(robot(out), map_twin(expected_pose).q_rad, atol=1e-9)
     for name, e in euler.items():
         np.testing.assert_allclose(out["twin"]["euler_deg"][name], e, atol=1e-3)
@@ -73,9 +71,7 @@ def test_put_from_neutral_drops_earlier_edits(client):
 
 
 def test_reset_to_last_recognised_and_neutral(client, photo_jpg):
-    assert_error(
-        client.post("/api/twin/reset", json={"from": "last"}), 409, "NoRecognisedPose", "upload a photo"
-    )
+    assert_error(client.post("/api/twin/reset", json={"from": "last"}), 409, "NoRecognisedPose", "upload a photo")
     recognised = client.post("/api/transfers", files={"image": ("p.jpg", photo_jpg)}).json()
     put(client, {"left_elbow": {"euler_deg": [0.0, -20.0, 0.0]}})
     assert client.get("/api/twin").json()["twin"]["joints"] != recognised["human_twin"]["joints"]

@@ -27,9 +27,7 @@ from .helpers import TOKEN, FakeEstimator
 
 pytestmark = [
     pytest.mark.browser,
-    pytest.mark.skipif(
-        CHROMIUM is None, reason="headless Chromium not installed: apt-get install -y chromium"
-    ),
+    pytest.mark.skipif(CHROMIUM is None, reason="headless Chromium not installed: apt-get install -y chromium"),
 ]
 DEMO = "/?demo=1&slider=left_elbow.y:-120"
 DEMO_PHOTO = Path(__file__).resolve().parents[2] / "pose2robot" / "service" / "static" / "demo.jpg"

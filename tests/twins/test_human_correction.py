@@ -194,8 +194,9 @@ def test_segment_folded_almost_back_onto_its_parent(eps: float, child: HumanJoin
     assert _angles(_segments(pose.p_m), _segments(p)).max() < DIR_TOL_RAD
 
 
-@pytest.mark.parametrize(("a", "b"), [(J.NECK, J.LEFT_SHOULDER), (J.LEFT_ELBOW, J.LEFT_WRIST),
-                                      (J.PELVIS, J.RIGHT_HIP), (J.NECK, J.HEAD)])
+@pytest.mark.parametrize(
+    ("a", "b"), [(J.NECK, J.LEFT_SHOULDER), (J.LEFT_ELBOW, J.LEFT_WRIST), (J.PELVIS, J.RIGHT_HIP), (J.NECK, J.HEAD)]
+)
 def test_coincident_adjacent_joints_are_refused(a: HumanJoint, b: HumanJoint) -> None:
     p = HumanTwin.default().rest_positions_m.copy()
     p[b] = p[a]

@@ -76,8 +76,9 @@ def test_rest_pose_is_within_the_range_of_motion() -> None:
     assert rom_violations(np.broadcast_to(np.eye(3), (15, 3, 3)).copy()) == {}
 
 
-@pytest.mark.parametrize(("side", "motion", "joint", "rest", "towards", "limit"), MOTIONS,
-                         ids=[f"{m[0]}-{m[1]}" for m in MOTIONS])
+@pytest.mark.parametrize(
+    ("side", "motion", "joint", "rest", "towards", "limit"), MOTIONS, ids=[f"{m[0]}-{m[1]}" for m in MOTIONS]
+)
 def test_anatomical_motion_limits(side, motion, joint, rest, towards, limit) -> None:
     inside = rom_violations(_pose_with(joint, _swing(rest, towards, limit - 2.0)))
     assert inside == {}, f"{side} {motion} of {limit - 2}° must be allowed"
@@ -95,11 +96,17 @@ def test_full_shoulder_flexion_and_abduction_are_allowed(side: str) -> None:
             assert rom_violations(_pose_with(elbow, _swing(DOWN, towards, deg))) == {}
 
 
-@pytest.mark.parametrize(("joint", "rest", "limit"), [
-    (J.LEFT_ELBOW, DOWN, 90), (J.RIGHT_ELBOW, DOWN, 90),  # humeral rotation (documented ±90)
-    (J.LEFT_KNEE, DOWN, 45), (J.RIGHT_KNEE, DOWN, 45),  # hip rotation 45/45
-    (J.NECK, UP, 45), (J.HEAD, UP, 60),  # thoracolumbar 45, cervical rotation 60
-])
+@pytest.mark.parametrize(
+    ("joint", "rest", "limit"),
+    [
+        (J.LEFT_ELBOW, DOWN, 90),
+        (J.RIGHT_ELBOW, DOWN, 90),  # humeral rotation (documented ±90)
+        (J.LEFT_KNEE, DOWN, 45),
+        (J.RIGHT_KNEE, DOWN, 45),  # hip rotation 45/45
+        (J.NECK, UP, 45),
+        (J.HEAD, UP, 60),  # thoracolumbar 45, cervical rotation 60
+    ],
+)
 def test_twist_limits(joint: HumanJoint, rest: np.ndarray, limit: float) -> None:
     for sign in (1.0, -1.0):
         assert rom_violations(_pose_with(joint, _twist(rest, sign * (limit - 2.0)))) == {}
@@ -148,4 +155,6 @@ def test_twin_json_reports_range_of_motion() -> None:
     # read as flexion with the upper arm twisted 180° (correction.py: flexion first) or as hyperextension:
     # either way the left arm is reported, and nothing else
     assert set(out["range_of_motion_violations"]) and set(out["range_of_motion_violations"]) <= {
-        "left_elbow", "left_wrist"}
+        "left_elbow",
+        "left_wrist",
+    }

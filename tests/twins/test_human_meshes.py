@@ -31,16 +31,29 @@ REPO = Path(__file__).resolve().parents[2]
 SHIPPED = asset_path("models", "human_twin")
 J = HumanJoint
 #: Parts that sit on a segment between two joints (capsules), with that segment's end joint.
-LIMB_PARTS = {f"{s}_{part}": J[f"{s.upper()}_{joint}"] for s in ("left", "right")
-              for part, joint in (("upper_arm", "ELBOW"), ("forearm", "WRIST"), ("thigh", "KNEE"),
-                                  ("shank", "ANKLE"), ("clavicle", "SHOULDER"))}
+LIMB_PARTS = {
+    f"{s}_{part}": J[f"{s.upper()}_{joint}"]
+    for s in ("left", "right")
+    for part, joint in (
+        ("upper_arm", "ELBOW"),
+        ("forearm", "WRIST"),
+        ("thigh", "KNEE"),
+        ("shank", "ANKLE"),
+        ("clavicle", "SHOULDER"),
+    )
+}
 
 
 @pytest.fixture(scope="module")
 def rebuilt(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("human_twin")
-    subprocess.run([sys.executable, str(REPO / "scripts" / "build_human_twin.py"), "--out", str(out)],
-                   cwd=REPO, check=True, capture_output=True, timeout=120)
+    subprocess.run(
+        [sys.executable, str(REPO / "scripts" / "build_human_twin.py"), "--out", str(out)],
+        cwd=REPO,
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     return out
 
 
@@ -71,8 +84,11 @@ def test_shipped_meshes_equal_generated_geometry() -> None:
     assert set(built) == set(shipped)
     for name, mesh in built.items():
         # STL stores float32 and unmerged triangles: compare the triangle soup
-        assert np.allclose(np.sort(shipped[name].triangles.reshape(-1, 9), axis=0),
-                           np.sort(mesh.triangles.reshape(-1, 9), axis=0), atol=1e-6), name
+        assert np.allclose(
+            np.sort(shipped[name].triangles.reshape(-1, 9), axis=0),
+            np.sort(mesh.triangles.reshape(-1, 9), axis=0),
+            atol=1e-6,
+        ), name
 
 
 def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:

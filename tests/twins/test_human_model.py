@@ -25,14 +25,32 @@ J = HumanJoint
 STATURES = (0.9, 1.5, 1.75, 2.05)
 
 #: Drillis & Contini (1966) via Winter (2009), Fig. 4.1: fractions of stature H (the cited source).
-WINTER = {"shoulder": 0.818, "hip": 0.530, "knee": 0.285, "ankle": 0.039, "shoulder_width": 0.259,
-          "hip_width": 0.191, "upper_arm": 0.186, "forearm": 0.146}
+WINTER = {
+    "shoulder": 0.818,
+    "hip": 0.530,
+    "knee": 0.285,
+    "ankle": 0.039,
+    "shoulder_width": 0.259,
+    "hip_width": 0.191,
+    "upper_arm": 0.186,
+    "forearm": 0.146,
+}
 #: Anatomical parent of every joint, written out from the issue (pelvis root).
 EXPECTED_PARENT = {
-    "neck": "pelvis", "head": "neck", "left_shoulder": "neck", "right_shoulder": "neck",
-    "left_elbow": "left_shoulder", "right_elbow": "right_shoulder", "left_wrist": "left_elbow",
-    "right_wrist": "right_elbow", "left_hip": "pelvis", "right_hip": "pelvis", "left_knee": "left_hip",
-    "right_knee": "right_hip", "left_ankle": "left_knee", "right_ankle": "right_knee",
+    "neck": "pelvis",
+    "head": "neck",
+    "left_shoulder": "neck",
+    "right_shoulder": "neck",
+    "left_elbow": "left_shoulder",
+    "right_elbow": "right_shoulder",
+    "left_wrist": "left_elbow",
+    "right_wrist": "right_elbow",
+    "left_hip": "pelvis",
+    "right_hip": "pelvis",
+    "left_knee": "left_hip",
+    "right_knee": "right_hip",
+    "left_ankle": "left_knee",
+    "right_ankle": "right_knee",
 }
 
 
@@ -56,8 +74,10 @@ def test_kinematic_tree_is_anatomical_and_rooted_at_pelvis() -> None:
     for j, parent in enumerate(PARENT_INDEX):
         assert parent < j  # parents come first: FK can run in index order
     assert set(SEGMENT_OF) == set(HumanJoint) - {J.PELVIS}
-    assert ARM_JOINTS == {"left": (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST),
-                          "right": (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_WRIST)}
+    assert ARM_JOINTS == {
+        "left": (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST),
+        "right": (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_WRIST),
+    }
 
 
 def test_mirror_of_swaps_sides_and_is_an_involution() -> None:

@@ -57,8 +57,9 @@ def test_reference_samples_every_frame(model: YumiModel) -> None:
             frames = model.arm_frames(side, q[arm_slice(side)])
             for k, name in enumerate(URDF_JOINT_NAMES[arm_slice(side)]):
                 pos_err = np.linalg.norm(frames[k, :3, 3] - ref["joints"][name]["position"])
-                axis_err = _unit_angle_deg(frames[k, :3, :3] @ model.joints[arm_slice(side)][k].axis,
-                                           np.array(ref["joints"][name]["axis"]))
+                axis_err = _unit_angle_deg(
+                    frames[k, :3, :3] @ model.joints[arm_slice(side)][k].axis, np.array(ref["joints"][name]["axis"])
+                )
                 assert pos_err <= POS_TOL_M and axis_err <= ROT_TOL_DEG, (sample["label"], name)
                 worst_pos, worst_rot = max(worst_pos, pos_err), max(worst_rot, axis_err)
             for k, key in ((6, "T_yumi_body_link7"), (7, "T_yumi_body_gripper_base")):
@@ -67,8 +68,9 @@ def test_reference_samples_every_frame(model: YumiModel) -> None:
                 rot_err = _angle_deg(frames[k, :3, :3], T_ref[:3, :3])
                 assert pos_err <= POS_TOL_M and rot_err <= ROT_TOL_DEG, (sample["label"], key)
                 worst_pos, worst_rot = max(worst_pos, pos_err), max(worst_rot, rot_err)
-    log.warning("YuMi FK vs reference: max position error %.3g m, max rotation/axis error %.3g deg",
-                worst_pos, worst_rot)
+    log.warning(
+        "YuMi FK vs reference: max position error %.3g m, max rotation/axis error %.3g deg", worst_pos, worst_rot
+    )
 
 
 def test_fk_joint_positions_and_axes_agree_with_arm_frames(model: YumiModel) -> None:
@@ -168,6 +170,5 @@ def test_general_axis_path_matches_z_fast_path(model: YumiModel, tmp_path: Path)
     rng = np.random.default_rng(3)
     Q = rng.uniform(LOWER_RAD[:7], UPPER_RAD[:7], size=(10, 7))
     for side in ARM_SIDES:
-        np.testing.assert_allclose(other.arm_frames_batch(side, -Q), model.arm_frames_batch(side, Q),
-                                   atol=1e-12)
+        np.testing.assert_allclose(other.arm_frames_batch(side, -Q), model.arm_frames_batch(side, Q), atol=1e-12)
         np.testing.assert_allclose(other.arm_frames(side, -Q[0]), model.arm_frames(side, Q[0]), atol=1e-12)

@@ -30,9 +30,13 @@ def test_arm_frames_wrong_shape(model: YumiModel, q) -> None:
 def test_non_finite_rejected_everywhere(model: YumiModel, bad: float) -> None:
     q7, q14, Q = np.zeros(7), np.zeros(14), np.zeros((3, 7))
     q7[3] = q14[10] = Q[2, 5] = bad
-    for call in (lambda: model.arm_frames("right", q7), lambda: model.fk(q14),
-                 lambda: model.joint_positions(q14), lambda: model.arm_frames_batch("left", Q),
-                 lambda: model.check_limits(q14)):
+    for call in (
+        lambda: model.arm_frames("right", q7),
+        lambda: model.fk(q14),
+        lambda: model.joint_positions(q14),
+        lambda: model.arm_frames_batch("left", Q),
+        lambda: model.check_limits(q14),
+    ):
         with pytest.raises(InvalidInput, match="non-finite"):
             call()
 
@@ -85,15 +89,20 @@ def _write(tmp_path: Path, text: str) -> Path:
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda t: t.replace('name="yumi_joint_5_r" type="revolute"', 'name="yumi_joint_5_r" type="fixed"'),
-         r"missing \['yumi_joint_5_r'\]"),
-        (lambda t: t.replace('name="yumi_joint_5_r" type="revolute"', 'name="yumi_joint_5_r" type="slider"'),
-         "supports only revolute and fixed"),
-        (lambda t: t.replace('xyz="0.05355 0.0725 0.41492"', 'xyz="0.05355 no 0.41492"'),
-         "not a list of numbers"),
+        (
+            lambda t: t.replace('name="yumi_joint_5_r" type="revolute"', 'name="yumi_joint_5_r" type="fixed"'),
+            r"missing \['yumi_joint_5_r'\]",
+        ),
+        (
+            lambda t: t.replace('name="yumi_joint_5_r" type="revolute"', 'name="yumi_joint_5_r" type="slider"'),
+            "supports only revolute and fixed",
+        ),
+        (lambda t: t.replace('xyz="0.05355 0.0725 0.41492"', 'xyz="0.05355 no 0.41492"'), "not a list of numbers"),
         (lambda t: t.replace("</robot>", ""), "cannot read YuMi URDF"),
-        (lambda t: t.replace('<parent link="yumi_link_7_l" />', '<parent link="yumi_body" />'),
-         "flange link must hang from yumi_link_7_l"),
+        (
+            lambda t: t.replace('<parent link="yumi_link_7_l" />', '<parent link="yumi_body" />'),
+            "flange link must hang from yumi_link_7_l",
+        ),
     ],
 )
 def test_malformed_urdf(tmp_path: Path, edit, message: str) -> None:

@@ -28,8 +28,13 @@ pytestmark = pytest.mark.filterwarnings("ignore:.*Scene.dump.*:DeprecationWarnin
 
 @pytest.fixture(scope="module")
 def urdf() -> yourdfpy.URDF:
-    return yourdfpy.URDF.load(str(URDF_PATH), build_scene_graph=True, load_meshes=True,
-                              build_collision_scene_graph=True, load_collision_meshes=True)
+    return yourdfpy.URDF.load(
+        str(URDF_PATH),
+        build_scene_graph=True,
+        load_meshes=True,
+        build_collision_scene_graph=True,
+        load_collision_meshes=True,
+    )
 
 
 def _build_script():

@@ -28,10 +28,11 @@ def _shot(scene: Scene, name: str) -> np.ndarray:
 def test_twins_appear_in_chromium() -> None:
     scene = build_scene(Pipeline().from_skeleton(random_skeleton(4, 0.3)))
     full = _shot(scene, "viewer_scene")
-    human = _shot(Scene(tuple(n for n in scene.nodes if not n.path.startswith("robot/")), scene.camera),
-                  "viewer_human_only")
+    human = _shot(
+        Scene(tuple(n for n in scene.nodes if not n.path.startswith("robot/")), scene.camera), "viewer_human_only"
+    )
     empty = _shot(Scene((), scene.camera), "viewer_empty")
-    robot_px = np.abs(full - human).sum(axis=2) > 30   # where the robot (and its table) is drawn
+    robot_px = np.abs(full - human).sum(axis=2) > 30  # where the robot (and its table) is drawn
     human_px = np.abs(human - empty).sum(axis=2) > 30  # where the human twin and overlays are drawn
     h, w = robot_px.shape
     assert robot_px.mean() > 0.03 and human_px.mean() > 0.03

@@ -124,8 +124,7 @@ def test_skeleton_lies_on_twin_and_curves_on_arms(transfer) -> None:
         robot_world = _apply(Layout().T_world_robot(), bones)
         samples = scene.node(f"curves/robot/{side}_samples").points
         np.testing.assert_allclose(samples, arm_samples(*robot_world), atol=1e-12)
-        np.testing.assert_allclose(scene.node(f"curves/robot/{side}").points[[0, -1]], robot_world[[0, 2]],
-                                   atol=1e-12)
+        np.testing.assert_allclose(scene.node(f"curves/robot/{side}").points[[0, -1]], robot_world[[0, 2]], atol=1e-12)
     bones = scene.node("skeleton/bones").segments()
     expected = [(p, j) for j, p in enumerate(PARENT_INDEX) if p >= 0]
     for seg, (a, b) in zip(bones, expected, strict=True):

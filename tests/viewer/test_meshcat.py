@@ -68,8 +68,11 @@ def test_static_html_is_self_contained(scene) -> None:
 
 def test_meshes_survive_the_round_trip(scene) -> None:
     """Vertices packed into the page decode to the node's vertices (float32)."""
-    cmd = next(c for c in _commands(static_html(scene)) if c["path"] == "/meshcat/robot/yumi_link_3_l"
-               and c["type"] == "set_object")
+    cmd = next(
+        c
+        for c in _commands(static_html(scene))
+        if c["path"] == "/meshcat/robot/yumi_link_3_l" and c["type"] == "set_object"
+    )
     attr = cmd["object"]["geometries"][0]["data"]["attributes"]["position"]
     verts = np.frombuffer(attr["array"].data, dtype=np.float32).reshape(-1, 3)
     node = scene.node("robot/yumi_link_3_l")

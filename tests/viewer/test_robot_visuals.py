@@ -43,8 +43,14 @@ def test_parse_origins_colours_and_paths(tmp_path) -> None:
     np.testing.assert_allclose(arm.T_link_visual, np.eye(4))
 
 
-@pytest.mark.parametrize("text", ["<robot", '<robot><link name="x"><visual><origin xyz="1 2"/>'
-                                  '<geometry><mesh filename="a.stl"/></geometry></visual></link></robot>'])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "<robot",
+        '<robot><link name="x"><visual><origin xyz="1 2"/>'
+        '<geometry><mesh filename="a.stl"/></geometry></visual></link></robot>',
+    ],
+)
 def test_bad_urdf(tmp_path, text) -> None:
     path = tmp_path / "bad.urdf"
     path.write_text(text)

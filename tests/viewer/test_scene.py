@@ -27,16 +27,19 @@ def test_segments_of_strips_and_pairs() -> None:
     assert LineNode("p", pts, strip=False).segments().shape == (2, 2, 3)
 
 
-@pytest.mark.parametrize("make", [
-    lambda: MeshNode("m", np.eye(3), [[0, 1, 3]], np.eye(4)),          # face index out of range
-    lambda: MeshNode("m", np.eye(3), [[0, 1, 2]], np.eye(3)),          # transform not 4x4
-    lambda: MeshNode("m", [[0, 0, np.nan]] * 3, [[0, 1, 2]], np.eye(4)),  # non-finite vertex
-    lambda: LineNode("l", [[0, 0, 0]]),                                # one point
-    lambda: LineNode("l", np.zeros((3, 3)), strip=False),              # odd number of segment ends
-    lambda: PointsNode("p", np.zeros((2, 2))),                         # not 3D
-    lambda: PointsNode("p", np.zeros((2, 3)), rgb=(1.5, 0, 0)),        # colour out of range
-    lambda: CameraView([1, 1, 1], [1, 1, 1]),                          # eye on target
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: MeshNode("m", np.eye(3), [[0, 1, 3]], np.eye(4)),  # face index out of range
+        lambda: MeshNode("m", np.eye(3), [[0, 1, 2]], np.eye(3)),  # transform not 4x4
+        lambda: MeshNode("m", [[0, 0, np.nan]] * 3, [[0, 1, 2]], np.eye(4)),  # non-finite vertex
+        lambda: LineNode("l", [[0, 0, 0]]),  # one point
+        lambda: LineNode("l", np.zeros((3, 3)), strip=False),  # odd number of segment ends
+        lambda: PointsNode("p", np.zeros((2, 2))),  # not 3D
+        lambda: PointsNode("p", np.zeros((2, 3)), rgb=(1.5, 0, 0)),  # colour out of range
+        lambda: CameraView([1, 1, 1], [1, 1, 1]),  # eye on target
+    ],
+)
 def test_bad_nodes_are_refused(make) -> None:
     with pytest.raises(InvalidInput):
         make()

@@ -42,18 +42,26 @@ def test_html_snapshot(skeleton_file, tmp_path, capsys) -> None:
     assert str(out) in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("extra", [
-    [],                                            # no input
-    ["img.png", "--skeleton", "{skel}"],           # two inputs
-    ["{missing}"],                                 # image file does not exist
-    ["--skeleton", "{missing}"],                   # skeleton file does not exist
-    ["--skeleton", "{two}", "--html", "{out}"],    # --html takes one pose
-    ["--skeleton", "{skel}", "--html", "{dir}"],   # --html is a folder
-    ["--skeleton", "{skel}", "--interval", "0"],   # bad interval
-])
+@pytest.mark.parametrize(
+    "extra",
+    [
+        [],  # no input
+        ["img.png", "--skeleton", "{skel}"],  # two inputs
+        ["{missing}"],  # image file does not exist
+        ["--skeleton", "{missing}"],  # skeleton file does not exist
+        ["--skeleton", "{two}", "--html", "{out}"],  # --html takes one pose
+        ["--skeleton", "{skel}", "--html", "{dir}"],  # --html is a folder
+        ["--skeleton", "{skel}", "--interval", "0"],  # bad interval
+    ],
+)
 def test_bad_inputs_exit_2(extra, skeleton_file, two_poses, tmp_path, capsys) -> None:
-    subs = {"skel": skeleton_file, "two": two_poses, "missing": tmp_path / "nope.json",
-            "out": tmp_path / "x.html", "dir": tmp_path}
+    subs = {
+        "skel": skeleton_file,
+        "two": two_poses,
+        "missing": tmp_path / "nope.json",
+        "out": tmp_path / "x.html",
+        "dir": tmp_path,
+    }
     argv = ["view"] + [a.format(**subs) for a in extra]
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -61,9 +69,13 @@ def test_bad_inputs_exit_2(extra, skeleton_file, two_poses, tmp_path, capsys) ->
 
 
 def test_serves_until_ctrl_c(two_poses) -> None:
-    proc = subprocess.Popen([sys.executable, "-m", "pose2robot", "view", "--skeleton", str(two_poses),
-                             "--interval", "0.2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0,
-                            env=dict(os.environ))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pose2robot", "view", "--skeleton", str(two_poses), "--interval", "0.2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        bufsize=0,
+        env=dict(os.environ),
+    )
     try:
         url = None
         deadline = time.monotonic() + 60

@@ -93,10 +93,13 @@ def _png_header_only(width: int, height: int) -> bytes:
     return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b"")
 
 
-@pytest.mark.parametrize(("width", "height", "match"), [
-    (50_000, 50_000, r"claims 2500 megapixels"),  # beyond Pillow's own bomb limit
-    (8_000, 8_000, r"8000x8000 = 64.0 megapixels is too large"),  # beyond ours only
-])
+@pytest.mark.parametrize(
+    ("width", "height", "match"),
+    [
+        (50_000, 50_000, r"claims 2500 megapixels"),  # beyond Pillow's own bomb limit
+        (8_000, 8_000, r"8000x8000 = 64.0 megapixels is too large"),  # beyond ours only
+    ],
+)
 def test_decompression_bomb_headers_are_refused_with_their_size(width: int, height: int, match: str) -> None:
     with pytest.raises(InvalidImage, match=match):
         decode_image(_png_header_only(width, height))

@@ -36,9 +36,7 @@ def front_camera(size: int = 128, distance: float = 4.0, focal: float = 150.0) -
 def test_look_at_puts_target_on_the_optical_axis(seed):
     rng = np.random.default_rng(seed)
     eye, target = rng.uniform(-5, 5, 3), rng.uniform(-1, 1, 3)
-    cam = PinholeCamera(
-        intrinsics(200.0, 160, 120), look_at(eye, target, roll_rad=rng.uniform(-1, 1)), 160, 120
-    )
+    cam = PinholeCamera(intrinsics(200.0, 160, 120), look_at(eye, target, roll_rad=rng.uniform(-1, 1)), 160, 120)
     np.testing.assert_allclose(cam.position_world, eye, atol=1e-9)
     np.testing.assert_allclose(cam.project(target), [79.5, 59.5], atol=1e-9)
     assert cam.world_to_camera(target)[2] == pytest.approx(np.linalg.norm(target - eye))
@@ -103,9 +101,7 @@ def test_head_top_is_on_the_head_surface():
     assert verts[:, 2].max() == pytest.approx(REST[J.HEAD, 2], abs=1e-9)
 
 
-@pytest.mark.parametrize(
-    ("make_body", "table"), [(capsule_body, PART_JOINTS), (twin_body, twin_part_joints())]
-)
+@pytest.mark.parametrize(("make_body", "table"), [(capsule_body, PART_JOINTS), (twin_body, twin_part_joints())])
 def test_silhouette_covers_every_projected_joint(make_body, table):
     cam = front_camera()
     parts = make_body(REST, 1.75)
@@ -126,9 +122,7 @@ def test_twin_parts_follow_reproportioned_segments(seed):
     p = retarget(sample_rom_pose(rng), prop.lengths_m)
     parts = {n: v for n, v, _ in twin_body(p, prop.stature_m, thickness=1.2)}
     for part in PART_NAMES_TWIN:
-        mesh = trimesh.Trimesh(
-            parts[part], dict((n, f) for n, _, f in twin_body(p, 1.75))[part], process=False
-        )
+        mesh = trimesh.Trimesh(parts[part], dict((n, f) for n, _, f in twin_body(p, 1.75))[part], process=False)
         assert mesh.is_watertight and mesh.volume > 0, part
     axis = p[J.HEAD] - p[J.NECK]
     reach = (parts["head"] - p[J.NECK]) @ axis / np.linalg.norm(axis)

@@ -35,11 +35,17 @@ _Z = np.array([0.0, 0.0, 1.0])
 #: Hinge axis (segment frame) of the segment after each limb's proximal segment: a positive rotation
 #: about it is elbow flexion (forearm forward) or knee flexion (shank backward).
 HINGE_AXIS = {
-    J.LEFT_ELBOW: -_Y, J.RIGHT_ELBOW: -_Y,  # upper arm segments; child = wrist (forearm)
-    J.LEFT_KNEE: _Y, J.RIGHT_KNEE: _Y,      # thigh segments; child = ankle (shank)
+    J.LEFT_ELBOW: -_Y,
+    J.RIGHT_ELBOW: -_Y,  # upper arm segments; child = wrist (forearm)
+    J.LEFT_KNEE: _Y,
+    J.RIGHT_KNEE: _Y,  # thigh segments; child = ankle (shank)
 }
-_HINGE_CHILD = {J.LEFT_ELBOW: J.LEFT_WRIST, J.RIGHT_ELBOW: J.RIGHT_WRIST,
-                J.LEFT_KNEE: J.LEFT_ANKLE, J.RIGHT_KNEE: J.RIGHT_ANKLE}
+_HINGE_CHILD = {
+    J.LEFT_ELBOW: J.LEFT_WRIST,
+    J.RIGHT_ELBOW: J.RIGHT_WRIST,
+    J.LEFT_KNEE: J.LEFT_ANKLE,
+    J.RIGHT_KNEE: J.RIGHT_ANKLE,
+}
 _STRAIGHT = 1e-6
 _PARENTS = np.array(PARENT_INDEX[1:])
 #: Bends up to this angle may be read as hyperextension (limits.py allows 10° at elbows and knees).
@@ -104,8 +110,13 @@ def _rest_constants(twin: HumanTwin) -> tuple[np.ndarray, dict[int, np.ndarray]]
     return cached
 
 
-def _frame_or_line(rest_frame: np.ndarray, line_from: np.ndarray, line_to: np.ndarray, in_plane_to: np.ndarray,
-                   fallback: Callable[[], np.ndarray] | None = None) -> np.ndarray:
+def _frame_or_line(
+    rest_frame: np.ndarray,
+    line_from: np.ndarray,
+    line_to: np.ndarray,
+    in_plane_to: np.ndarray,
+    fallback: Callable[[], np.ndarray] | None = None,
+) -> np.ndarray:
     """Plane/line rotation from a rest plane (its frame, ``theorem.frame_from_line_and_plane``) onto the
     target plane; the line rotation alone (or ``fallback()``) when the target plane is degenerate."""
     line_to = _unit(line_to)
@@ -114,8 +125,9 @@ def _frame_or_line(rest_frame: np.ndarray, line_from: np.ndarray, line_to: np.nd
     return frame_from_line_and_plane(line_to, in_plane_to) @ rest_frame.T
 
 
-def _hinge_frame(rest_frame: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray,
-                 g_min: Callable[[], np.ndarray]) -> np.ndarray:
+def _hinge_frame(
+    rest_frame: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray, g_min: Callable[[], np.ndarray]
+) -> np.ndarray:
     """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane.
 
     ``normal = d_seg × d_child`` puts the bend on the flexion side (elbow: forearm forward, knee: shank

@@ -87,6 +87,5 @@ ARM_JOINTS: dict[str, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
 
 #: Joint swapped with each joint when a skeleton is mirrored left <-> right.
 MIRROR_OF: dict[HumanJoint, HumanJoint] = {
-    j: HumanJoint[j.name.replace("LEFT", "TMP").replace("RIGHT", "LEFT").replace("TMP", "RIGHT")]
-    for j in HumanJoint
+    j: HumanJoint[j.name.replace("LEFT", "TMP").replace("RIGHT", "LEFT").replace("TMP", "RIGHT")] for j in HumanJoint
 }

@@ -30,8 +30,10 @@ ROM_TOL_DEG = 1e-6
 def rotation_from_spec(name: str, spec: Any) -> np.ndarray:
     """3x3 rotation from ``{"euler_deg": [x, y, z]}`` or ``{"quaternion": [w, x, y, z]}``."""
     if not isinstance(spec, Mapping) or len(set(spec) & {"euler_deg", "quaternion"}) != 1 or len(spec) != 1:
-        raise InvalidInput(f'joint {name}: give exactly one of {{"euler_deg": [x, y, z]}} (degrees, intrinsic '
-                           f'{EULER_SEQ}) or {{"quaternion": [w, x, y, z]}}, got {spec!r}')
+        raise InvalidInput(
+            f'joint {name}: give exactly one of {{"euler_deg": [x, y, z]}} (degrees, intrinsic '
+            f'{EULER_SEQ}) or {{"quaternion": [w, x, y, z]}}, got {spec!r}'
+        )
     key, value = next(iter(spec.items()))
     size = 3 if key == "euler_deg" else 4
     try:
@@ -44,8 +46,9 @@ def rotation_from_spec(name: str, spec: Any) -> np.ndarray:
         return Rotation.from_euler(EULER_SEQ, v, degrees=True).as_matrix()
     n = np.linalg.norm(v)
     if abs(n - 1.0) > 1e-3:
-        raise InvalidInput(f"joint {name}: quaternion {value!r} must be a unit quaternion [w, x, y, z] "
-                           f"(its norm is {n:.4f})")
+        raise InvalidInput(
+            f"joint {name}: quaternion {value!r} must be a unit quaternion [w, x, y, z] (its norm is {n:.4f})"
+        )
     return Rotation.from_quat(np.r_[v[1:], v[0]] / n).as_matrix()
 
 

@@ -39,10 +39,14 @@ def part_specs() -> tuple[PartSpec, ...]:
     for side in ("left", "right"):
         s = side.upper()
         parts += [
-            PartSpec(f"{side}_clavicle", J[f"{s}_SHOULDER"]), PartSpec(f"{side}_upper_arm", J[f"{s}_ELBOW"]),
-            PartSpec(f"{side}_forearm", J[f"{s}_WRIST"]), PartSpec(f"{side}_hand", J[f"{s}_WRIST"]),
-            PartSpec(f"{side}_pelvis", J[f"{s}_HIP"]), PartSpec(f"{side}_thigh", J[f"{s}_KNEE"]),
-            PartSpec(f"{side}_shank", J[f"{s}_ANKLE"]), PartSpec(f"{side}_foot", J[f"{s}_ANKLE"]),
+            PartSpec(f"{side}_clavicle", J[f"{s}_SHOULDER"]),
+            PartSpec(f"{side}_upper_arm", J[f"{s}_ELBOW"]),
+            PartSpec(f"{side}_forearm", J[f"{s}_WRIST"]),
+            PartSpec(f"{side}_hand", J[f"{s}_WRIST"]),
+            PartSpec(f"{side}_pelvis", J[f"{s}_HIP"]),
+            PartSpec(f"{side}_thigh", J[f"{s}_KNEE"]),
+            PartSpec(f"{side}_shank", J[f"{s}_ANKLE"]),
+            PartSpec(f"{side}_foot", J[f"{s}_ANKLE"]),
         ]
     return tuple(parts)
 
@@ -73,10 +77,12 @@ def build_part_meshes(stature_m: float = DEFAULT_STATURE_M) -> dict[str, trimesh
     spine = rest[J.NECK] - rest[J.PELVIS]
     meshes = {
         "torso": _ellipsoid(spine * 0.47, (0.065 * h, 0.105 * h, 0.5 * np.linalg.norm(spine) * 0.97)),
-        "head": trimesh.util.concatenate([
-            _limb(np.zeros(3), np.array([0.0, 0.0, 0.04 * h]), 0.032 * h, 8),
-            _ellipsoid(np.array([0.01 * h, 0.0, 0.088 * h]), (0.057 * h, 0.05 * h, 0.064 * h)),
-        ]),
+        "head": trimesh.util.concatenate(
+            [
+                _limb(np.zeros(3), np.array([0.0, 0.0, 0.04 * h]), 0.032 * h, 8),
+                _ellipsoid(np.array([0.01 * h, 0.0, 0.088 * h]), (0.057 * h, 0.05 * h, 0.064 * h)),
+            ]
+        ),
     }
     for side in ("left", "right"):
         s = side.upper()
@@ -97,8 +103,9 @@ def build_part_meshes(stature_m: float = DEFAULT_STATURE_M) -> dict[str, trimesh
         meshes[f"{side}_thigh"] = _limb(np.zeros(3), knee - hip, 0.042 * h)
         meshes[f"{side}_shank"] = _limb(np.zeros(3), ankle - knee, 0.03 * h)
         foot = trimesh.creation.box(extents=(foot_len, foot_w, RATIOS["ankle_height"] * h))
-        foot.apply_translation((ankle - knee) + np.array([foot_len / 2 - 0.04 * h, 0.0,
-                                                          -RATIOS["ankle_height"] * h / 2]))
+        foot.apply_translation(
+            (ankle - knee) + np.array([foot_len / 2 - 0.04 * h, 0.0, -RATIOS["ankle_height"] * h / 2])
+        )
         meshes[f"{side}_foot"] = foot
     return meshes
 

@@ -57,8 +57,9 @@ class HumanTwin:
         """(15,) length of the segment ending at each joint (0 for the root)."""
         return np.linalg.norm(self.offsets_m, axis=1)
 
-    def forward_kinematics(self, r_local: np.ndarray, p_root_m: np.ndarray | None = None
-                           ) -> tuple[np.ndarray, np.ndarray]:
+    def forward_kinematics(
+        self, r_local: np.ndarray, p_root_m: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Joint positions (15, 3) and global segment frames (15, 3, 3) for local rotations (15, 3, 3)."""
         g = np.empty((N_JOINTS, 3, 3))
         p = np.empty((N_JOINTS, 3))

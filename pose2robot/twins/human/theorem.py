@@ -70,8 +70,9 @@ def line_rotation(a: np.ndarray, b: np.ndarray, axis_if_opposite: np.ndarray | N
     return rodrigues(axis if axis is not None else _any_perpendicular(a), np.pi)
 
 
-def plane_line_rotation(line_from: np.ndarray, in_plane_from: np.ndarray,
-                        line_to: np.ndarray, in_plane_to: np.ndarray) -> np.ndarray:
+def plane_line_rotation(
+    line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np.ndarray, in_plane_to: np.ndarray
+) -> np.ndarray:
     """Rotation that brings a plane and a line in it onto another plane and line (the theorem).
 
     Each plane is given by its line direction and a second, non-parallel direction in the plane (the
@@ -88,8 +89,9 @@ def plane_line_rotation(line_from: np.ndarray, in_plane_from: np.ndarray,
     return frame_from_line_and_plane(line_to, in_plane_to) @ frame_from_line_and_plane(line_from, in_plane_from).T
 
 
-def plane_line_rotation_two_step(line_from: np.ndarray, in_plane_from: np.ndarray,
-                                 line_to: np.ndarray, in_plane_to: np.ndarray) -> np.ndarray:
+def plane_line_rotation_two_step(
+    line_from: np.ndarray, in_plane_from: np.ndarray, line_to: np.ndarray, in_plane_to: np.ndarray
+) -> np.ndarray:
     """The theorem step by step: plane rotation (Eqs. 12–15), then line rotation (Eqs. 10–11)."""
     n_from = cross3(line_from, in_plane_from)
     n_to = cross3(line_to, in_plane_to)

@@ -53,8 +53,15 @@ CHAIN_ABB_AXES = (1, 2, 7, 3, 4, 5, 6)
 URDF_JOINT_NAMES: tuple[str, ...] = tuple(j.urdf_name for j in YumiJoint)
 URDF_NAME_TO_JOINT = {j.urdf_name: j for j in YumiJoint}
 
-_ABB_RANGE_DEG = {1: (-168.5, 168.5), 2: (-143.5, 43.5), 7: (-168.5, 168.5), 3: (-123.5, 80.0),
-                  4: (-290.0, 290.0), 5: (-88.0, 138.0), 6: (-229.0, 229.0)}
+_ABB_RANGE_DEG = {
+    1: (-168.5, 168.5),
+    2: (-143.5, 43.5),
+    7: (-168.5, 168.5),
+    3: (-123.5, 80.0),
+    4: (-290.0, 290.0),
+    5: (-88.0, 138.0),
+    6: (-229.0, 229.0),
+}
 _ABB_SPEED_DEG_S = {1: 180.0, 2: 180.0, 7: 180.0, 3: 180.0, 4: 400.0, 5: 400.0, 6: 400.0}
 
 #: (14,) lower / upper position limits in radians, canonical order.

@@ -26,9 +26,13 @@ _SECTIONS = 16
 def _rpy_matrix(rpy) -> np.ndarray:
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def _capsule(p0: np.ndarray, p1: np.ndarray, radius: float) -> trimesh.Trimesh:
@@ -60,8 +64,7 @@ def arm_link_parts(next_joint: ChainJoint, radius: float) -> list[trimesh.Trimes
 
 def body_parts() -> list[trimesh.Trimesh]:
     """Foot (0.40 x 0.50 x 0.10 m) and torso box reaching the shoulder mounts (z ~ 0.41 m)."""
-    return [_box((0.40, 0.50, 0.10), (-0.06, 0.0, 0.05)),
-            _box((0.22, 0.20, 0.46), (-0.05, 0.0, 0.33))]
+    return [_box((0.40, 0.50, 0.10), (-0.06, 0.0, 0.05)), _box((0.22, 0.20, 0.46), (-0.05, 0.0, 0.33))]
 
 
 def flange_parts() -> list[trimesh.Trimesh]:

@@ -106,18 +106,25 @@ def _parse_urdf(path: Path) -> tuple[dict[str, JointSpec], list[tuple[str, str, 
             axis_text = axis_el.get("xyz") if axis_el is not None else None
             axis = _floats(axis_text, (1, 0, 0), f"{path}: joint {name} axis")
             revolute[name] = JointSpec(
-                name=name, parent=parent.get("link"), child=child.get("link"), origin=origin,
-                axis=axis / np.linalg.norm(axis), lower=float(limit.get("lower", "nan")),
-                upper=float(limit.get("upper", "nan")), velocity=float(limit.get("velocity", "nan")),
+                name=name,
+                parent=parent.get("link"),
+                child=child.get("link"),
+                origin=origin,
+                axis=axis / np.linalg.norm(axis),
+                lower=float(limit.get("lower", "nan")),
+                upper=float(limit.get("upper", "nan")),
+                velocity=float(limit.get("velocity", "nan")),
             )
         else:
-            raise InvalidInput(f"{path}: joint {name} has type {kind!r}; the YuMi twin supports only "
-                               "revolute and fixed joints")
+            raise InvalidInput(
+                f"{path}: joint {name} has type {kind!r}; the YuMi twin supports only revolute and fixed joints"
+            )
     missing = [n for n in URDF_JOINT_NAMES if n not in revolute]
     extra = [n for n in revolute if n not in URDF_JOINT_NAMES]
     if missing or extra:
-        raise InvalidInput(f"{path}: revolute joints must be exactly {list(URDF_JOINT_NAMES)}; "
-                           f"missing {missing}, unexpected {extra}")
+        raise InvalidInput(
+            f"{path}: revolute joints must be exactly {list(URDF_JOINT_NAMES)}; missing {missing}, unexpected {extra}"
+        )
     return revolute, fixed
 
 
@@ -143,8 +150,15 @@ class _ArmChain:
         origins = np.stack([s.origin for s in specs])
         K = np.stack([_skew(s.axis) for s in specs])
         z_axes = all(np.array_equal(s.axis, [0.0, 0.0, 1.0]) for s in specs)
-        return cls(origins, K, K @ K, np.ascontiguousarray(origins[:, :, 0]),
-                   np.ascontiguousarray(origins[:, :, 1]), z_axes, flange)
+        return cls(
+            origins,
+            K,
+            K @ K,
+            np.ascontiguousarray(origins[:, :, 0]),
+            np.ascontiguousarray(origins[:, :, 1]),
+            z_axes,
+            flange,
+        )
 
 
 def _as_angles(q, shape: tuple[int, ...], what: str) -> np.ndarray:
@@ -156,8 +170,9 @@ def _as_angles(q, shape: tuple[int, ...], what: str) -> np.ndarray:
     ok = arr.ndim == len(shape) and arr.shape[1:] == shape[1:] if batch else arr.shape == shape
     if not ok:
         wanted = "(N, " + ", ".join(map(str, shape[1:])) + ")" if batch else str(shape)
-        raise InvalidInput(f"{what} must have shape {wanted} (joint angles in rad, order "
-                           f"{_order_text(shape)}), got shape {arr.shape}")
+        raise InvalidInput(
+            f"{what} must have shape {wanted} (joint angles in rad, order {_order_text(shape)}), got shape {arr.shape}"
+        )
     if not np.isfinite(arr).all():
         raise InvalidInput(f"{what} contains non-finite values (NaN/inf); every joint angle must be finite")
     return arr
@@ -189,7 +204,8 @@ class YumiModel:
                 if spec.parent != expected_parent:
                     raise InvalidInput(
                         f"joint {spec.name} hangs from {spec.parent}, expected {expected_parent} "
-                        "(arm joints must form one chain in order 1, 2, 7, 3, 4, 5, 6)")
+                        "(arm joints must form one chain in order 1, 2, 7, 3, 4, 5, 6)"
+                    )
                 expected_parent = spec.child
             flange = _fixed_path(fixed_T, FLANGE_LINK[side], chain[-1].child)
             flange.setflags(write=False)
@@ -253,8 +269,7 @@ class YumiModel:
     # ---- helpers ----------------------------------------------------------------------------------------
     def _joint_frames(self, q14) -> np.ndarray:
         q = _as_angles(q14, (14,), "joint vector q14")
-        return np.concatenate(
-            [_arm_frames(self._chains[s], q[arm_slice(s)])[:N_ARM] for s in ARM_SIDES])
+        return np.concatenate([_arm_frames(self._chains[s], q[arm_slice(s)])[:N_ARM] for s in ARM_SIDES])
 
     def _chain(self, side: str) -> _ArmChain:
         try:

@@ -87,9 +87,7 @@ def procedural_background(rng: np.random.Generator, size: int) -> np.ndarray:
             if rng.uniform() < 0.5:
                 cv2.rectangle(img, tuple(int(v) for v in p0), tuple(int(v) for v in p1), colour, -1)
             else:
-                cv2.line(
-                    img, tuple(int(v) for v in p0), tuple(int(v) for v in p1), colour, int(rng.integers(1, 5))
-                )
+                cv2.line(img, tuple(int(v) for v in p0), tuple(int(v) for v in p1), colour, int(rng.integers(1, 5)))
     return np.clip(img, 0, 255).astype(np.uint8)
 
 

@@ -110,11 +110,7 @@ def _dress(rng: np.random.Generator, names: list[str], size: int) -> dict[int, n
     long_sleeves, long_legs = rng.uniform() < 0.5, rng.uniform() < 0.75
     out = {}
     for i, name in enumerate(names):
-        if (
-            name in ("head", "neck")
-            or name.endswith("hand")
-            or (name.endswith("forearm") and not long_sleeves)
-        ):
+        if name in ("head", "neck") or name.endswith("hand") or (name.endswith("forearm") and not long_sleeves):
             out[i] = np.broadcast_to(skin, (size, size, 3))
         elif name.endswith("foot"):
             out[i] = shoes
@@ -273,9 +269,7 @@ class SynthGenerator:
         rng = np.random.default_rng([self.seed, index])
         for _ in range(MAX_TRIES):
             pose, meta = self._pose(rng)
-            sample = render_sample(
-                rng, self.cfg, pose, self.backgrounds, dict(meta, index=index, seed=self.seed)
-            )
+            sample = render_sample(rng, self.cfg, pose, self.backgrounds, dict(meta, index=index, seed=self.seed))
             if sample is not None:
                 return sample
         raise InvalidInput(f"no usable view in {MAX_TRIES} tries; check SynthConfig ranges ({self.cfg})")

@@ -42,9 +42,7 @@ def retarget(src: np.ndarray, lengths_m: np.ndarray) -> np.ndarray:
             d = src[j] - src[parent]
             n = np.linalg.norm(d)
             if n < 1e-9:
-                raise InvalidInput(
-                    f"segment ending at {HumanJoint(j).key} has zero length in the source pose"
-                )
+                raise InvalidInput(f"segment ending at {HumanJoint(j).key} has zero length in the source pose")
             out[j] = out[parent] + lengths_m[j] * d / n
     return out
 
@@ -57,9 +55,7 @@ class Proportions:
     lengths_m: np.ndarray
 
 
-def random_proportions(
-    rng: np.random.Generator, stature_range_m=(1.50, 1.95), jitter: float = 0.05
-) -> Proportions:
+def random_proportions(rng: np.random.Generator, stature_range_m=(1.50, 1.95), jitter: float = 0.05) -> Proportions:
     """Twin lengths scaled to a uniform stature, times ``1 + N(0, jitter)`` per segment kind (left and
     right share it) and ``1 + N(0, jitter / 5)`` per segment (small asymmetry)."""
     stature = float(rng.uniform(*stature_range_m))
@@ -67,9 +63,7 @@ def random_proportions(
     kind = np.array([HumanJoint(j).name.replace("LEFT_", "").replace("RIGHT_", "") for j in range(len(base))])
     kinds = sorted(set(kind))
     per_kind = dict(zip(kinds, np.clip(1 + rng.normal(0, jitter, len(kinds)), 0.8, 1.2), strict=True))
-    factor = np.array([per_kind[k] for k in kind]) * np.clip(
-        1 + rng.normal(0, jitter / 5, len(base)), 0.95, 1.05
-    )
+    factor = np.array([per_kind[k] for k in kind]) * np.clip(1 + rng.normal(0, jitter / 5, len(base)), 0.95, 1.05)
     return Proportions(stature, base * factor)
 
 

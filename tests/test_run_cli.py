@@ -20,7 +20,7 @@ from pose2robot.plc.emulator import PlcEmulator
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES, limit_violations
 from pose2robot.vision.estimator import PoseEstimator
 
-DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
+DATA = Path(__file__).resolve().parents[0] / "data" / "vision"
 
 
 @pytest.fixture(scope="module")

@@ -18,7 +18,7 @@ from pose2robot.twins.human.joints import HumanJoint
 from pose2robot.twins.human.limits import RANGE_OF_MOTION, rom_violations
 
 J = HumanJoint
-CMU = Path(__file__).resolve().parents[1] / "data" / "mocap_skeletons_cmu.jsonl"
+CMU = Path(__file__).resolve().parents[2] / "data" / "mocap_skeletons_cmu.jsonl"
 HINGE_CHILDREN = (J.LEFT_WRIST, J.RIGHT_WRIST, J.LEFT_ANKLE, J.RIGHT_ANKLE)
 
 

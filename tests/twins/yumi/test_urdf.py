@@ -18,7 +18,7 @@ from pose2robot.twins.yumi import urdf_build
 from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, URDF_JOINT_NAMES
 from pose2robot.twins.yumi.model import ROOT_LINK, YumiModel
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 DATA = REPO / "tests" / "data"
 URDF_PATH = asset_path("models", "yumi", "yumi.urdf")
 SAMPLES = json.loads((DATA / "yumi_fk_samples.json").read_text())["samples"]

@@ -20,7 +20,7 @@ from pose2robot.twins.yumi.joints import ARM_SIDES, LOWER_RAD, UPPER_RAD, URDF_J
 from pose2robot.twins.yumi.model import FLANGE_LINK, YumiModel
 
 log = logging.getLogger(__name__)
-DATA = Path(__file__).resolve().parents[1] / "data"
+DATA = Path(__file__).resolve().parents[2] / "data"
 SAMPLES = json.loads((DATA / "yumi_fk_samples.json").read_text())["samples"]
 POS_TOL_M = 1e-3
 ROT_TOL_DEG = 0.1

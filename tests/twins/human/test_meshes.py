@@ -27,7 +27,7 @@ from pose2robot.twins.human.meshes import (
 )
 from pose2robot.twins.human.model import HumanTwin, TwinPose
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SHIPPED = asset_path("models", "human_twin")
 J = HumanJoint
 #: Parts that sit on a segment between two joints (capsules), with that segment's end joint.

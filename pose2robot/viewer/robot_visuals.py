@@ -4,23 +4,23 @@ Each :class:`LinkVisual` says: draw ``mesh`` (vertices in the visual frame, metr
 ``T_yumi_body_visual = T_yumi_body_link @ T_link_visual``, with ``T_yumi_body_link`` from
 ``YumiModel.fk(q14)`` and ``T_link_visual`` the visual's ``<origin xyz rpy>`` (URDF fixed-axis
 roll-pitch-yaw, R = Rz(yaw) Ry(pitch) Rx(roll)). Mesh paths are relative to the URDF's folder.
+The file is read by the shared URDF reader, :mod:`pose2robot.twins.urdf`.
 """
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 import numpy as np
 import trimesh
-from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidInput
 from pose2robot.resources import asset_path
+from pose2robot.twins.urdf import DEFAULT_RGBA, parse_urdf
 
-DEFAULT_RGBA = (0.8, 0.8, 0.8, 1.0)
+__all__ = ["DEFAULT_RGBA", "LinkVisual", "default_visuals", "load_visual_mesh", "parse_link_visuals"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,60 +32,9 @@ class LinkVisual:
     scale: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
-def _vector(text: str | None, what: str) -> np.ndarray:
-    try:
-        v = np.array([float(x) for x in (text or "0 0 0").split()])
-    except ValueError:
-        raise InvalidInput(f"{what}: {text!r} is not 3 numbers") from None
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise InvalidInput(f"{what}: expected 3 finite numbers, got {text!r}")
-    return v
-
-
-def _origin(el: ET.Element | None, what: str) -> np.ndarray:
-    T = np.eye(4)
-    if el is not None:
-        T[:3, :3] = Rotation.from_euler("xyz", _vector(el.get("rpy"), what + " rpy")).as_matrix()
-        T[:3, 3] = _vector(el.get("xyz"), what + " xyz")
-    return T
-
-
-def _rgba(material: ET.Element | None, named: dict[str, tuple[float, ...]]) -> tuple[float, ...]:
-    if material is None:
-        return DEFAULT_RGBA
-    color = material.find("color")
-    if color is not None and color.get("rgba"):
-        return tuple(float(c) for c in color.get("rgba").split())
-    return named.get(material.get("name", ""), DEFAULT_RGBA)
-
-
 def parse_link_visuals(urdf_path: str | Path) -> tuple[LinkVisual, ...]:
     """Every mesh ``<visual>`` of every link, in file order (other geometry types are skipped)."""
-    path = Path(urdf_path)
-    try:
-        robot = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise InvalidInput(f"cannot read URDF {path}: {exc}") from exc
-    named = {m.get("name", ""): _rgba(m, {}) for m in robot.findall("material")}
-    out = []
-    for link in robot.iter("link"):
-        name = link.get("name", "?")
-        for visual in link.findall("visual"):
-            mesh = visual.find("geometry/mesh")
-            if mesh is None or not mesh.get("filename"):
-                continue
-            filename = mesh.get("filename").removeprefix("file://")
-            scale = tuple(_vector(mesh.get("scale", "1 1 1"), f"{path}: link {name} mesh scale"))
-            out.append(
-                LinkVisual(
-                    name,
-                    (path.parent / filename).resolve(),
-                    _origin(visual.find("origin"), f"{path}: link {name} visual origin"),
-                    _rgba(visual.find("material"), named),
-                    scale,
-                )
-            )
-    return tuple(out)
+    return tuple(LinkVisual(v.link, v.mesh_path, v.origin, v.rgba, v.scale) for v in parse_urdf(urdf_path).visuals)
 
 
 @cache

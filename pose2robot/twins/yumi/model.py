@@ -1,6 +1,6 @@
 """The YuMi digital twin: joint table and forward kinematics read from models/yumi/yumi.urdf.
 
-Pure numpy at run time (the URDF is parsed once with ``xml.etree``). Frames follow the URDF: every
+Pure numpy at run time (the URDF is parsed once by :mod:`pose2robot.twins.urdf`). Frames follow the URDF: every
 revolute joint ``i`` has an origin ``T_parent_joint`` (4x4, parent link frame -> joint frame at q = 0)
 and a unit axis ``a`` in that frame; its child link frame is::
 
@@ -16,16 +16,15 @@ then the right arm); one arm's 7-vector ``q7`` is that arm's slice in the same c
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidInput, JointLimitError
 from pose2robot.resources import asset_path
+from pose2robot.twins.urdf import parse_urdf
 from pose2robot.twins.yumi.joints import ARM_SIDES, URDF_JOINT_NAMES, arm_slice, limit_violations
 
 ROOT_LINK = "yumi_body"
@@ -62,62 +61,30 @@ class JointSpec:
         self.axis.setflags(write=False)
 
 
-def _floats(text: str | None, default: tuple[float, ...], what: str) -> np.ndarray:
-    if text is None:
-        return np.array(default, dtype=float)
-    try:
-        values = np.array([float(v) for v in text.split()])
-    except ValueError as exc:
-        raise InvalidInput(f"{what}: {text!r} is not a list of numbers") from exc
-    if values.shape != (len(default),) or not np.isfinite(values).all():
-        raise InvalidInput(f"{what}: expected {len(default)} finite numbers, got {text!r}")
-    return values
-
-
-def _origin_matrix(el: ET.Element | None, what: str) -> np.ndarray:
-    """URDF <origin xyz rpy>: rpy is fixed-axis roll-pitch-yaw, R = Rz(y) Ry(p) Rx(r)."""
-    T = np.eye(4)
-    if el is not None:
-        T[:3, :3] = Rotation.from_euler("xyz", _floats(el.get("rpy"), (0, 0, 0), what + " rpy")).as_matrix()
-        T[:3, 3] = _floats(el.get("xyz"), (0, 0, 0), what + " xyz")
-    return T
-
-
 def _parse_urdf(path: Path) -> tuple[dict[str, JointSpec], list[tuple[str, str, np.ndarray]]]:
-    """Revolute joints by name and fixed joints as (parent, child, T_parent_child)."""
-    try:
-        robot = ET.parse(path).getroot()
-    except (OSError, ET.ParseError) as exc:
-        raise InvalidInput(f"cannot read YuMi URDF {path}: {exc}") from exc
+    """Revolute joints by name and fixed joints as (parent, child, T_parent_child), from the shared reader."""
+    urdf = parse_urdf(path, what="YuMi URDF")
     revolute: dict[str, JointSpec] = {}
     fixed: list[tuple[str, str, np.ndarray]] = []
-    for el in robot.iter("joint"):
-        name, kind = el.get("name", "?"), el.get("type")
-        parent, child = el.find("parent"), el.find("child")
-        if parent is None or child is None:
-            raise InvalidInput(f"{path}: joint {name} lacks <parent> or <child>")
-        origin = _origin_matrix(el.find("origin"), f"{path}: joint {name} origin")
-        if kind == "fixed":
-            fixed.append((parent.get("link"), child.get("link"), origin))
-        elif kind == "revolute":
-            limit, axis_el = el.find("limit"), el.find("axis")
-            if limit is None:
-                raise InvalidInput(f"{path}: revolute joint {name} has no <limit>")
-            axis_text = axis_el.get("xyz") if axis_el is not None else None
-            axis = _floats(axis_text, (1, 0, 0), f"{path}: joint {name} axis")
-            revolute[name] = JointSpec(
-                name=name,
-                parent=parent.get("link"),
-                child=child.get("link"),
-                origin=origin,
-                axis=axis / np.linalg.norm(axis),
-                lower=float(limit.get("lower", "nan")),
-                upper=float(limit.get("upper", "nan")),
-                velocity=float(limit.get("velocity", "nan")),
+    for j in urdf.joints:
+        if j.type == "fixed":
+            fixed.append((j.parent, j.child, j.origin))
+        elif j.type == "revolute":
+            if j.lower is None and j.upper is None and j.velocity is None:
+                raise InvalidInput(f"{path}: revolute joint {j.name} has no <limit>")
+            revolute[j.name] = JointSpec(
+                name=j.name,
+                parent=j.parent,
+                child=j.child,
+                origin=j.origin,
+                axis=j.axis,
+                lower=float("nan") if j.lower is None else j.lower,
+                upper=float("nan") if j.upper is None else j.upper,
+                velocity=float("nan") if j.velocity is None else j.velocity,
             )
         else:
             raise InvalidInput(
-                f"{path}: joint {name} has type {kind!r}; the YuMi twin supports only revolute and fixed joints"
+                f"{path}: joint {j.name} has type {j.type!r}; the YuMi twin supports only revolute and fixed joints"
             )
     missing = [n for n in URDF_JOINT_NAMES if n not in revolute]
     extra = [n for n in revolute if n not in URDF_JOINT_NAMES]

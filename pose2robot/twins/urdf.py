@@ -149,7 +149,9 @@ def _joint(el: ET.Element, path: Path) -> UrdfJoint:
     axis = floats(axis_el.get("xyz") if axis_el is not None else None, (1, 0, 0), what + " axis")
     norm = float(np.linalg.norm(axis))
     if norm < 1e-9:
-        raise InvalidInput(f"{what}: axis {axis} has zero length")
+        if el.get("type") != "fixed":  # a fixed joint's axis is unused; some files write 0 0 0
+            raise InvalidInput(f"{what}: axis {axis} has zero length")
+        axis, norm = np.array([1.0, 0.0, 0.0]), 1.0
     limit = el.find("limit")
     lim = {
         a: (_number(limit, a, what + " limit") if limit is not None else None)

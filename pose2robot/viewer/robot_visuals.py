@@ -20,7 +20,14 @@ from pose2robot.errors import InvalidInput
 from pose2robot.resources import asset_path
 from pose2robot.twins.urdf import DEFAULT_RGBA, parse_urdf
 
-__all__ = ["DEFAULT_RGBA", "LinkVisual", "default_visuals", "load_visual_mesh", "parse_link_visuals"]
+__all__ = [
+    "DEFAULT_RGBA",
+    "LinkVisual",
+    "default_visuals",
+    "load_visual_mesh",
+    "parse_link_visuals",
+    "robot_visuals",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,6 +48,14 @@ def parse_link_visuals(urdf_path: str | Path) -> tuple[LinkVisual, ...]:
 def default_visuals() -> tuple[LinkVisual, ...]:
     """The shipped model's visuals (models/yumi/yumi.urdf)."""
     return parse_link_visuals(asset_path("models", "yumi", "yumi.urdf"))
+
+
+@cache
+def robot_visuals(robot: str) -> tuple[LinkVisual, ...]:
+    """A shipped robot's visuals (``models/<robot>/<robot>.urdf``; robot = yumi, inmoov or nao)."""
+    if robot not in ("yumi", "inmoov", "nao"):
+        raise InvalidInput(f"robot must be one of ['yumi', 'inmoov', 'nao'], got {robot!r}")
+    return parse_link_visuals(asset_path("models", robot, f"{robot}.urdf"))
 
 
 @cache

@@ -12,6 +12,7 @@ from pose2robot.viewer.robot_visuals import (
     default_visuals,
     load_visual_mesh,
     parse_link_visuals,
+    robot_visuals,
 )
 
 URDF = """<robot name="r">
@@ -69,3 +70,11 @@ def test_shipped_visuals_load() -> None:
 def test_missing_mesh_is_a_clear_error(tmp_path) -> None:
     with pytest.raises(InvalidInput, match="cannot load robot mesh"):
         load_visual_mesh(tmp_path / "nope.stl")
+
+
+def test_every_robot_has_visuals() -> None:
+    assert [(v.link, v.mesh_path) for v in robot_visuals("yumi")] == [(v.link, v.mesh_path) for v in default_visuals()]
+    for robot in ("inmoov", "nao"):
+        assert {v.link for v in robot_visuals(robot)} >= {"torso_link" if robot == "inmoov" else "torso"}
+    with pytest.raises(InvalidInput, match="robot must be one of"):
+        robot_visuals("asimo")

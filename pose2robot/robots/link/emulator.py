@@ -75,7 +75,8 @@ class RobotEmulator:
             allow_reuse_address = True
 
         self._server = Server((host, port), Handler)
-        self.host, self.port = self._server.server_address[:2]
+        address = self._server.server_address
+        self.host, self.port = str(address[0]), int(address[1])
         self._threads: list[threading.Thread] = []
 
     # ---- lifecycle ----------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ from pose2robot.cli.main import main
 from pose2robot.robots import get_profile
 from pose2robot.robots.link.client import RobotLinkClient
 
-EXAMPLE = "examples/skeleton_wave.json"
+EXAMPLE = str(Path(__file__).resolve().parents[2] / "examples" / "skeleton_wave.json")
 
 
 @pytest.mark.parametrize("robot", ["inmoov", "nao"])
@@ -42,7 +43,7 @@ def test_map_unknown_robot(capsys) -> None:
 
 
 def test_robot_sim_serves_the_protocol() -> None:
-    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     proc = subprocess.Popen(
         [sys.executable, "-m", "pose2robot", "robot-sim", "--robot", "nao", "--port", "0"],
         stdout=subprocess.PIPE,

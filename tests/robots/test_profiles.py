@@ -4,6 +4,7 @@ limits under random poses (property tests)."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,7 +21,7 @@ from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.model import HumanTwin, TwinPose
 
-EXAMPLE = "examples/skeleton_wave.json"
+EXAMPLE = str(Path(__file__).resolve().parents[2] / "examples" / "skeleton_wave.json")
 
 
 def _deg(profile, q) -> dict[str, float]:

@@ -3,7 +3,8 @@
     .venv/bin/python scripts/bench_vision.py [IMAGES...] [--backend ours mediapipe] [--threads 1] [--repeat 5]
 
 Without IMAGES it uses the committed test images (tests/data/vision/person_*.png). Prints the median and
-90th percentile per backend, all measured in this one run.
+90th percentile per backend, all measured in this one run (``pose2robot.vision.evaluate.estimate_keypoints``
+times each call; a miss counts like a hit).
 """
 
 from __future__ import annotations
@@ -11,36 +12,21 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from pose2robot.vision.estimator import make_estimator
+from pose2robot.vision.evaluate import estimate_keypoints
+from pose2robot.vision.image_io import read_image
 
-from pose2robot.errors import NoPersonDetected  # noqa: E402
-from pose2robot.vision.estimator import make_estimator  # noqa: E402
-from pose2robot.vision.image_io import read_image  # noqa: E402
+TEST_IMAGES = Path(__file__).resolve().parents[1] / "tests" / "data" / "vision"
 
 
 def bench(backend: str, images: list[np.ndarray], repeat: int, threads: int) -> dict[str, float]:
     with make_estimator(backend, threads=threads) as est:
-        for img in images[:3]:  # warm up
-            try:
-                est.estimate(img)
-            except NoPersonDetected:
-                pass
-        times = []
-        for _ in range(repeat):
-            for img in images:
-                t0 = time.perf_counter()
-                try:
-                    est.estimate(img)
-                except NoPersonDetected:
-                    pass
-                times.append(time.perf_counter() - t0)
-    t = 1000.0 * np.array(times)
+        estimate_keypoints(est, images[:3])  # warm up
+        t = 1000.0 * estimate_keypoints(est, images * repeat).estimate_s
     return {"n": len(t), "median_ms": float(np.median(t)), "p90_ms": float(np.percentile(t, 90))}
 
 
@@ -51,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
-    paths = args.images or sorted((ROOT / "tests" / "data" / "vision").glob("person_*.png"))
+    paths = args.images or sorted(TEST_IMAGES.glob("person_*.png"))
     images = [read_image(p) for p in paths]
     result = {b: bench(b, images, args.repeat, args.threads) for b in args.backend}
     print(json.dumps(result, indent=2))

@@ -3,12 +3,12 @@
     .venv/bin/python scripts/compare_weights.py --lspet ../shared/data/lspet \
         --weights weights/posenet.pt runs/cand/new.pt --crop-scale 1.6 1.7 1.8 [--train-every 9] [--repeat 3]
 
-For every (weights, crop scale) pair: full estimate path PCK@0.2 (LSP convention, 14 labelled joints,
-visible only; a photo where no person is found misses every joint) on the validation split, and with
-``--train-every K`` also on every K-th training photo (a second opinion when choosing a setting, so
-the choice is not tuned to the validation split alone). Latency: the estimators run image by image in
-turn, ``--repeat`` times, so a machine whose speed drifts during the run (this shared one does, ~1.5x)
-affects all of them alike; medians and the ratio to the first are printed. Writes JSON to stdout.
+For every (weights, crop scale) pair: full estimate path PCK@0.2 (``pose2robot.vision.evaluate.pck02_lsp``:
+LSP convention, 14 labelled joints, visible only; a photo where no person is found misses every joint) on
+the validation split, and with ``--train-every K`` also on every K-th training photo (a second opinion when
+choosing a setting, so the choice is not tuned to the validation split alone). Latency: the estimators run
+image by image in turn, ``--repeat`` times, so a machine whose speed drifts during the run (this shared one
+does, ~1.5x) affects all of them alike; medians and the ratio to the first are printed. Writes JSON to stdout.
 """
 
 from __future__ import annotations
@@ -16,44 +16,25 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from pose2robot.errors import NoPersonDetected  # noqa: E402
-from pose2robot.vision.estimator import PoseEstimator  # noqa: E402
-from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices  # noqa: E402
-from pose2robot.vision.metrics import pck  # noqa: E402
+from pose2robot.vision.estimator import Estimator, PoseEstimator
+from pose2robot.vision.evaluate import estimate_keypoints, pck02_lsp
+from pose2robot.vision.image_io import read_image
+from pose2robot.vision.lspet import load_lspet, split_indices
 
 
-def _pck(est: PoseEstimator, images: list[np.ndarray], labels: np.ndarray, visible: np.ndarray) -> float:
-    pred = np.full((len(images), 15, 2), np.inf)
-    for k, rgb in enumerate(images):
-        try:
-            pred[k] = est.estimate(rgb).keypoints_2d_px
-        except NoPersonDetected:
-            pass
-    return pck(pred, labels, visible, 0.2, LSPET_ORDER)
-
-
-def _latency(estimators: dict[str, PoseEstimator], images: list[np.ndarray], repeat: int) -> dict[str, float]:
+def _latency(estimators: dict[str, Estimator], images: list[np.ndarray], repeat: int) -> dict[str, float]:
+    """Median ``estimate()`` time (ms) per estimator, each image run by every estimator in turn."""
     times: dict[str, list[float]] = {name: [] for name in estimators}
     for _ in range(repeat):
         for rgb in images:
             for name, est in estimators.items():
-                t0 = time.perf_counter()
-                try:
-                    est.estimate(rgb)
-                except NoPersonDetected:
-                    pass
-                times[name].append(time.perf_counter() - t0)
+                times[name] += list(estimate_keypoints(est, [rgb]).estimate_s)
     return {name: 1000.0 * float(np.median(t)) for name, t in times.items()}
 
 
@@ -75,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         sets["train"] = train[:: args.train_every]
     photos = {name: [read_image(data.files[i]) for i in idx] for name, idx in sets.items()}
     with ExitStack() as stack:
-        estimators = {
+        estimators: dict[str, Estimator] = {
             f"{w}@{s if s else 'own'}": stack.enter_context(PoseEstimator(w, threads=args.threads, crop_scale=s))
             for w in args.weights
             for s in (args.crop_scale or [None])
@@ -83,8 +64,10 @@ def main(argv: list[str] | None = None) -> int:
         result: dict[str, dict[str, float]] = {name: {} for name in estimators}
         for name, est in tqdm(estimators.items(), desc="PCK", unit="setting"):
             for set_name, idx in sets.items():
-                labels, visible = data.keypoints_px[idx], data.visible[idx]
-                result[name][f"pck02_{set_name}"] = _pck(est, photos[set_name], labels, visible)
+                run = estimate_keypoints(est, photos[set_name])
+                result[name][f"pck02_{set_name}"] = pck02_lsp(
+                    run.keypoints_px, data.keypoints_px[idx], data.visible[idx]
+                )
         latency = _latency(estimators, photos["val"][: args.latency_images], args.repeat)
     first = next(iter(latency.values()))
     for name, ms in latency.items():

@@ -20,10 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from pose2robot.vision.estimator import PoseEstimator  # noqa: E402
-from pose2robot.vision.lifter import detection_pairs  # noqa: E402
+from pose2robot.vision.estimator import PoseEstimator
+from pose2robot.vision.lifter import detection_pairs
 
 
 def main(argv: list[str] | None = None) -> int:

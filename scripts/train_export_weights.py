@@ -13,9 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from pose2robot.vision.runtime import export_weights  # noqa: E402
+from pose2robot.vision.runtime import export_weights
 
 
 def main(argv: list[str] | None = None) -> int:

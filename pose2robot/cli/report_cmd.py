@@ -93,8 +93,8 @@ def run(args: argparse.Namespace) -> int:
         errs = report.json["errors_vs_ground_truth"]
         line = f"type I {acc['type_i']['mean']:.2f} %, " + line
         if errs["skeleton"] is not None:
-            line += f", MPJPE {errs['skeleton']['mpjpe_mm']:.1f} mm (estimate)"
-        line += f", {errs['twin']['mpjpe_mm']:.1f} mm (twin)"
+            line += f", MPJPE {errs['skeleton']['mpjpe_twin_mm']:.1f} mm (estimate)"
+        line += f", {errs['twin']['mpjpe_twin_mm']:.1f} mm (twin)"
     print(f"{line}; report in {Path(args.out) / 'report.html'}")
     sys.stdout.flush()
     return 0

@@ -24,8 +24,8 @@ from tqdm import tqdm
 from pose2robot.errors import InvalidInput, NoPersonDetected
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.reports import html as H
+from pose2robot.reports.evaluation import evaluate
 from pose2robot.reports.figures import input_picture, twins_picture
-from pose2robot.reports.metrics import evaluate
 from pose2robot.reports.single import build_report, write_report
 from pose2robot.skeleton import read_skeleton_file
 from pose2robot.viewer.build import build_scene
@@ -69,7 +69,7 @@ def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None) ->
         "message": None,
         "type_i": None,
         "type_ii": None,
-        "mpjpe_mm": None,
+        "mpjpe_twin_mm": None,
         "timings_ms": None,
         "saturated": [],
     }
@@ -93,7 +93,7 @@ def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None) ->
         timings_ms={k: transfer.timings_ms.get(k) for k in TIMING_KEYS},
     )
     if gt is not None:
-        row["mpjpe_mm"] = {"skeleton": ev.skeleton_errors.mpjpe_mm, "twin": ev.twin_errors.mpjpe_mm}
+        row["mpjpe_twin_mm"] = {"skeleton": ev.skeleton_errors.mpjpe_twin_mm, "twin": ev.twin_errors.mpjpe_twin_mm}
     if out is not None:
         source = {"image": str(image), "ground_truth": str(gt_path) if gt is not None else None}
         write_report(build_report(transfer, config, gt, rgb, source), out / image.stem)
@@ -112,7 +112,7 @@ def summarise(rows: list[dict]) -> dict[str, Any]:
         for key, subs in (
             ("type_i", ("left", "right", "mean")),
             ("type_ii", ("left", "right", "mean")),
-            ("mpjpe_mm", ("skeleton", "twin")),
+            ("mpjpe_twin_mm", ("skeleton", "twin")),
             ("timings_ms", TIMING_KEYS),
         )
     }
@@ -160,7 +160,7 @@ def _cells(r: dict) -> list[str]:
     def trio(x: dict | None) -> list[str]:
         return [H.fmt(None if x is None else x.get(k)) for k in ("left", "right", "mean")]
 
-    mp = r.get("mpjpe_mm") or {}
+    mp = r.get("mpjpe_twin_mm") or {}
     tm = r.get("timings_ms") or {}
     return (
         trio(r.get("type_i"))

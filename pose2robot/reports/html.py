@@ -88,7 +88,7 @@ def joint_error_table(errors: dict[str, Any]) -> str:
         ]
         for n in names
     ]
-    means = ("mpjpe_mm", "mean_segment_direction_deg", "mean_joint_angle_deg")
+    means = ("mpjpe_twin_mm", "mean_segment_direction_deg", "mean_joint_angle_deg")
     rows.append(["MPJPE / mean"] + [fmt(errors[k][q], 1) for k in kinds for q in means])
     return table(header, rows, [""] * len(names) + ["mean"])
 

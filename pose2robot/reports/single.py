@@ -23,8 +23,8 @@ import numpy as np
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.reports import html as H
+from pose2robot.reports.evaluation import Evaluation, evaluate
 from pose2robot.reports.figures import curves_figure, input_picture, twins_picture
-from pose2robot.reports.metrics import Evaluation, evaluate
 from pose2robot.viewer.build import build_scene
 from pose2robot.viewer.meshcat_view import static_html
 

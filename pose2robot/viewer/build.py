@@ -8,7 +8,7 @@ Layout (world frame = the robot's ``yumi_body`` raised onto a table; x forward, 
   robot's left arm are on the same side of the picture and the two arm curves look alike. The twin is
   shown in its own body frame (pelvis frame from hips and spine), standing upright on the floor.
 * **Skeleton**: the mapped input skeleton (estimate or given skeleton; reflected when ``mirror``) drawn on
-  the human twin, root-aligned in its body frame and scaled to the twin (``reports/alignment.py``).
+  the human twin, root-aligned in its body frame and scaled to the twin (``twins/human/frames.py``).
   An optional ground-truth skeleton is drawn the same way.
 * **Bezier curves** (Eq. 19): each arm's 6th-degree curve with its 7 sample points ``C(k/6)``, the
   human's on the human twin (its shoulder–elbow–wrist) and the robot's on the robot (its arm bones,
@@ -30,8 +30,8 @@ import trimesh
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.bezier import arm_samples, equidistant_control_points, evaluate
 from pose2robot.mapping.retarget import SIDES, mirror_skeleton
-from pose2robot.reports.alignment import align_to_twin
 from pose2robot.twins.human.anthropometry import DEFAULT_STATURE_M, RATIOS
+from pose2robot.twins.human.frames import align_to_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.meshes import load_part_meshes, part_specs
 from pose2robot.twins.human.model import TwinPose

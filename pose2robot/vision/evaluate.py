@@ -1,20 +1,27 @@
 """Evaluation of the estimate path (ours and/or MediaPipe) as the product runs it: whole images in.
 
-* 2D: PCK@0.2 (LSP convention, :mod:`.metrics`) on the LSPET validation split (:mod:`.lspet`), over the
-  14 labelled LSP joints that are marked visible (our derived pelvis is reported per joint, not in the mean).
-  An image where the backend finds no person counts every joint as missed. Also ``pck02_labelled_box``:
-  the same with the person box given from the labels (``estimate(rgb, box=...)``, no person finding),
-  which separates the finding's share of the error from the pose network's.
-* 3D: MPJPE and PA-MPJPE (mm) on renders of held-out mocap takes (``synth_val_*.npz``): predicted
-  root-relative camera-axis joints against the labels, both at the nominal stature (the network's output
-  scale, :mod:`.skeleton3d`); plus MPJPE in the body frame (the product's output) and accuracy type I
-  (:mod:`pose2robot.mapping.accuracy`: the twin corrected to the label vs the twin corrected to the
-  estimate, arms compared in the chest frame, mean over renders). When the weights ship a lifter, also
-  the MPJPE of the lifter fed the *exact* 2D labels (``mpjpe_mm_lifter_exact_2d``): what the 3D stage
-  reaches with a perfect 2D stage, i.e. how the error splits between 2D and lifting. And ``pck02_2d``:
-  PCK@0.2 of the estimated 2D keypoints on these renders against their exact 2D labels (same convention
-  as on the photos, joints the renderer marks visible; a render without a person found misses all),
-  i.e. how good the 2D stage is on the renders the 3D figures come from.
+Metrics are those of :mod:`pose2robot.metrics` (one implementation each, named by what is aligned to what).
+
+* :func:`estimate_keypoints`: the loop every evaluation and script shares — estimate each image, a
+  miss (``NoPersonDetected``) gives infinite keypoints (so PCK counts every joint of it as wrong), time
+  each call. :func:`pck02_lsp` is PCK@0.2 over the 14 labelled LSP joints, visible only.
+* 2D: ``pck02`` on the LSPET validation split (:mod:`.lspet`); our derived pelvis is reported per joint,
+  not in the mean. Also ``pck02_labelled_box``: the same with the person box given from the labels
+  (``estimate(rgb, box=...)``, no person finding), which separates the finding's share of the error from
+  the pose network's.
+* 3D, on renders of held-out mocap takes (``synth_val_*.npz``), estimates against the labels, both at the
+  nominal stature (the network's output scale, :mod:`.skeleton3d`):
+
+  - ``mpjpe_root_mm`` and ``pa_mpjpe_mm``: root-aligned camera-axis joints, and Procrustes-aligned;
+  - ``mpjpe_body_frame_mm``: each in its own body frame (the product's output);
+  - ``accuracy_type_i_pct_mean``: accuracy type I (label arms vs estimate arms, each in its own chest
+    frame), mean over renders;
+  - ``mpjpe_root_mm_lifter_exact_2d`` when the weights ship a lifter: the lifter fed the *exact* 2D
+    labels, i.e. what the 3D stage reaches with a perfect 2D stage (how the error splits between 2D
+    and lifting);
+  - ``pck02_2d``: PCK@0.2 of the estimated 2D keypoints on these renders against their exact 2D labels
+    (joints the renderer marks visible; a render without a person found misses all), i.e. how good
+    the 2D stage is on the renders the 3D figures come from.
 * Latency: median wall time of ``estimate()`` (decoded image in, result out; both passes) per image, and
   of decode + estimate, in the same run for every backend.
 
@@ -27,6 +34,7 @@ import csv
 import json
 import logging
 import time
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,15 +43,17 @@ import numpy as np
 from tqdm import tqdm
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
+from pose2robot.metrics import mpjpe_body_frame, mpjpe_root, pa_mpjpe, pck, pck_hits, skeleton_chest_arms, type_i
 from pose2robot.twins.human.joints import JOINT_NAMES, HumanJoint
-from pose2robot.vision.estimator import make_estimator
+from pose2robot.vision.estimator import Estimator, make_estimator
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
-from pose2robot.vision.metrics import mpjpe, pa_mpjpe, pck, pck_hits
-from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
+from pose2robot.vision.result import PoseEstimate
+from pose2robot.vision.skeleton3d import normalise_root_relative
 
 log = logging.getLogger(__name__)
+Box = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -57,47 +67,86 @@ class EvalConfig:
     threads: int = 1
 
 
-def _lspet_eval(est: Any, lspet_dir: Path, limit: int | None) -> dict[str, Any]:
+@dataclass(frozen=True, eq=False)
+class KeypointRun:
+    """One estimator over N images: ``keypoints_px`` (N, 15, 2), infinite where no person was found;
+    ``found`` (N,); ``estimate_s`` (N,) wall time of each ``estimate()``; ``load_s`` (N,) time spent
+    drawing each image from the input (decoding, for a lazy iterable of files); ``estimates`` the
+    results (None where missed)."""
+
+    keypoints_px: np.ndarray
+    found: np.ndarray
+    estimate_s: np.ndarray
+    load_s: np.ndarray
+    estimates: tuple[PoseEstimate | None, ...]
+
+    @property
+    def detected(self) -> float:
+        """Share of the images where a person was found (NaN for no images)."""
+        return float(self.found.mean()) if len(self.found) else float("nan")
+
+
+def estimate_keypoints(
+    est: Estimator, images: Iterable[np.ndarray], boxes: Sequence[Box] | None = None, desc: str | None = None
+) -> KeypointRun:
+    """Run ``est.estimate`` on every image (with ``boxes[k]`` as the given person box when set)."""
+    kps, found, t_est, t_load, results = [], [], [], [], []
+    it = iter(images)
+    bar = tqdm(desc=desc, unit="img", mininterval=10, disable=desc is None)
+    while True:
+        t0 = time.perf_counter()
+        rgb = next(it, None)
+        if rgb is None:
+            break
+        t1 = time.perf_counter()
+        k = len(kps)
+        res: PoseEstimate | None
+        try:
+            res = est.estimate(rgb) if boxes is None else est.estimate(rgb, box=boxes[k])
+        except NoPersonDetected:
+            res = None
+        t2 = time.perf_counter()
+        kps.append(np.full((15, 2), np.inf) if res is None else np.asarray(res.keypoints_2d_px, float))
+        found.append(res is not None)
+        t_load.append(t1 - t0)
+        t_est.append(t2 - t1)
+        results.append(res)
+        bar.update(1)
+    bar.close()
+    return KeypointRun(
+        np.stack(kps) if kps else np.zeros((0, 15, 2)), np.array(found, bool), np.array(t_est), np.array(t_load),
+        tuple(results),
+    )  # fmt: skip
+
+
+def pck02_lsp(keypoints_px: np.ndarray, labels_px: np.ndarray, visible: np.ndarray) -> float:
+    """PCK@0.2 (LSP convention) over the 14 labelled LSP joints marked visible, (N, 15, 2) arrays."""
+    return pck(keypoints_px, labels_px, visible, 0.2, LSPET_ORDER)
+
+
+def _lspet_eval(est: Estimator, lspet_dir: Path, limit: int | None) -> dict[str, Any]:
     data = load_lspet(lspet_dir)
     _, val = split_indices(len(data))
     val = val[:limit] if limit else val
-    pred = np.zeros((len(val), 15, 2))
-    boxed = np.full((len(val), 15, 2), np.inf)
-    found = np.zeros(len(val), bool)
-    t_est, t_all = [], []
-    for k, i in enumerate(tqdm(val, desc=f"LSPET val [{est.name}]", unit="img", mininterval=10)):
-        t0 = time.perf_counter()
-        rgb = read_image(data.files[i])
-        t1 = time.perf_counter()
-        try:
-            res = est.estimate(rgb)
-            pred[k], found[k] = res.keypoints_2d_px, True
-        except NoPersonDetected:
-            pred[k] = np.inf
-        t2 = time.perf_counter()
-        t_est.append(t2 - t1)
-        t_all.append(t2 - t0)
-        try:
-            boxed[k] = est.estimate(rgb, box=_label_box(data.keypoints_px[i], data.visible[i])).keypoints_2d_px
-        except NoPersonDetected:
-            pass
-    hits = pck_hits(pred, data.keypoints_px[val], data.visible[val], 0.2)
-    boxed_hits = pck_hits(boxed, data.keypoints_px[val], data.visible[val], 0.2)
-    lsp = list(LSPET_ORDER)
-    per_joint = {JOINT_NAMES[j]: float(np.nanmean(hits[:, j])) for j in range(15)}
+    labels, visible = data.keypoints_px[val], data.visible[val]
+    files = [data.files[i] for i in val]
+    run = estimate_keypoints(est, (read_image(f) for f in files), desc=f"LSPET val [{est.name}]")
+    boxes = [_label_box(kp, vis) for kp, vis in zip(labels, visible, strict=True)]
+    boxed = estimate_keypoints(est, (read_image(f) for f in files), boxes)
+    hits = pck_hits(run.keypoints_px, labels, visible, 0.2)
     return {
         "images": len(val),
-        "detected": float(found.mean()),
-        "pck02": float(np.nanmean(hits[:, lsp])),
-        "pck02_per_joint": per_joint,
-        "pck02_labelled_box": float(np.nanmean(boxed_hits[:, lsp])),
-        "latency_ms_median": 1000.0 * float(np.median(t_est)),
-        "latency_ms_p90": 1000.0 * float(np.percentile(t_est, 90)),
-        "decode_plus_estimate_ms_median": 1000.0 * float(np.median(t_all)),
+        "detected": run.detected,
+        "pck02": pck02_lsp(run.keypoints_px, labels, visible),
+        "pck02_per_joint": {JOINT_NAMES[j]: float(np.nanmean(hits[:, j])) for j in range(15)},
+        "pck02_labelled_box": pck02_lsp(boxed.keypoints_px, labels, visible),
+        "latency_ms_median": 1000.0 * float(np.median(run.estimate_s)),
+        "latency_ms_p90": 1000.0 * float(np.percentile(run.estimate_s, 90)),
+        "decode_plus_estimate_ms_median": 1000.0 * float(np.median(run.estimate_s + run.load_s)),
     }
 
 
-def _label_box(keypoints_px: np.ndarray, visible: np.ndarray) -> tuple[float, float, float, float]:
+def _label_box(keypoints_px: np.ndarray, visible: np.ndarray) -> Box:
     """The person box a perfect person finder would give: the box of the labelled visible joints
     (:func:`.geometry.person_box`) as ``(x0, y0, x1, y1)``, at least the 8 px a given box needs."""
     box = person_box(keypoints_px, visible)
@@ -106,65 +155,61 @@ def _label_box(keypoints_px: np.ndarray, visible: np.ndarray) -> tuple[float, fl
     return float(cx - half), float(cy - half), float(cx + half), float(cy + half)
 
 
-def _synth_eval(est: Any, synth_dir: Path, limit: int | None) -> dict[str, Any]:
+def _synth_eval(est: Estimator, synth_dir: Path, limit: int | None) -> dict[str, Any]:
     files = sorted(Path(synth_dir).glob("synth_val_*.npz"))
     if not files:
         return {"renders": 0, "note": f"no synth_val_*.npz in {synth_dir}"}
-    pred_cam, pred_body, gt_cam, found, n = [], [], [], 0, 0
-    kp_pred, kp_gt, kp_vis = [], [], []
-    lifted, lift_gt = [], []
-    can_lift = getattr(est, "has_lifter", False)
-    for f in files:
-        with np.load(f) as z:
-            images, labels, labels_2d, vis = z["images"], z["kp3d_cam"], z["kp2d"], z["vis"]
-        for img, lab, lab2, v in zip(images, labels, labels_2d, vis, strict=True):
-            if limit and n >= limit:
-                break
-            n += 1
-            if can_lift:
-                lifted.append(est.lift(lab2.astype(float)))
-                lift_gt.append(normalise_root_relative(lab.astype(float)))
-            kp_gt.append(lab2.astype(float))
-            kp_vis.append(v.astype(bool))
-            try:
-                res = est.estimate(np.ascontiguousarray(img))
-            except NoPersonDetected:
-                kp_pred.append(np.full((15, 2), np.inf))
-                continue
-            kp_pred.append(res.keypoints_2d_px)
-            found += 1
-            pred_cam.append(res.joints_camera_m)
-            pred_body.append(res.joints_body_m)
-            gt_cam.append(normalise_root_relative(lab.astype(float)))
-    pck_2d = pck(np.stack(kp_pred), np.stack(kp_gt), np.stack(kp_vis), 0.2, LSPET_ORDER) if kp_gt else float("nan")
-    if not gt_cam:
-        return {"renders": n, "detected": 0.0, "pck02_2d": pck_2d}  # every joint missed: 0
-    pc, pb, gc = np.stack(pred_cam), np.stack(pred_body), np.stack(gt_cam)
-    gb = np.stack([camera_to_body(g) for g in gc])
-    type_i = _type_i(pb, gb)
-    extra = {"mpjpe_mm_lifter_exact_2d": 1000.0 * mpjpe(np.stack(lifted), np.stack(lift_gt))} if lifted else {}
+    labels = [_render_labels(f) for f in files]
+    kp3d, kp2d, vis = (np.concatenate([lab[k] for lab in labels])[: limit or None] for k in range(3))
+    n = len(kp3d)
+    labels_cam = normalise_root_relative(kp3d)
+    run = estimate_keypoints(est, _render_images(files, n))
+    pck_2d = pck02_lsp(run.keypoints_px, kp2d, vis)
+    extra = {}
+    if getattr(est, "has_lifter", False):
+        lifted = np.stack([est.lift(k) for k in kp2d])  # type: ignore[attr-defined]
+        extra["mpjpe_root_mm_lifter_exact_2d"] = 1000.0 * mpjpe_root(lifted, labels_cam)
+    hit = [r for r in run.estimates if r is not None]
+    if not hit:
+        return {"renders": n, "detected": 0.0, "pck02_2d": pck_2d, **extra}  # every joint missed: 0
+    pred_cam = np.stack([r.joints_camera_m for r in hit])
+    pred_body = np.stack([r.joints_body_m for r in hit])
+    gt_cam = labels_cam[run.found]
     return {
         "renders": n,
-        "detected": found / n,
+        "detected": run.detected,
         "pck02_2d": pck_2d,
         **extra,
-        "mpjpe_mm": 1000.0 * mpjpe(pc, gc),
-        "pa_mpjpe_mm": 1000.0 * pa_mpjpe(pc, gc),
-        "mpjpe_body_frame_mm": 1000.0 * mpjpe(pb, gb),
-        "accuracy_type_i_pct_mean": type_i,
+        "mpjpe_root_mm": 1000.0 * mpjpe_root(pred_cam, gt_cam),
+        "pa_mpjpe_mm": 1000.0 * pa_mpjpe(pred_cam, gt_cam),
+        "mpjpe_body_frame_mm": 1000.0 * mpjpe_body_frame(pred_body, gt_cam),
+        "accuracy_type_i_pct_mean": _mean_type_i(pred_body, gt_cam),
     }
 
 
-def _type_i(pred_body: np.ndarray, gt_body: np.ndarray) -> float:
-    """Mean accuracy type I (%) of estimated vs label skeletons (twin corrected to each)."""
-    from pose2robot.mapping.accuracy import accuracy
-    from pose2robot.mapping.retarget import chest_arms
-    from pose2robot.twins.human.correction import correct_twin
+def _render_labels(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """3D camera-frame labels (m), 2D labels (px) and visibility of one render shard (images not read)."""
+    with np.load(path) as z:
+        return z["kp3d_cam"].astype(float), z["kp2d"].astype(float), z["vis"].astype(bool)
 
+
+def _render_images(paths: list[Path], n: int) -> Iterator[np.ndarray]:
+    """The first ``n`` render images of the shards, one shard in memory at a time."""
+    count = 0
+    for path in paths:
+        with np.load(path) as z:
+            images = z["images"]
+        for image in images[: n - count]:
+            yield np.ascontiguousarray(image)
+        count += min(len(images), n - count)
+
+
+def _mean_type_i(pred: np.ndarray, labels: np.ndarray) -> float:
+    """Mean accuracy type I (%) of estimated (N, 15, 3) skeletons against their labels (any frames)."""
     values = []
-    for p, g in zip(pred_body, gt_body, strict=True):
+    for p, g in zip(pred, labels, strict=True):
         try:
-            values.append(accuracy(chest_arms(correct_twin(g)), chest_arms(correct_twin(p))).mean_pct)
+            values.append(type_i(g, skeleton_chest_arms(p)).mean_pct)
         except Pose2RobotError:
             values.append(float("nan"))
     return float(np.nanmean(values)) if np.isfinite(values).any() else float("nan")

@@ -42,6 +42,7 @@ from torch import nn
 from tqdm import tqdm
 
 from pose2robot.errors import Pose2RobotError
+from pose2robot.metrics import mpjpe
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.vision.augment import SWAP
 from pose2robot.vision.skeleton3d import normalise_root_relative
@@ -302,7 +303,7 @@ def evaluate_lifter(model: Lifter, kp2_normalised: np.ndarray, kp3: np.ndarray) 
     """MPJPE (m) of the model on normalised 2D inputs against root-relative nominal-stature labels."""
     model.eval()
     pred = model(torch.from_numpy(np.asarray(kp2_normalised, np.float32))).numpy()
-    return float(np.linalg.norm(pred - kp3, axis=-1).mean())
+    return mpjpe(pred, kp3)
 
 
 def load_lifter(state: dict) -> Lifter:

@@ -3,8 +3,8 @@
 PCK@0.2 on the LSPET validation split from tight crops (1.35 x the labelled person's box) of the cached
 images (``pck02``: what the refine pass can reach) and from the whole images letterboxed (``pck02_whole``:
 the find pass), person-present accuracy on those crops plus an equal number of fixed procedural negatives, and
-MPJPE (mm, nominal stature) on held-out synthetic renders when given. The reported figures come from
-:mod:`pose2robot.vision.evaluate`, which runs the full estimate path on the original photos.
+root-aligned MPJPE (``mpjpe_root_mm``, nominal stature) on held-out synthetic renders when given. The reported
+figures come from :mod:`pose2robot.vision.evaluate`, which runs the full estimate path on the original photos.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from pose2robot.metrics import mpjpe_root, pck
 from pose2robot.vision.augment import procedural_negative
 from pose2robot.vision.cache import ImageBank
 from pose2robot.vision.geometry import (
@@ -22,7 +23,6 @@ from pose2robot.vision.geometry import (
     to_normalised,
     warp,
 )
-from pose2robot.vision.metrics import mpjpe, pck
 from pose2robot.vision.model import PoseNet
 
 TIGHT_SCALE = 1.35
@@ -79,5 +79,5 @@ def quick_validation(
         idx = np.arange(min(len(synth_val), 1000))
         s_crops, _ = _crops(synth_val, idx, size)
         s_pred = predict_crops(model, s_crops, device)
-        mpjpe_mm = 1000.0 * mpjpe(s_pred["joints_3d"], synth_val.joints_3d[idx])
-    return {**pcks, "person_acc": float(correct.mean()), "mpjpe_mm": mpjpe_mm}
+        mpjpe_mm = 1000.0 * mpjpe_root(s_pred["joints_3d"], synth_val.joints_3d[idx])
+    return {**pcks, "person_acc": float(correct.mean()), "mpjpe_root_mm": mpjpe_mm}

@@ -216,7 +216,7 @@ def train(cfg: TrainConfig) -> Path:
                     "val_pck02",
                     "val_pck02_whole",
                     "val_person_acc",
-                    "val_mpjpe_mm",
+                    "val_mpjpe_root_mm",
                 ]
             )
         last_save, t_start = time.monotonic(), time.monotonic()
@@ -268,7 +268,7 @@ def train(cfg: TrainConfig) -> Path:
                     for k in ("total", "heatmap", "coords", "joints_3d", "confidence", "person")
                 ]
                 + [f"{val[k]:.4f}" for k in ("pck02", "pck02_whole", "person_acc")]
-                + [f"{val['mpjpe_mm']:.1f}"]
+                + [f"{val['mpjpe_root_mm']:.1f}"]
             )
             fh.flush()
             log.info(
@@ -278,6 +278,6 @@ def train(cfg: TrainConfig) -> Path:
                 val["pck02"],
                 val["pck02_whole"],
                 val["person_acc"],
-                val["mpjpe_mm"],
+                val["mpjpe_root_mm"],
             )
     return last

@@ -45,8 +45,8 @@ def test_rows_and_means(folder, tmp_path) -> None:
     a, b = rows["a_person.png"], rows["b_person.png"]
     assert a["ground_truth"] == "a_person.json" and b["ground_truth"] is None
     assert a["type_i"]["mean"] == pytest.approx(100.0, abs=1e-6)  # ground truth = the estimated pose
-    assert a["mpjpe_mm"]["skeleton"] == pytest.approx(0.0, abs=1e-6)
-    assert b["type_i"] is None and b["mpjpe_mm"] is None
+    assert a["mpjpe_twin_mm"]["skeleton"] == pytest.approx(0.0, abs=1e-6)
+    assert b["type_i"] is None and b["mpjpe_twin_mm"] is None
     assert a["type_ii"] == b["type_ii"] and set(a["timings_ms"]) == {"estimate", "map", "total"}
     s = doc["summary"]
     assert (s["images"], s["ok"], s["no_person"], s["invalid"]) == (5, 2, 1, 2)
@@ -78,7 +78,7 @@ def test_per_image_reports(folder, tmp_path) -> None:
 
 
 def test_summarise_empty_figures() -> None:
-    s = summarise([{"status": "no_person", "type_i": None, "type_ii": None, "mpjpe_mm": None, "timings_ms": None}])
+    s = summarise([{"status": "no_person", "type_i": None, "type_ii": None, "mpjpe_twin_mm": None, "timings_ms": None}])
     assert s["ok"] == 0 and s["means"]["type_ii"]["mean"] is None
 
 

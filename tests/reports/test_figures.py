@@ -9,8 +9,8 @@ import pytest
 from PIL import Image
 
 from pose2robot.pipeline import Pipeline
+from pose2robot.reports.evaluation import evaluate
 from pose2robot.reports.figures import curves_figure, input_picture, twins_picture
-from pose2robot.reports.metrics import evaluate
 from pose2robot.viewer.build import build_scene
 
 from .conftest import twin_pose_skeleton

@@ -49,9 +49,9 @@ def test_skeleton_with_itself_as_ground_truth(skeleton) -> None:
     assert acc["type_ii"]["mean"] == pytest.approx(tr.mapping.accuracy.mean_pct, abs=1e-3)
     assert acc["d"] == 30.0 and acc["arm_length_cm"] == 60.0
     errs = doc["errors_vs_ground_truth"]
-    assert errs["skeleton"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
-    assert errs["twin"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
-    assert len(errs["skeleton"]["position_mm"]) == 14
+    assert errs["skeleton"]["mpjpe_twin_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert errs["twin"]["mpjpe_twin_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert len(errs["skeleton"]["position_mm"]) == 15  # every joint, the pelvis (0 by construction) too
     assert doc["transfer"]["id"] == tr.id and len(doc["transfer"]["robot"]["joints"]) == 14
     assert set(doc["timings_ms"]) == {"map", "total"}
     rt = doc["report_timings_ms"]
@@ -78,7 +78,7 @@ def test_image_transfer(images, skeleton) -> None:
     assert {"estimate", "map", "total"} <= set(rep.json["timings_ms"])
     assert rep.json["transfer"]["skeleton"]["backend"] == "fake"
     assert Image.open(io.BytesIO(rep.files["input.png"])).size == (90, 120)
-    assert rep.json["errors_vs_ground_truth"]["skeleton"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert rep.json["errors_vs_ground_truth"]["skeleton"]["mpjpe_twin_mm"] == pytest.approx(0.0, abs=1e-3)
     assert _check_self_contained(rep.html) == 3
 
 
@@ -107,5 +107,5 @@ def test_hand_set_twin_has_only_twin_errors(skeleton) -> None:
     twin = Pipeline().from_skeleton(skeleton).mapping.twin
     rep = build_report(Pipeline().from_twin(twin), ground_truth_m=moved(skeleton, 5), scene_html=False)
     errs = rep.json["errors_vs_ground_truth"]
-    assert errs["skeleton"] is None and errs["twin"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
+    assert errs["skeleton"] is None and errs["twin"]["mpjpe_twin_mm"] == pytest.approx(0.0, abs=1e-3)
     assert rep.json["input"]["source"] == "twin" and "twin mm" in rep.html and "skeleton mm" not in rep.html

@@ -70,7 +70,9 @@ def test_result_json_is_a_valid_skeleton(est: PoseEstimator) -> None:
     assert all(0.0 <= c <= 1.0 for c in doc["confidence"].values())
     p = parse_skeleton_json(json.loads(json.dumps(doc)))
     np.testing.assert_allclose(p[0], 0.0, atol=1e-9)  # pelvis at the body-frame origin
-    assert p[1][2] > 0.2 and abs(p[1][0]) < 1e-4 and abs(p[1][1]) < 1e-4  # neck straight up (z)
+    assert p[1][2] > 0.2 and abs(p[1][0]) < 1e-4  # the spine in the body y-z plane, up
+    hips = p[9] - p[12]  # left hip - right hip: along body y (docs/conventions.md)
+    assert hips[1] > 0 and abs(hips[0]) < 1e-4 and abs(hips[2]) < 1e-4
 
 
 @pytest.mark.parametrize(

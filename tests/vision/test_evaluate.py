@@ -1,5 +1,6 @@
-"""``pose2robot evaluate``: the metrics are wired to the right labels (oracle and wrong fake backends on a
-tiny LSPET-format folder and a tiny held-out render shard), and the real command writes its outputs."""
+"""``pose2robot evaluate``: the shared estimate loop, the metrics wired to the right labels (oracle and wrong
+fake backends on a tiny LSPET-format folder and a tiny held-out render shard), and the real command writes
+its outputs."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ import pytest
 
 from pose2robot.cli.main import main
 from pose2robot.errors import NoPersonDetected
+from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.model import HumanTwin
 from pose2robot.vision import evaluate
 from pose2robot.vision.image_io import read_image
@@ -81,13 +83,13 @@ def test_render_mpjpe_uses_the_labels(tmp_path: Path) -> None:
     labels_2d, labels_3d = _render_shard(tmp_path / "synth")
     exact = evaluate._synth_eval(LabelBackend(labels_2d, labels_3d), tmp_path / "synth", None)
     assert exact["renders"] == 3 and exact["detected"] == 1.0
-    assert exact["mpjpe_mm"] < 1e-3 and exact["pa_mpjpe_mm"] < 1e-3 and exact["mpjpe_body_frame_mm"] < 1e-3
+    assert exact["mpjpe_root_mm"] < 1e-3 and exact["pa_mpjpe_mm"] < 1e-3 and exact["mpjpe_body_frame_mm"] < 1e-3
     assert exact["accuracy_type_i_pct_mean"] == pytest.approx(100.0, abs=1e-6)
     assert exact["pck02_2d"] == pytest.approx(1.0)
     rest = evaluate._synth_eval(LabelBackend(labels_2d), tmp_path / "synth", None)  # always the rest pose
-    assert rest["mpjpe_mm"] > 5.0  # the labels are the rest pose plus 2 cm noise
+    assert rest["mpjpe_root_mm"] > 5.0  # the labels are the rest pose plus 2 cm noise
     far = evaluate._synth_eval(LabelBackend(labels_2d, labels_3d, offset_px=500.0), tmp_path / "synth", None)
-    assert far["pck02_2d"] == pytest.approx(0.0) and far["mpjpe_mm"] < 1e-3  # 2D alone is judged
+    assert far["pck02_2d"] == pytest.approx(0.0) and far["mpjpe_root_mm"] < 1e-3  # 2D alone is judged
 
 
 def test_evaluate_command_writes_its_outputs(tiny_lspet: Path, tmp_path: Path,
@@ -104,3 +106,39 @@ def test_evaluate_command_writes_its_outputs(tiny_lspet: Path, tmp_path: Path,
     assert ours["lspet"]["latency_ms_median"] > 0 and ours["synth_heldout"]["renders"] == 2
     assert (out / "per_joint_pck.csv").read_text().startswith("joint,ours")
     assert (out / "pck_per_joint.png").stat().st_size > 1000
+
+
+class CountingBackend:
+    """Finds a person only in images whose first pixel is non-zero; records the boxes it was given."""
+
+    name = "counting"
+
+    def __init__(self) -> None:
+        self.boxes: list[object] = []
+
+    def estimate(self, rgb: np.ndarray, box: object = None) -> PoseEstimate:
+        self.boxes.append(box)
+        if rgb[0, 0, 0] == 0:
+            raise NoPersonDetected("nobody")
+        kp = np.full((15, 2), float(rgb[0, 0, 0]))
+        cam = normalise_root_relative(_camera_rest())
+        return PoseEstimate(camera_to_body(cam), kp, np.ones(15), 1.0, cam)
+
+
+def test_estimate_keypoints_counts_misses_as_infinite_keypoints() -> None:
+    images = [np.full((8, 8, 3), v, np.uint8) for v in (5, 0, 7)]
+    est = CountingBackend()
+    run = evaluate.estimate_keypoints(est, iter(images))
+    assert run.found.tolist() == [True, False, True] and run.detected == pytest.approx(2 / 3)
+    assert np.all(run.keypoints_px[0] == 5.0) and np.all(np.isinf(run.keypoints_px[1]))
+    assert run.estimates[1] is None and run.estimates[2] is not None
+    assert run.estimate_s.shape == run.load_s.shape == (3,) and np.all(run.estimate_s >= 0)
+    assert est.boxes == [None, None, None]
+    boxes = [(0.0, 0.0, 8.0, 8.0), (1.0, 1.0, 7.0, 7.0), (2.0, 2.0, 6.0, 6.0)]
+    evaluate.estimate_keypoints(est, images, boxes)
+    assert est.boxes[3:] == boxes  # each image with its own box
+    labels = np.full((3, 15, 2), 5.0)
+    labels[:, J.LEFT_HIP] = 55.0  # torso 70.7 px, threshold 14 px: image 0 (5 px) hits, 1 misses, 2 (7 px) hits
+    visible = np.ones((3, 15), bool)
+    assert evaluate.pck02_lsp(run.keypoints_px, labels, visible) == pytest.approx((13 + 0 + 13) / 42)
+    assert evaluate.estimate_keypoints(est, []).keypoints_px.shape == (0, 15, 2)

@@ -1,18 +1,14 @@
-"""The vision scripts of the model card run end to end on tiny inputs: compare_weights.py (PCK of weights x
-crop scales, interleaved latency) and detect_renders.py (the lifter's detection pairs)."""
+"""The vision scripts of the model card run end to end on tiny inputs: detect_renders.py (the lifter's detection
+pairs). compare_weights.py and bench_vision.py are thin loops over ``vision.evaluate.estimate_keypoints``,
+which tests/vision/test_evaluate.py tests."""
 
 from __future__ import annotations
 
 import importlib.util
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from pose2robot.resources import asset_path
-from pose2robot.vision import evaluate
-from pose2robot.vision.estimator import PoseEstimator
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -22,20 +18,6 @@ def _script(name: str):  # noqa: ANN202
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-def test_compare_weights_agrees_with_evaluate(tiny_lspet: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    shipped = asset_path("weights", "posenet.pt")
-    assert _script("compare_weights").main(["--lspet", str(tiny_lspet), "--weights", str(shipped), "--crop-scale",
-                                            "1.5", "1.7", "--train-every", "3", "--repeat", "1"]) == 0  # fmt: skip
-    out = json.loads(capsys.readouterr().out)
-    assert list(out) == [f"{shipped}@1.5", f"{shipped}@1.7"]
-    with PoseEstimator(shipped, threads=1, crop_scale=1.7) as est:
-        expected = evaluate._lspet_eval(est, tiny_lspet, None)["pck02"]
-    assert out[f"{shipped}@1.7"]["pck02_val"] == pytest.approx(expected)  # same photos, same PCK as evaluate
-    for row in out.values():
-        assert 0.0 <= row["pck02_train"] <= 1.0 and row["latency_ms_median"] > 0
-    assert out[f"{shipped}@1.5"]["latency_ratio_to_first"] == 1.0
 
 
 def test_detect_renders_writes_pairs_of_the_shipped_estimator(tmp_path: Path,

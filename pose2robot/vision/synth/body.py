@@ -16,6 +16,7 @@ from functools import cache
 
 import numpy as np
 
+from pose2robot.twins.human.frames import facing_axes
 from pose2robot.twins.human.joints import HumanJoint as J
 
 _SIDES = (("left", "LEFT"), ("right", "RIGHT"))
@@ -132,16 +133,6 @@ def capsule(
     return world, faces
 
 
-def body_frame_axes(p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Approximate (forward, left, up) unit axes of a posed skeleton (15, 3), any frame."""
-    up = p[J.NECK] - p[J.PELVIS]
-    up /= max(np.linalg.norm(up), 1e-9)
-    left = (p[J.LEFT_HIP] - p[J.RIGHT_HIP]) + (p[J.LEFT_SHOULDER] - p[J.RIGHT_SHOULDER])
-    left = left - np.dot(left, up) * up
-    left /= max(np.linalg.norm(left), 1e-9)
-    return np.cross(left, up), left, up
-
-
 def capsule_body(
     p: np.ndarray, stature_m: float, thickness: float = 1.0, part_scale: dict[str, float] | None = None
 ) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -151,7 +142,7 @@ def capsule_body(
     """
     k = stature_m / 1.75 * thickness
     scale = part_scale or {}
-    fwd, left, _ = body_frame_axes(p)
+    fwd, left, _ = facing_axes(p)
     out = []
     for spec in PART_SPECS:
         p0, p1 = p[spec.start], p[spec.end]

@@ -29,6 +29,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidInput
+from pose2robot.twins.human.frames import facing_axes
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.vision.skeleton3d import camera_to_body
 from pose2robot.vision.synth.appearance import (
@@ -39,7 +40,7 @@ from pose2robot.vision.synth.appearance import (
     procedural_background,
     skin_colour,
 )
-from pose2robot.vision.synth.body import PART_JOINTS, body_frame_axes, capsule_body
+from pose2robot.vision.synth.body import PART_JOINTS, capsule_body
 from pose2robot.vision.synth.camera import PinholeCamera, intrinsics, look_at
 from pose2robot.vision.synth.poses import MocapPool, random_proportions, retarget, sample_rom_pose
 from pose2robot.vision.synth.raster import Mesh, rasterise
@@ -132,7 +133,7 @@ def random_rom_pose(rng: np.random.Generator, cfg: SynthConfig) -> np.ndarray:
 
 def random_camera(rng: np.random.Generator, cfg: SynthConfig, p_world: np.ndarray) -> PinholeCamera:
     """A camera of the renderer's distribution looking at the world-frame pose ``p_world`` (15, 3)."""
-    fwd, _, _ = body_frame_axes(p_world)
+    fwd, _, _ = facing_axes(p_world)
     facing = np.arctan2(fwd[1], fwd[0])
     if rng.uniform() < cfg.p_frontal:
         azimuth = facing + np.radians(rng.uniform(-60, 60))

@@ -1,4 +1,4 @@
-"""Type I, joint errors and Evaluation against ground truth: known answers and invariances."""
+"""A transfer's Evaluation against ground truth (type I, joint errors on the twin): known answers and invariances."""
 
 from __future__ import annotations
 
@@ -9,9 +9,10 @@ from scipy.spatial.transform import Rotation
 from pose2robot.errors import InvalidSkeleton
 from pose2robot.mapping.accuracy import normalised_samples
 from pose2robot.mapping.retarget import MappingConfig
+from pose2robot.metrics import skeleton_chest_arms, type_i
 from pose2robot.pipeline import Pipeline
-from pose2robot.reports.metrics import ANGLE_JOINTS, evaluate, joint_errors, skeleton_chest_arms, type_i
-from pose2robot.twins.human.joints import JOINT_NAMES, HumanJoint
+from pose2robot.reports.evaluation import evaluate
+from pose2robot.twins.human.joints import HumanJoint
 
 from .conftest import moved, twin_pose_skeleton
 
@@ -37,11 +38,11 @@ def test_ground_truth_equal_to_input_gives_perfect_figures(seed) -> None:
         ev = evaluate(tr, moved(p, seed + 7), config)  # same pose, another frame and scale
         assert ev.type_i.mean_pct == pytest.approx(100.0, abs=1e-6)
         assert ev.type_i.left.mean_position_error_mm == pytest.approx(0.0, abs=1e-6)
-        assert ev.skeleton_errors.mpjpe_mm == pytest.approx(0.0, abs=1e-6)
+        assert ev.skeleton_errors.mpjpe_twin_mm == pytest.approx(0.0, abs=1e-6)
         assert max(ev.skeleton_errors.segment_direction_deg.values()) < 1e-4
         assert max(ev.skeleton_errors.joint_angle_deg.values()) < 1e-4
         # the skeleton is a pose of the twin itself, so the corrected twin reproduces it exactly
-        assert ev.twin_errors.mpjpe_mm == pytest.approx(0.0, abs=1e-6)
+        assert ev.twin_errors.mpjpe_twin_mm == pytest.approx(0.0, abs=1e-6)
 
 
 def test_type_ii_is_the_mappings() -> None:
@@ -98,15 +99,15 @@ def test_mirror_reflects_ground_truth() -> None:
     assert ev.twin_errors.segment_direction_deg["right_wrist"] == pytest.approx(25.0, abs=1e-6)
 
 
-def test_joint_errors_names_and_units() -> None:
+def test_json_names_what_is_aligned_to_what() -> None:
     p = twin_pose_skeleton(5)
     gt = p.copy()
-    gt[J.HEAD] += [0.0, 0.0, 0.05]  # 5 cm at the twin's size: p is at the twin's size already
-    err = joint_errors(p, gt)
-    assert set(err.position_mm) == set(JOINT_NAMES) - {"pelvis"}
-    assert set(err.joint_angle_deg) == {JOINT_NAMES[j] for j, _ in ANGLE_JOINTS}
-    assert err.mpjpe_mm == pytest.approx(np.mean(list(err.position_mm.values())))
-    assert err.position_mm["head"] > 0 and err.to_json()["mpjpe_mm"] == err.mpjpe_mm
+    gt[J.HEAD] += [0.0, 0.0, 0.05]
+    errs = evaluate(Pipeline().from_skeleton(p), gt).to_json()["errors_vs_ground_truth"]
+    assert "twin's total segment length" in errs["alignment"] and "all 15 joints" in errs["alignment"]
+    for kind in ("skeleton", "twin"):
+        assert errs[kind]["mpjpe_twin_mm"] == pytest.approx(np.mean(list(errs[kind]["position_mm"].values())))
+    assert errs["skeleton"]["position_mm"]["head"] > 0 and "mpjpe_mm" not in errs["skeleton"]
 
 
 def test_bad_ground_truth() -> None:

@@ -63,14 +63,14 @@ _NON_ROOT_PARENT = [PARENT_INDEX[j] for j in _NON_ROOT]
 
 def torso_size_px(keypoints_px: np.ndarray) -> np.ndarray:
     """(N, 15, 2) labels -> (N,) right-shoulder to left-hip distance."""
-    return np.linalg.norm(keypoints_px[:, J.RIGHT_SHOULDER] - keypoints_px[:, J.LEFT_HIP], axis=-1)
+    return np.asarray(np.linalg.norm(keypoints_px[:, J.RIGHT_SHOULDER] - keypoints_px[:, J.LEFT_HIP], axis=-1))
 
 
 def pck_hits(pred_px: np.ndarray, label_px: np.ndarray, visible: np.ndarray, alpha: float = 0.2) -> np.ndarray:
     """(N, 15) float: 1 correct, 0 wrong, NaN not counted (joint not visible or degenerate torso)."""
     err = np.linalg.norm(pred_px - label_px, axis=-1)
     thr = alpha * torso_size_px(label_px)[:, None]
-    hits = (err <= thr).astype(np.float64)
+    hits: np.ndarray = (err <= thr).astype(np.float64)
     valid = visible.astype(bool) & (thr > 0.0)
     hits[~valid] = np.nan
     return hits
@@ -100,7 +100,7 @@ def mpjpe(pred: np.ndarray, label: np.ndarray) -> float:
 
 def root_aligned(p: np.ndarray) -> np.ndarray:
     """(..., 15, 3) joints translated so that the pelvis is at the origin (axes unchanged)."""
-    return p - p[..., J.PELVIS : J.PELVIS + 1, :]
+    return np.asarray(p - p[..., J.PELVIS : J.PELVIS + 1, :])
 
 
 def mpjpe_root(pred: np.ndarray, label: np.ndarray) -> float:
@@ -122,7 +122,7 @@ def procrustes_align(pred: np.ndarray, label: np.ndarray) -> np.ndarray:
     fix = np.diag([1.0, 1.0, d])
     rot = u @ fix @ vt
     scale = float((s * np.diag(fix)).sum() / max((p**2).sum(), 1e-12))
-    return scale * p @ rot.T + mu_g
+    return np.asarray(scale * p @ rot.T + mu_g)
 
 
 def pa_mpjpe(pred: np.ndarray, label: np.ndarray) -> float:
@@ -134,7 +134,7 @@ def pa_mpjpe(pred: np.ndarray, label: np.ndarray) -> float:
 def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angles (deg) between rows of a and b (..., 3)."""
     cos = np.einsum("...i,...i->...", a, b) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return np.asarray(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
 
 def _interior_angles_deg(p: np.ndarray) -> np.ndarray:

@@ -90,7 +90,11 @@ def estimate_keypoints(
     est: Estimator, images: Iterable[np.ndarray], boxes: Sequence[Box] | None = None, desc: str | None = None
 ) -> KeypointRun:
     """Run ``est.estimate`` on every image (with ``boxes[k]`` as the given person box when set)."""
-    kps, found, t_est, t_load, results = [], [], [], [], []
+    kps: list[np.ndarray] = []
+    found: list[bool] = []
+    t_est: list[float] = []
+    t_load: list[float] = []
+    results: list[PoseEstimate | None] = []
     it = iter(images)
     bar = tqdm(desc=desc, unit="img", mininterval=10, disable=desc is None)
     while True:

@@ -46,11 +46,11 @@ _PARENT = np.array([PARENT_INDEX[j] for j in _CHILD])
 
 
 def _norm(v: np.ndarray) -> np.ndarray:
-    return np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.asarray(np.linalg.norm(v, axis=-1, keepdims=True))
 
 
 def _line(p: np.ndarray, a: J, b: J) -> np.ndarray:
-    return p[..., a, :] - p[..., b, :]
+    return np.asarray(p[..., a, :] - p[..., b, :])
 
 
 def _check_shape(p: np.ndarray) -> np.ndarray:
@@ -103,7 +103,7 @@ def chest_frame(p: np.ndarray) -> np.ndarray:
 def to_body_frame(p: np.ndarray) -> np.ndarray:
     """(..., 15, 3) joints in any frame -> the same joints in their own body frame (origin pelvis)."""
     p = _check_shape(p)
-    return (p - p[..., J.PELVIS : J.PELVIS + 1, :]) @ body_frame(p)
+    return np.asarray((p - p[..., J.PELVIS : J.PELVIS + 1, :]) @ body_frame(p))
 
 
 def total_segment_length(p: np.ndarray) -> float:

@@ -8,7 +8,8 @@
 Endpoints (OpenAPI at ``/docs``, details in docs/service.md): ``/`` the operator page, ``/api/health``,
 ``/api/transfers`` (photo upload), ``/api/map`` (skeleton JSON), ``/api/transfers/{id}[/report]``,
 ``/api/twin`` (semi-automatic mode), ``/api/robot/{state,stop,send,reset}``. CPU-bound work runs in the
-threadpool; the estimator and each PLC operation are used under locks (core.py, robot.py).
+threadpool; the estimator and each PLC operation are used under locks (core.py, robot.py). Token and
+same-origin checks run before any body is read, and every answer carries security headers (guard.py).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from pose2robot.service import api_robot, api_transfers, api_twin, api_viewer
 from pose2robot.service.config import ServiceConfig
 from pose2robot.service.core import Service
 from pose2robot.service.errors import BodySizeLimit, install_error_handlers
+from pose2robot.service.guard import RequestGuard, SecurityHeaders
 from pose2robot.service.robot import RobotLink
 from pose2robot.service.schemas import HealthOut
 from pose2robot.service.views import slider_ranges_deg
@@ -74,7 +76,10 @@ def create_app(
     )
     app.state.service = service
     install_error_handlers(app)
+    # outermost last: security headers on every answer; token and same-origin checks before the body is read
     app.add_middleware(BodySizeLimit, max_bytes=config.max_upload_bytes)
+    app.add_middleware(RequestGuard, openapi=app.openapi, token=lambda: service.config.token)
+    app.add_middleware(SecurityHeaders)
     app.include_router(api_transfers.router)
     app.include_router(api_twin.router)
     app.include_router(api_robot.router)

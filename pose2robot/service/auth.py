@@ -3,6 +3,8 @@
 The token comes from ``$POSE2ROBOT_TOKEN`` or ``--token-file`` (:func:`config.load_token`); requests send
 ``Authorization: Bearer <token>``. Comparison is constant-time (``hmac.compare_digest``). Without a
 configured token robot control is off (403), so a service started without one can never move the robot.
+The check runs twice: in ``guard.RequestGuard``, before the request body is read, and in these route
+dependencies (which also put the scheme into the OpenAPI document).
 """
 
 from __future__ import annotations
@@ -19,8 +21,8 @@ bearer = HTTPBearer(auto_error=False, description="the robot token (POSE2ROBOT_T
 _CHALLENGE = {"WWW-Authenticate": 'Bearer realm="pose2robot robot control"'}
 
 
-def check_token(expected: str | None, credentials: HTTPAuthorizationCredentials | None) -> None:
-    """Raise 403 when robot control is off, 401 when the token is missing or wrong."""
+def check_token(expected: str | None, credentials: str | None) -> None:
+    """Raise 403 when robot control is off, 401 when the token (``credentials``) is missing or wrong."""
     if expected is None:
         raise ServiceError(
             403,
@@ -35,7 +37,7 @@ def check_token(expected: str | None, credentials: HTTPAuthorizationCredentials 
             "send the header 'Authorization: Bearer <token>'",
             _CHALLENGE,
         )
-    if not hmac.compare_digest(credentials.credentials.encode(), expected.encode()):
+    if not hmac.compare_digest(credentials.encode(), expected.encode()):
         raise ServiceError(
             401,
             "Unauthorized",
@@ -47,9 +49,13 @@ def check_token(expected: str | None, credentials: HTTPAuthorizationCredentials 
 Credentials = Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
 
 
+def _token_of(credentials: HTTPAuthorizationCredentials | None) -> str | None:
+    return None if credentials is None else credentials.credentials
+
+
 def require_token(request: Request, credentials: Credentials) -> None:
     """Dependency: the request must carry the robot token."""
-    check_token(request.app.state.service.config.token, credentials)
+    check_token(request.app.state.service.config.token, _token_of(credentials))
 
 
 def send_requested(
@@ -59,5 +65,5 @@ def send_requested(
 ) -> bool:
     """Dependency for ``?send=true``: checks the token only when sending was asked for."""
     if send:
-        check_token(request.app.state.service.config.token, credentials)
+        check_token(request.app.state.service.config.token, _token_of(credentials))
     return send

@@ -23,6 +23,7 @@ from pose2robot.service.errors import unavailable
 from pose2robot.service.robot import RobotLink
 from pose2robot.service.session import Session
 from pose2robot.twins.human.model import TwinPose
+from pose2robot.vision.geometry import clip_box
 from pose2robot.vision.image_io import decode_image
 
 log = logging.getLogger(__name__)
@@ -55,7 +56,7 @@ class Service:
     # ---- transfers -------------------------------------------------------------------------------
     def from_image(self, data: bytes, where: str = "image", box: tuple[float, ...] | None = None) -> Transfer:
         """Encoded image -> transfer (stored; its twin becomes the semi-automatic twin); ``box``: the
-        person's extent in pixels when the caller knows it."""
+        person's extent in pixels when the caller knows it (clipped to the image, ``vision.geometry.clip_box``)."""
         if self.pipeline.estimator is None:
             raise unavailable(
                 f"no pose estimator is loaded ({self.estimator_error or 'none configured'}); "
@@ -63,6 +64,8 @@ class Service:
             )
         t0 = time.perf_counter()
         rgb = decode_image(data, where)
+        if box is not None:  # checked against the image before the estimator is queued for
+            box = clip_box(box, *rgb.shape[:2])
         t_decode = (time.perf_counter() - t0) * 1e3
         with self._estimator_lock:
             transfer = self.pipeline.from_image(rgb, box=box)

@@ -7,9 +7,14 @@ project: metres, radians, quaternions ``[w, x, y, z]``; degrees only where a nam
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+#: A number a client sends: a JSON number, finite. Strict: ``true``, ``"0.5"``, ``null`` are refused, not
+#: coerced (pydantic's lax mode would read ``true`` as 1.0 and move the robot there); ``NaN``,
+#: ``Infinity`` and literals beyond the float range (which Python's JSON reader turns into inf) too.
+FiniteNumber = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 
 
 class _Open(BaseModel):
@@ -79,8 +84,8 @@ class JointRotation(BaseModel):
     """Exactly one of ``euler_deg`` (intrinsic XYZ, degrees) or ``quaternion`` ([w, x, y, z], unit)."""
 
     model_config = ConfigDict(extra="forbid")
-    euler_deg: list[float] | None = Field(None, min_length=3, max_length=3)
-    quaternion: list[float] | None = Field(None, min_length=4, max_length=4)
+    euler_deg: list[FiniteNumber] | None = Field(None, min_length=3, max_length=3)
+    quaternion: list[FiniteNumber] | None = Field(None, min_length=4, max_length=4)
 
     @model_validator(mode="after")
     def _exactly_one(self) -> JointRotation:
@@ -112,7 +117,7 @@ class RobotSend(BaseModel):
     """Either 14 joint values by URDF name (rad) or the id of a stored transfer."""
 
     model_config = ConfigDict(extra="forbid")
-    joints: dict[str, float] | None = Field(None, description="all 14 YuMi joints by URDF name, rad")
+    joints: dict[str, FiniteNumber] | None = Field(None, description="all 14 YuMi joints by URDF name, rad")
     transfer_id: str | None = None
 
     @model_validator(mode="after")

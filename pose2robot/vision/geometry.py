@@ -37,31 +37,52 @@ def person_box(keypoints_px: np.ndarray, weights: np.ndarray | None = None) -> P
     return PersonBox(0.5 * (lo + hi), float(max(hi[0] - lo[0], hi[1] - lo[1], 1.0)))
 
 
-def given_box(box: object, height: int, width: int) -> PersonBox:
-    """A caller's person box ``(x0, y0, x1, y1)`` (source pixels, the person's full extent) as a PersonBox;
-    InvalidInput unless it is 4 finite numbers with ``x0 < x1``, ``y0 < y1``, at least 8 px on its longer
-    side and overlapping the ``width x height`` image."""
+#: A person box smaller than this on its longer side (pixels, after clipping to the image) is refused.
+MIN_BOX_PX = 8.0
+
+
+def clip_box(box: object, height: int, width: int) -> tuple[float, float, float, float]:
+    """A caller's person box ``(x0, y0, x1, y1)`` (source pixels) clipped to the ``width x height`` image.
+
+    The box must be 4 finite numbers with ``x0 < x1`` and ``y0 < y1`` that overlap the image; the part
+    outside the image is cut off (the image spans ``[0, width] x [0, height]``), and what is left must be at
+    least :data:`MIN_BOX_PX` on its longer side. Anything else is an :class:`InvalidInput` naming the box and
+    the image size. Clipping keeps every later crop finite: a box of ``1e308`` pixels becomes the image.
+    """
     valid = (
-        f"a person box is (x0, y0, x1, y1) in pixels with x0 < x1, y0 < y1, at least 8 px on its longer side "
-        f"and overlapping the {width}x{height} image"
+        f"a person box is (x0, y0, x1, y1) in pixels with x0 < x1, y0 < y1, finite, overlapping the "
+        f"{width}x{height} image (the part outside it is cut off) and at least {MIN_BOX_PX:g} px on its longer "
+        "side inside it"
     )
     try:
         b = np.asarray(box, dtype=np.float64)
     except (TypeError, ValueError):
         raise InvalidInput(f"{valid}; got {box!r}") from None
-    if b.shape != (4,) or not np.all(np.isfinite(b)):
+    if b.shape != (4,):
         raise InvalidInput(f"{valid}; got {box!r}")
-    x0, y0, x1, y1 = b
-    if not (x0 < x1 and y0 < y1) or max(x1 - x0, y1 - y0) < 8.0:
-        raise InvalidInput(f"{valid}; got {tuple(b.tolist())}")
+    if not np.all(np.isfinite(b)):
+        raise InvalidInput(f"{valid}; got {tuple(b.tolist())}, not finite")
+    x0, y0, x1, y1 = (float(v) for v in b)
+    if not (x0 < x1 and y0 < y1):
+        raise InvalidInput(f"{valid}; got {(x0, y0, x1, y1)}, corners in the wrong order or equal")
     if x1 <= 0 or y1 <= 0 or x0 >= width or y0 >= height:
-        raise InvalidInput(f"{valid}; got {tuple(b.tolist())}, outside the image")
+        raise InvalidInput(f"{valid}; got {(x0, y0, x1, y1)}, outside the image")
+    clipped = (max(x0, 0.0), max(y0, 0.0), min(x1, float(width)), min(y1, float(height)))
+    if max(clipped[2] - clipped[0], clipped[3] - clipped[1]) < MIN_BOX_PX:
+        raise InvalidInput(f"{valid}; got {(x0, y0, x1, y1)}, {clipped} inside the image")
+    return clipped
+
+
+def given_box(box: object, height: int, width: int) -> PersonBox:
+    """A caller's person box ``(x0, y0, x1, y1)`` (source pixels, the person's full extent) as a PersonBox,
+    after :func:`clip_box` (InvalidInput unless it is a valid box overlapping the image)."""
+    x0, y0, x1, y1 = clip_box(box, height, width)
     return PersonBox(np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1)]), float(max(x1 - x0, y1 - y0)))
 
 
 def parse_box(text: str) -> tuple[float, float, float, float]:
     """``"x0,y0,x1,y1"`` (pixels, as the CLI and the HTTP API take a person box) -> 4 floats; InvalidInput
-    otherwise. The box itself is checked against the image by :func:`given_box`."""
+    otherwise. The box itself is checked against the image by :func:`clip_box`."""
     try:
         values = tuple(float(v) for v in str(text).split(","))
     except ValueError:

@@ -11,6 +11,8 @@ import pytest
 
 from pose2robot.cli.main import main as cli_main
 from pose2robot.mapping.retarget import map_skeleton
+from pose2robot.service.app import create_app
+from pose2robot.service.config import ServiceConfig
 from pose2robot.twins.human.joints import JOINT_NAMES
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
@@ -224,8 +226,50 @@ def test_openapi_lists_the_endpoints(client):
 
 
 def test_a_person_box_reaches_the_estimator_and_a_bad_one_is_400(client, estimator, photo_jpg):
+    """The box is clipped to the 96x128 photo before it reaches the estimator; a malformed one is refused."""
+    assert upload(client, photo_jpg, box="10,12.5,90,120").status_code == 200
     assert upload(client, photo_jpg, box="10,12.5,100,200").status_code == 200
     assert upload(client, photo_jpg).status_code == 200
-    assert estimator.boxes == [(10.0, 12.5, 100.0, 200.0), None]
+    assert estimator.boxes == [(10.0, 12.5, 90.0, 120.0), (10.0, 12.5, 96.0, 128.0), None]
     assert_error(upload(client, photo_jpg, box="10,12"), 400, "InvalidInput", "X0,Y0,X1,Y1", "'10,12'")
-    assert estimator.calls == 2  # the bad box was refused before any estimation
+    assert estimator.calls == 3  # the bad box was refused before any estimation
+
+
+@pytest.mark.parametrize(
+    ("box", "words"),
+    [
+        ("nan,0,50,50", ["not finite"]),
+        ("0,0,inf,50", ["not finite"]),
+        ("0,0,1e400,50", ["not finite"]),  # beyond the float range: inf
+        ("50,0,10,50", ["wrong order"]),
+        ("0,0,0,0", ["wrong order"]),
+        ("200,300,400,500", ["outside the image", "96x128"]),
+        ("-100,-100,-0.5,50", ["outside the image"]),
+        ("92,122,1e308,1e308", ["inside the image", "8 px"]),  # clipped to 4 x 6 px
+    ],
+)
+def test_a_bad_box_is_400_before_the_estimator(client, estimator, photo_jpg, box, words):
+    r = upload(client, photo_jpg, box=box)
+    assert_error(r, 400, "InvalidInput", "person box", *words)
+    assert estimator.calls == 0
+    assert client.get("/api/health").status_code == 200  # the service keeps serving
+
+
+def test_a_huge_box_is_the_whole_photo_on_a_kept_alive_connection(estimator, photo_jpg):
+    """Issue 13 item 4: ``?box=0,0,1e308,1e308`` answered 500 (ZeroDivisionError in the crop) and dropped
+    the keep-alive connection. Now it is clipped to the photo (0, 0, 96, 128); on a real uvicorn server the
+    same connection then serves the next request."""
+    import httpx
+
+    from .browser import ServerThread
+
+    app = create_app(ServiceConfig(), estimator=estimator)
+    with ServerThread(app) as url, httpx.Client(base_url=url, timeout=30) as http:
+        files = {"image": ("p.jpg", photo_jpg, "image/jpeg")}
+        r = http.post("/api/transfers", params={"box": "0,0,1e308,1e308"}, files=files)
+        assert r.status_code == 200, r.text
+        assert r.headers.get("connection") != "close"
+        assert estimator.boxes == [(0.0, 0.0, 96.0, 128.0)]
+        r = http.post("/api/transfers", params={"box": "0,0,-1,5"}, files=files)
+        assert r.status_code == 400 and r.json()["error"]["type"] == "InvalidInput"
+        assert http.get("/api/health").status_code == 200

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
+import signal
 import sys
+import threading
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from types import FrameType
 
 from pose2robot.cli.report_cmd import add_input_arguments, load_transfers
 from pose2robot.errors import InvalidInput
@@ -21,9 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="show the human twin and the YuMi twin side by side in a browser (meshcat)",
         description="Map an image or skeleton and show the human twin, the mapped skeleton, the YuMi twin "
         "and both arms' Bezier curves. Starts meshcat's server on 127.0.0.1, prints its URL and "
-        "serves until Ctrl-C; a JSON-lines --skeleton file is played pose by pose. With --html "
-        "it writes a self-contained snapshot instead and exits. Exit 0 ok, 2 bad input or port "
-        "in use, 3 no person.",
+        "serves until Ctrl-C (or SIGTERM / SIGHUP; the meshcat server always stops with it); a JSON-lines "
+        "--skeleton file is played pose by pose. With --html it writes a self-contained snapshot instead "
+        "and exits. Exit 0 ok, 2 bad input or port in use, 3 no person.",
     )
     add_input_arguments(p)
     p.add_argument(
@@ -51,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         return _write_html(scenes, Path(args.html))
     from pose2robot.viewer.meshcat_view import MeshcatView
 
-    with MeshcatView(port=args.port) as view:
+    with _stop_on_signals(), MeshcatView(port=args.port) as view:
         print(f"open {view.url()} in a browser; Ctrl-C to stop", flush=True)
         try:
             for k, scene in enumerate(scenes):
@@ -61,9 +66,33 @@ def run(args: argparse.Namespace) -> int:
                     time.sleep(args.interval)
             while True:
                 time.sleep(1.0)
-        except KeyboardInterrupt:
-            print("viewer stopped", file=sys.stderr)
+        except KeyboardInterrupt as stop:
+            print(f"viewer stopped{f' ({stop})' if str(stop) else ''}", file=sys.stderr)
     return 0
+
+
+#: Signals that end the viewer like Ctrl-C does: ``kill`` / service managers, and a closed terminal.
+STOP_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name))
+
+
+@contextlib.contextmanager
+def _stop_on_signals() -> Iterator[None]:
+    """While inside: SIGTERM and SIGHUP raise KeyboardInterrupt (naming the signal), so the ``with`` blocks
+    unwind and the meshcat server child is stopped; the previous handlers come back afterwards. (Their
+    default action would end this process on the spot and leave the child holding the port.)"""
+    if threading.current_thread() is not threading.main_thread():  # handlers can only be set there
+        yield
+        return
+
+    def stop(signum: int, _frame: FrameType | None) -> None:
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def _write_html(scenes: list, out: Path) -> int:

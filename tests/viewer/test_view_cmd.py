@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import selectors
@@ -10,6 +11,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from pathlib import Path
 
 import pytest
 
@@ -68,9 +70,42 @@ def test_bad_inputs_exit_2(extra, skeleton_file, two_poses, tmp_path, capsys) ->
     assert "error" in err and "Traceback" not in err
 
 
-def test_serves_until_ctrl_c(two_poses) -> None:
+def _children(pid: int) -> list[int]:
+    """Pids whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _wait_until(condition, timeout_s: float) -> bool:  # noqa: ANN001
+    """Poll ``condition`` until it holds or ``timeout_s`` passed (a generous bound for a loaded machine)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.1)
+    return condition()
+
+
+@contextlib.contextmanager
+def _serving_viewer(skeleton_path: Path):
+    """``pose2robot view`` as a subprocess, once it printed its URL: (process, url, meshcat server pid)."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pose2robot", "view", "--skeleton", str(two_poses), "--interval", "0.2"],
+        [sys.executable, "-m", "pose2robot", "view", "--skeleton", str(skeleton_path), "--interval", "0.2"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         bufsize=0,
@@ -78,7 +113,7 @@ def test_serves_until_ctrl_c(two_poses) -> None:
     )
     try:
         url = None
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         with selectors.DefaultSelector() as sel:
             sel.register(proc.stdout, selectors.EVENT_READ)
             while url is None and time.monotonic() < deadline and proc.poll() is None:
@@ -87,20 +122,52 @@ def test_serves_until_ctrl_c(two_poses) -> None:
                     if line.startswith("open "):
                         url = line.split()[1]
         if url is None:
-            err = proc.stderr.read().decode() if proc.poll() is not None else "no URL within 60 s"
+            err = proc.stderr.read().decode() if proc.poll() is not None else "no URL within 120 s"
             if "meshcat server did not start" in err:
                 pytest.skip(f"meshcat server cannot start here: {err[-300:]}")
             pytest.fail(f"viewer did not start: {err[-1000:]}")
         assert url.startswith("http://127.0.0.1:")
-        with urllib.request.urlopen(url, timeout=10) as resp:
+        with urllib.request.urlopen(url, timeout=30) as resp:
             assert resp.status == 200
-        time.sleep(0.5)  # both poses shown
-        assert proc.poll() is None  # still serving
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=20) == 0
-        with pytest.raises(OSError):  # the meshcat server went with it
-            urllib.request.urlopen(url, timeout=2)
+        children = _children(proc.pid)
+        assert len(children) == 1, children  # the meshcat server
+        yield proc, url, children[0]
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def _refused(url: str) -> bool:
+    try:
+        urllib.request.urlopen(url, timeout=2)
+    except OSError:
+        return True
+    return False
+
+
+linux_only = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads child processes from /proc")
+
+
+@linux_only
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGHUP], ids=lambda s: s.name)
+def test_a_stop_signal_ends_the_viewer_and_its_meshcat_server(two_poses, sig) -> None:
+    """Ctrl-C, ``kill`` and a closed terminal all stop the viewer cleanly: exit 0, the meshcat server child
+    is gone and its port is free (issue 13 item 17: on SIGTERM / SIGHUP the child kept serving)."""
+    with _serving_viewer(two_poses) as (proc, url, child):
+        proc.send_signal(sig)
+        assert proc.wait(timeout=60) == 0
+        assert "viewer stopped" in proc.stderr.read().decode()
+        assert _wait_until(lambda: not _alive(child), 30), f"meshcat server {child} outlived the viewer"
+        assert _refused(url)
+
+
+@linux_only
+def test_the_meshcat_server_ends_when_the_viewer_is_killed_hard(two_poses) -> None:
+    """SIGKILL gives the viewer no chance to clean up: the child ends by itself (PR_SET_PDEATHSIG, else its
+    parent watcher) and frees the port."""
+    with _serving_viewer(two_poses) as (proc, url, child):
+        proc.kill()
+        proc.wait(timeout=30)
+        assert _wait_until(lambda: not _alive(child), 30), f"meshcat server {child} outlived the viewer"
+        assert _refused(url)

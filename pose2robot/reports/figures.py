@@ -6,7 +6,9 @@
   side view (x forward → right, z up). For the human twin (chest frame), the robot (``yumi_body``) and,
   when given, the ground truth (its chest frame): the 7 equidistant control points (squares), the 6th-
   degree Bezier curve (line) and its sample points C(k/6) (dots), which Eq. 20 compares point by point.
-* :func:`twins_picture` — the viewer scene rendered on the CPU (``viewer/render.py``).
+* :func:`twins_picture` — the viewer scene rendered on the CPU (``viewer/render.py``), seen from the
+  scene's own view direction but framed so that everything in it fits (:func:`framed_camera`): raised
+  hands, the robot and the table are never cut off.
 * :func:`input_picture` — the input photo with the estimated 2D keypoints and bones; optionally shrunk
   to a thumbnail.
 """
@@ -14,6 +16,7 @@
 from __future__ import annotations
 
 import io
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -26,7 +29,8 @@ from pose2robot.mapping.retarget import SIDES, mirror_skeleton
 from pose2robot.reports.metrics import Evaluation, skeleton_chest_arms
 from pose2robot.twins.human.joints import PARENT_INDEX
 from pose2robot.viewer.render import render_scene
-from pose2robot.viewer.scene import Scene
+from pose2robot.viewer.scene import CameraView, LineNode, MeshNode, PointsNode, Scene
+from pose2robot.vision.synth.camera import look_at
 
 #: Projections (title, horizontal axis index, vertical axis index, axis labels).
 VIEWS = (("front", 1, 2, ("y left (cm)", "z up (cm)")), ("side", 0, 2, ("x forward (cm)", "z up (cm)")))
@@ -92,9 +96,44 @@ def curves_figure(ev: Evaluation, dpi: int = 90) -> bytes:
     return buf.getvalue()
 
 
+def scene_points_world(scene: Scene) -> np.ndarray:
+    """(N, 3) every point the scene draws: mesh vertices, line and point-set points (world, m)."""
+    parts = []
+    for node in scene.nodes:
+        if isinstance(node, MeshNode):
+            parts.append(node.world_vertices())
+        elif isinstance(node, LineNode | PointsNode):
+            parts.append(np.asarray(node.points, dtype=float).reshape(-1, 3))
+    return np.concatenate(parts) if parts else np.zeros((0, 3))
+
+
+def framed_camera(scene: Scene, width: int, height: int, fov_deg: float = 60.0, margin_px: float = 16.0) -> CameraView:
+    """The scene's view direction, aimed at the centre of everything drawn and backed off until every point
+    lies ``margin_px`` inside the ``width x height`` picture (pinhole, vertical field of view ``fov_deg``).
+
+    With ``eye = target + D u`` (``u`` the unit vector target -> eye) a point at camera offset ``c`` from
+    the target sits at depth ``c_z + D``; it fits when ``|c_x| <= t_x (c_z + D)`` and ``|c_y| <= t_y (c_z +
+    D)``, ``t = (half size - margin) / focal``, so ``D`` is the largest of ``|c_x| / t_x - c_z`` and
+    ``|c_y| / t_y - c_z`` (and at least 0.5 m in front of every point)."""
+    p = scene_points_world(scene)
+    if len(p) == 0:
+        return scene.camera
+    u = scene.camera.eye - scene.camera.target
+    u = u / np.linalg.norm(u)
+    target = 0.5 * (p.min(axis=0) + p.max(axis=0))
+    R = look_at(target + u, target)[:3, :3]
+    c = (p - target) @ R.T
+    focal = 0.5 * height / np.tan(np.radians(fov_deg) / 2.0)
+    t_x, t_y = (max(0.5 * width - margin_px, 1.0) / focal, max(0.5 * height - margin_px, 1.0) / focal)
+    D = max(float(np.max(np.abs(c[:, 0]) / t_x - c[:, 2])), float(np.max(np.abs(c[:, 1]) / t_y - c[:, 2])))
+    D = max(D, float(np.max(0.5 - c[:, 2])))
+    return CameraView(eye=target + D * u, target=target)
+
+
 def twins_picture(scene: Scene, width: int = 800, height: int = 600) -> bytes:
-    """PNG of both twins, skeleton and curves, rendered on the CPU."""
-    return png_bytes(render_scene(scene, width, height))
+    """PNG of both twins, skeleton and curves, rendered on the CPU and framed to show all of it."""
+    framed = replace(scene, camera=framed_camera(scene, width, height))
+    return png_bytes(render_scene(framed, width, height))
 
 
 def input_picture(rgb: np.ndarray, keypoints_px: np.ndarray | None, max_side: int | None = None) -> bytes:

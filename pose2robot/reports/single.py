@@ -112,14 +112,42 @@ def write_report(report: Report, out_dir: str | Path) -> list[Path]:
     return paths
 
 
+def _arms_phrase(mirror: bool) -> str:
+    """How the person's arms were given to the robot (``MappingConfig.mirror``), in words."""
+    if mirror:
+        return "mirrored (the person's left arm drives YuMi's right arm: operator facing the robot)"
+    return "not mirrored (the person's left arm drives YuMi's left arm)"
+
+
+def _input_fact(key: str, value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return H.fmt(value)
+
+
+def twins_caption(doc: dict[str, Any]) -> str:
+    """The caption of ``twins.png``, naming only what the picture shows (``viewer.build.build_scene``):
+    the input skeleton (blue) for image and skeleton transfers, the ground truth (green) when given."""
+    overlays = []
+    if doc["transfer"]["source"] in ("image", "skeleton"):
+        overlays.append("the mapped input skeleton in blue")
+    if doc.get("errors_vs_ground_truth") is not None or doc["accuracy"].get("type_i") is not None:
+        overlays.append("the ground truth in green")
+    with_ = f", with {' and '.join(overlays)}" if overlays else ""
+    return (
+        f"human twin (left{with_}) and YuMi twin (right); arm Bezier curves: orange (human), magenta (robot); "
+        "dots: the 7 sample points each curve is compared at"
+    )
+
+
 def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
     """The HTML page of a report document (images embedded)."""
     tr = doc["transfer"]
     inp = doc["input"]
     parts = [
         "<p>"
-        + " · ".join(f"<b>{H.fmt(k)}</b>: {H.fmt(v)}" for k, v in inp.items())
-        + f" · <b>transfer</b>: {H.fmt(tr['id'])}</p>"
+        + " · ".join(f"<b>{H.fmt(k)}</b>: {_input_fact(k, v)}" for k, v in inp.items() if k != "mirror")
+        + f" · <b>arms</b>: {_arms_phrase(bool(inp.get('mirror')))} · <b>transfer</b>: {H.fmt(tr['id'])}</p>"
     ]
     pics = []
     if "input.png" in files:
@@ -127,11 +155,7 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
             f"<td>{H.img(files['input.png'], 'input image with estimated 2D keypoints')}<br>"
             "input image, estimated 2D keypoints</td>"
         )
-    pics.append(
-        f"<td>{H.img(files['twins.png'], 'human twin and YuMi twin')}<br>human twin (left, with the "
-        "mapped skeleton in blue and the ground truth in green) and YuMi twin (right); arm Bezier "
-        "curves: orange (human), magenta (robot)</td>"
-    )
+    pics.append(f"<td>{H.img(files['twins.png'], 'human twin and YuMi twin')}<br>{twins_caption(doc)}</td>")
     parts.append(f"<table><tr>{''.join(pics)}</tr></table>")
     parts.append("<h2>Accuracy</h2>" + H.accuracy_table(doc["accuracy"]))
     acc = doc["accuracy"]

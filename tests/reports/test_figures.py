@@ -46,3 +46,26 @@ def test_input_picture_thumbnail_and_keypoints() -> None:
     assert thumb.shape == (120, 160, 3)
     assert thumb[60, 80].any() and thumb[16, 20].any()  # keypoints scaled with the picture
     assert not np.asarray(_png(input_picture(rgb, None)).convert("RGB")).any()
+
+
+def _content_bounds(png: bytes) -> tuple[int, int, int, int, int, int]:
+    """(top, bottom, left, right, height, width) of the pixels that differ from the background."""
+    img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    drawn = np.any(np.abs(img - img[0, 0]) > 0, axis=2)
+    rows, cols = np.where(drawn.any(axis=1))[0], np.where(drawn.any(axis=0))[0]
+    return rows.min(), rows.max(), cols.min(), cols.max(), *drawn.shape
+
+
+@pytest.mark.parametrize("arms_deg", [-180.0, 0.0], ids=["hands raised", "arms down"])
+def test_the_twins_picture_shows_everything(arms_deg) -> None:
+    """Issue 13 item 16: raised hands were cut off at the top of the twins picture. Every drawn pixel now
+    lies inside the picture with a margin (the corner pixel is background), for raised and lowered arms."""
+    from pose2robot.twins.human.manual import set_joints
+    from pose2robot.twins.human.model import HumanTwin
+
+    arms = {f"{side}_elbow": {"euler_deg": [0.0, arms_deg, 0.0]} for side in ("left", "right")}
+    pose = set_joints(HumanTwin.default().rest_pose(), arms)
+    scene = build_scene(Pipeline().from_twin(pose))
+    top, bottom, left, right, h, w = _content_bounds(twins_picture(scene))
+    assert top >= 4 and left >= 4 and bottom <= h - 5 and right <= w - 5
+    assert bottom - top > 0.8 * h  # framed, not lost in the middle

@@ -109,3 +109,42 @@ def test_hand_set_twin_has_only_twin_errors(skeleton) -> None:
     errs = rep.json["errors_vs_ground_truth"]
     assert errs["skeleton"] is None and errs["twin"]["mpjpe_mm"] == pytest.approx(0.0, abs=1e-3)
     assert rep.json["input"]["source"] == "twin" and "twin mm" in rep.html and "skeleton mm" not in rep.html
+
+
+def _caption(html_page: str) -> str:
+    return html_page.split('alt="human twin and YuMi twin">', 1)[1].split("</td>", 1)[0]
+
+
+def test_the_twins_caption_names_only_what_the_picture_shows(images, skeleton) -> None:
+    """Issue 13 item 16: the caption promised a green ground truth that was not drawn."""
+    plain = build_report(Pipeline().from_skeleton(skeleton), scene_html=False)
+    assert "blue" in _caption(plain.html) and "green" not in _caption(plain.html)
+    with_gt = build_report(Pipeline().from_skeleton(skeleton), ground_truth_m=skeleton, scene_html=False)
+    assert "blue" in _caption(with_gt.html) and "green" in _caption(with_gt.html)
+    twin = build_report(Pipeline().from_twin(plain.evaluation.transfer.mapping.twin), scene_html=False)
+    assert "blue" not in _caption(twin.html) and "green" not in _caption(twin.html)  # no input skeleton
+
+
+@pytest.mark.parametrize(("mirror", "words"), [(False, "not mirrored"), (True, "left arm drives YuMi's right")])
+def test_the_header_says_in_words_how_the_arms_were_mapped(skeleton, mirror, words) -> None:
+    """Issue 13 item 16: the header printed ``mirror: False``."""
+    from pose2robot.mapping.retarget import MappingConfig
+
+    config = MappingConfig(mirror=mirror)
+    rep = build_report(Pipeline(config=config).from_skeleton(skeleton), config, scene_html=False)
+    header = rep.html.split("<p>", 1)[1].split("</p>", 1)[0]
+    assert words in header and "False" not in header and "True" not in header
+    assert rep.json["input"]["mirror"] is mirror  # the JSON keeps the flag
+
+
+def test_report_output_in_the_repo_is_ignored_by_git() -> None:
+    """Issue 13 item 16: ``pose2robot report --out report`` (the docs' example) left untracked files."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    if shutil.which("git") is None or not (root / ".git").exists():
+        pytest.skip("not a git checkout")
+    done = subprocess.run(["git", "check-ignore", "-q", "report/report.html"], cwd=root, check=False)
+    assert done.returncode == 0

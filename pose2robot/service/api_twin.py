@@ -14,7 +14,7 @@ from starlette.concurrency import run_in_threadpool
 from pose2robot.service.api_transfers import ERRORS, SendAsked, send_if_asked, service_of
 from pose2robot.service.core import Service
 from pose2robot.service.schemas import TwinOut, TwinReset, TwinUpdate
-from pose2robot.service.views import slider_ranges_deg, transfer_json, twin_json
+from pose2robot.service.views import slider_labels, slider_ranges_deg, transfer_json, twin_json
 from pose2robot.twins.human.manual import set_joints
 from pose2robot.twins.human.model import TwinPose
 
@@ -28,6 +28,7 @@ async def _answer(service: Service, pose: TwinPose, send: bool) -> dict[str, Any
         "twin": twin_json(pose),
         "transfer": transfer_json(transfer),
         "slider_ranges_deg": slider_ranges_deg(),
+        "slider_labels": slider_labels(service.config.mirror),
         "has_recognised": service.session.has_recognised,
     }
 

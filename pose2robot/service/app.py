@@ -34,7 +34,7 @@ from pose2robot.service.errors import BodySizeLimit, install_error_handlers
 from pose2robot.service.guard import RequestGuard, SecurityHeaders
 from pose2robot.service.robot import RobotLink
 from pose2robot.service.schemas import HealthOut
-from pose2robot.service.views import slider_ranges_deg
+from pose2robot.service.views import robot_followers, slider_ranges_deg
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(str(resources.files("pose2robot.service") / "static"))
@@ -64,7 +64,8 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
-        await run_in_threadpool(slider_ranges_deg)  # warm the cache before the first page load
+        await run_in_threadpool(slider_ranges_deg)  # warm the caches before the first page load
+        await run_in_threadpool(robot_followers, config.mirror)
         yield
 
     app = _fastapi(

@@ -77,6 +77,10 @@ class TwinOut(BaseModel):
     slider_ranges_deg: dict[str, list[list[float]]] = Field(
         description="per joint, per Euler axis x, y, z: [min, max] deg reachable turning that axis alone"
     )
+    slider_labels: dict[str, dict[str, Any]] = Field(
+        description="per joint: motion (the person's joint that moves, e.g. 'left elbow'), axes (what each "
+        "Euler axis x, y, z does, e.g. 'bend / straighten') and robot_joints (the YuMi joints that follow)"
+    )
     has_recognised: bool = Field(description='whether {"from": "last"} is available')
 
 

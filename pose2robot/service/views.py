@@ -13,12 +13,14 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from pose2robot.errors import Pose2RobotError
+from pose2robot.mapping.retarget import MappingConfig, map_twin
 from pose2robot.pipeline import Transfer
 from pose2robot.twins.human.joints import JOINT_NAMES, NAME_TO_JOINT, PARENT, HumanJoint
 from pose2robot.twins.human.limits import RANGE_OF_MOTION, SwingTwistLimit
-from pose2robot.twins.human.manual import EULER_SEQ, ROM_TOL_DEG, euler_deg
-from pose2robot.twins.human.model import TwinPose
-from pose2robot.twins.yumi.joints import ARM_SIDES, arm_slice
+from pose2robot.twins.human.manual import EULER_SEQ, ROM_TOL_DEG, euler_deg, set_joints
+from pose2robot.twins.human.model import HumanTwin, TwinPose
+from pose2robot.twins.yumi.joints import ARM_SIDES, URDF_JOINT_NAMES, arm_slice
 from pose2robot.twins.yumi.model import YumiModel
 
 BONES = [[parent.key, child.key] for child, parent in PARENT.items() if parent is not None]
@@ -109,3 +111,74 @@ def _reach(limit: SwingTwistLimit, axis: int, sign: float) -> float:
         while angle + step <= 180.0 and ok(angle + step):
             angle += step
     return sign * angle
+
+
+#: What the person does when a twin joint's rotation turns, per Euler axis x, y, z. A twin joint's rotation
+#: turns the segment that ends at it (the rotation stored at ``left_elbow`` swings the upper arm about the
+#: shoulder), so the slider is named by the person's joint that moves: ``left_wrist`` y is "left elbow:
+#: bend / straighten". Keys without a side are used for both sides.
+SLIDER_MOTIONS: dict[str, tuple[str, tuple[str, str, str]]] = {
+    "neck": ("trunk", ("lean sideways", "bend forward / back", "turn")),
+    "head": ("head", ("tilt sideways", "nod", "turn")),
+    "shoulder": ("shoulder girdle", ("shrug up / down", "roll (arm swings forward / back)", "forward / back")),
+    "elbow": ("shoulder", ("arm out to the side / across", "arm forward / back", "upper-arm twist")),
+    "wrist": ("elbow", ("bend sideways", "bend / straighten", "forearm twist")),
+    "hip": ("pelvis side", ("whole leg out / in", "whole leg forward / back", "whole leg turn")),
+    "knee": ("hip", ("leg out to the side / in", "leg forward / back", "thigh twist")),
+    "ankle": ("knee", ("bend sideways", "bend / straighten", "lower-leg twist")),
+}
+#: The pose at which :func:`robot_followers` turns each slider: both arms a little forward and out, elbows
+#: bent 60° (at the rest pose a straight arm hides some axes, e.g. the upper-arm twist).
+_FOLLOW_REFERENCE = {
+    "left_elbow": {"euler_deg": [20.0, -30.0, 0.0]},
+    "right_elbow": {"euler_deg": [-20.0, -30.0, 0.0]},
+    "left_wrist": {"euler_deg": [0.0, -60.0, 0.0]},
+    "right_wrist": {"euler_deg": [0.0, -60.0, 0.0]},
+}
+_FOLLOW_STEP_DEG = 10.0
+_FOLLOW_MIN_DEG = 0.5
+
+
+def slider_motion(joint: str) -> tuple[str, tuple[str, str, str]]:
+    """(the person's joint that moves, e.g. "left elbow"; its motion per Euler axis) of a twin joint."""
+    side, _, kind = joint.rpartition("_")
+    name, axes = SLIDER_MOTIONS[kind]
+    return (f"{side} {name}" if side else name), axes
+
+
+@cache
+def robot_followers(mirror: bool = False) -> dict[str, list[str]]:
+    """Per twin joint with sliders: the YuMi joints (URDF names) that move by more than 0.5° when any of
+    its Euler axes turns 10° from a reference pose (``_FOLLOW_REFERENCE``), mapped with ``mirror``.
+    Measured with the mapping itself (``map_twin``), so it says what the robot really does: the arms
+    follow, trunk, head and legs do not (the arms are compared in the chest frame)."""
+    config = MappingConfig(mirror=mirror)
+    reference = set_joints(HumanTwin.default().rest_pose(), _FOLLOW_REFERENCE)
+    q0 = map_twin(reference, config).q_rad
+    angles = slider_euler_deg(reference)
+    out = {}
+    for joint, axes in slider_ranges_deg().items():
+        moved = np.zeros(len(URDF_JOINT_NAMES), dtype=bool)
+        for axis, (lo, hi) in enumerate(axes):
+            e = list(angles[joint])
+            e[axis] += _FOLLOW_STEP_DEG if e[axis] + _FOLLOW_STEP_DEG <= hi else -_FOLLOW_STEP_DEG
+            if not lo <= e[axis] <= hi:
+                continue
+            try:
+                q = map_twin(set_joints(reference, {joint: {"euler_deg": e}}), config).q_rad
+            except Pose2RobotError:  # this combination is outside the range of motion: nothing to learn
+                continue
+            moved |= np.abs(np.degrees(q - q0)) > _FOLLOW_MIN_DEG
+        out[joint] = [name for name, m in zip(URDF_JOINT_NAMES, moved, strict=True) if m]
+    return out
+
+
+def slider_labels(mirror: bool = False) -> dict[str, dict[str, Any]]:
+    """Per twin joint with sliders: ``motion`` (the person's joint, e.g. "left elbow"), ``axes`` (what
+    each Euler axis x, y, z does) and ``robot_joints`` (the YuMi joints that follow, :func:`robot_followers`)."""
+    followers = robot_followers(mirror)
+    out = {}
+    for joint in slider_ranges_deg():
+        motion, axes = slider_motion(joint)
+        out[joint] = {"motion": motion, "axes": list(axes), "robot_joints": followers[joint]}
+    return out

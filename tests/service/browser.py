@@ -4,14 +4,28 @@ plus a small DOM reader for Chromium's ``--dump-dom`` output."""
 from __future__ import annotations
 
 import socket
+import subprocess
+import tempfile
 import threading
 import time
 from html.parser import HTMLParser
 
 import uvicorn
-from browser_peer import CHROMIUM, artifacts_dir, chromium
+from browser_peer import CHROMIUM, FLAGS, artifacts_dir, chromium
 
-__all__ = ["CHROMIUM", "Dom", "ServerThread", "artifacts_dir", "chromium"]
+__all__ = ["CHROMIUM", "Dom", "ServerThread", "artifacts_dir", "chromium", "dump_with_console"]
+
+
+def dump_with_console(url: str, budget_ms: int = 15000) -> tuple[str, list[str]]:
+    """``--dump-dom`` of ``url`` and the page's console messages (Chromium logs them to stderr, e.g. every
+    Content-Security-Policy violation: "Refused to execute inline script ...")."""
+    with tempfile.TemporaryDirectory() as profile:
+        done = subprocess.run(
+            [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", "--window-size=1300,1250",
+             f"--virtual-time-budget={budget_ms}", "--enable-logging=stderr", "--v=0", "--dump-dom", url],
+            check=True, capture_output=True, text=True, timeout=180,
+        )  # fmt: skip
+    return done.stdout, [line for line in done.stderr.splitlines() if ":CONSOLE" in line]
 
 
 class ServerThread:

@@ -22,8 +22,8 @@ from pose2robot.service.config import ServiceConfig
 from pose2robot.twins.human.manual import set_joints
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
-from .browser import CHROMIUM, Dom, ServerThread, artifacts_dir, chromium
-from .helpers import TOKEN, FakeEstimator
+from .browser import CHROMIUM, Dom, ServerThread, artifacts_dir, chromium, dump_with_console
+from .helpers import TOKEN, FakeEstimator, encode
 
 pytestmark = [
     pytest.mark.browser,
@@ -41,16 +41,17 @@ def server():
         yield url, app, estimator
 
 
-def _dump_when_ready(url: str, tries: int = 3) -> tuple[Dom, int]:
+def _dump_when_ready(url: str, tries: int = 3, page: str = DEMO, done: str = "data-state") -> tuple[Dom, int]:
     """The page's DOM once its scripts finished, and how many page loads that took.
 
     Chromium's virtual-time budget can run out while a request to the (real, in-process) server is still
     pending on a loaded machine; the page then still says ``loading``. Reload, at most ``tries`` times."""
     loads = 0
     while True:
-        dom = Dom(chromium(url + DEMO, "--dump-dom", budget_ms=15000))
+        dom = Dom(chromium(url + page, "--dump-dom", budget_ms=15000))
         loads += 1
-        if dom.body.get("data-state") != "loading" or loads == tries:
+        finished = dom.body.get(done) not in (None, "loading")
+        if finished or loads == tries:
             return dom, loads
 
 
@@ -82,6 +83,13 @@ def test_page_runs_the_demo_and_the_slider_moves_the_robot(server):
     assert dom.by_id["meshcat-frame"]["data-scene"] == shown.id  # the 3D view shows the latest transfer
     assert dom.by_id["sliders"]["data-updates"] == "1"
     assert dom.counts.get("polyline", 0) == 2 * 14 + 2 * 3  # front and side: 14 human bones, 3 robot lines
+    outputs = {k: v.strip() for k, v in dom.text.items() if k.startswith("o-")}
+    assert len(outputs) == 42 and "-0" not in outputs.values()  # item 15: no "-0" on the sliders
+    # item 15: the sliders are named by the person's motion, with the robot joints that follow
+    assert dom.text["m-left_wrist"] == "left elbow" and dom.text["m-left_elbow"] == "left shoulder"
+    assert "yumi_joint" not in dom.text["f-left_elbow"] and "1_l" in dom.text["f-left_elbow"]
+    assert "does not follow" in dom.text["f-neck"] and "does not follow" in dom.text["f-left_knee"]
+    assert "bend / straighten" in dom.text["sliders"]
 
 
 DRAG_CSS = (68.0, 22.0, 292.0, 338.0)  # a drag on the photo canvas: CSS px from its content's top-left corner
@@ -136,3 +144,84 @@ def test_api_reference_renders_without_internet(server):
     assert "https://" not in "".join(html.split('id="swagger-ui"')[:1])  # no external script or css
     for path in ("/api/transfers", "/api/twin", "/api/robot/stop", "/api/health"):
         assert f'data-path="{path}"' in html, path
+
+
+def _no_pose_on_show(dom: Dom) -> None:
+    """Nothing of a transfer is shown: results, 2D views, 3D scene, sliders; Send disabled."""
+    assert dom.text["result-id"].strip() == "–" and dom.text["acc-mean"].strip() == "–"
+    assert dom.counts.get("polyline", 0) == 0
+    assert dom.by_id["meshcat-frame"]["data-scene"] == ""
+    assert not any(k.startswith("s-") for k in dom.by_id)  # no sliders
+    assert "hidden" not in dom.by_id["twin-hint"]
+    assert "disabled" in dom.by_id["send-btn"]
+
+
+def test_a_fresh_page_shows_nothing_of_an_earlier_user(server):
+    """Issue 13 item 14: a fresh page load showed the pose an earlier user's photo left in the service, and
+    "Send to robot" was enabled before any photo existed."""
+    import httpx
+
+    url, app, _ = server
+    rng = np.random.default_rng(3)
+    photo = encode(rng.integers(0, 255, (128, 96, 3), dtype=np.uint8))
+    r = httpx.post(url + "/api/transfers", files={"image": ("earlier.jpg", photo, "image/jpeg")}, timeout=60)
+    assert r.status_code == 200 and app.state.service.session.has_recognised  # an earlier user's pose is kept
+    dom, _ = _dump_when_ready(url, page="/")
+    assert dom.body.get("data-state") == "ready"
+    assert "hidden" in dom.by_id["errors"]
+    _no_pose_on_show(dom)
+    assert "disabled" in dom.by_id["reset-last"]  # "recognised pose" would be the earlier user's
+
+
+def test_a_failed_upload_clears_the_previous_photos_pose(server):
+    """Issue 13 item 14: after a photo without a person, the previous person's pose stayed in 3D (and in the
+    2D views and sliders) beside the new photo."""
+    url, _, _ = server
+    dom, _ = _dump_when_ready(url, page="/?demo=1&fail=1", done="data-fail")
+    assert dom.body.get("data-demo") == "done" and dom.body.get("data-fail") == "done"
+    assert "hidden" not in dom.by_id["errors"] and "NoPersonDetected" in dom.text["errors"]
+    assert dom.by_id["photo"]["data-keypoints"] == "0" and "no result" in dom.text["photo-info"]
+    _no_pose_on_show(dom)
+
+
+def test_a_refused_edit_is_shown_beside_its_sliders(server):
+    """Issue 13 item 15: a refused edit was reported in the banner at the top of the page, out of view."""
+    url, _, _ = server
+    dom, _ = _dump_when_ready(url, page="/?demo=1&slider=left_elbow.x:170", done="data-slider")
+    assert dom.body.get("data-slider") == "left_elbow.x:0"  # refused: back to the accepted angle
+    assert "hidden" in dom.by_id["errors"], dom.text["errors"]  # not in the banner
+    assert "hidden" not in dom.by_id["r-left_elbow"]
+    assert "range of motion" in dom.text["r-left_elbow"] and "left_elbow" in dom.text["r-left_elbow"]
+    assert "hidden" in dom.by_id["r-right_elbow"]
+    assert dom.by_id["sliders"]["data-refused"] == "1"
+
+
+def test_the_page_explains_colours_and_accuracy_type_ii(server):
+    """Issue 13 item 15: no legend for the left/right colours or for what accuracy type II means. The
+    swatch colours are the ones the page and the 3D scene draw with."""
+    from pose2robot.viewer.build import Layout
+
+    url, _, _ = server
+    dom, _ = _dump_when_ready(url, page="/")
+    assert "left side" in dom.text["legend-sides"] and "right side" in dom.text["legend-sides"]
+    help_text = " ".join(dom.text["accuracy-help"].split())
+    assert "accuracy type II" in help_text and "Bezier" in help_text and "7 points" in help_text
+    style = (DEMO_PHOTO.parent / "style.css").read_text()
+    hexes = {name: "#" + "".join(f"{round(255 * c):02x}" for c in getattr(Layout(), f"{name}_rgb"))
+             for name in ("human_curve", "robot_curve", "skeleton")}  # fmt: skip
+    for name, colour in hexes.items():
+        assert f"--{name.replace('_', '-')}: {colour};" in style, name
+
+
+def test_the_page_runs_under_its_content_security_policy(server):
+    """Issue 13 item 5: the page is served with a CSP without inline scripts; the whole demo (upload,
+    keypoints, 3D scene in the frame, slider) runs and Chromium reports no violation of it."""
+    url, _, _ = server
+    html, console = dump_with_console(url + DEMO)
+    dom = Dom(html)
+    if dom.body.get("data-state") == "loading":
+        pytest.skip("the virtual-time budget ran out on a loaded machine (see _dump_when_ready)")
+    assert dom.body.get("data-state") == "ready" and dom.body.get("data-slider") == "left_elbow.y:-120"
+    assert dom.by_id["meshcat-frame"]["data-scene"] == dom.text["result-id"].strip()
+    violations = [line for line in console if "Content Security Policy" in line or "Refused to" in line]
+    assert violations == []

@@ -4,13 +4,18 @@
 //   &drag=x0,y0,x1,y1            then drag a person box on the photo (pointer events at those CSS pixels from
 //                                the canvas content's top-left corner) and press "Recognise in box"
 //   &slider=left_elbow.y:-60     then move that slider (joint.axis:degrees; several separated by commas)
+//   &fail=1                      then upload a photo without a person (blank grey): a failed recognition
+// What the page shows always belongs to the photo on show (or to a twin set by hand on this page): nothing
+// from an earlier user of the service is shown on load, and a new photo clears the previous one's results.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
 const AXES = ["x", "y", "z"];
-const SIDE_COLOUR = { left: "#c0392b", right: "#2471a3" };
+const css = getComputedStyle(document.documentElement); // colours are defined once, in style.css
+const SIDE_COLOUR = { left: css.getPropertyValue("--left").trim(), right: css.getPropertyValue("--right").trim() };
 const state = {
   transfer: null, twin: null, health: null, viewerReady: false,
+  recognisedHere: false, // a photo was recognised on this page (so "Back to recognised pose" is its pose)
   photo: null, blob: null, blobName: "", skeleton: null, scale: 1, // the shown photo and its recognised skeleton
   box: null, drag: null, // person box [x0, y0, x1, y1] in image px (drawn on the photo); the drag in progress
   usedBox: null, // the box the shown recognition was made with
@@ -43,7 +48,8 @@ function showError(e) {
   box.hidden = false;
 }
 function clearError() { $("errors").hidden = true; $("errors").textContent = ""; }
-const fmt = (v, nd = 2) => (v === undefined || v === null ? "–" : Number(v).toFixed(nd));
+// Fixed decimals without "-0": a value that rounds to zero is shown as 0.
+const fmt = (v, nd = 2) => (v === undefined || v === null ? "–" : (Number(Number(v).toFixed(nd)) + 0).toFixed(nd));
 const deg = (rad) => rad * 180 / Math.PI;
 
 // ---- health -------------------------------------------------------------------------------------
@@ -82,7 +88,7 @@ async function uploadBlob(blob, name, box = null) {
   try {
     const t = await api("POST", "/api/transfers" + query, { form });
     if (mine !== uploads) return; // a newer photo was chosen meanwhile
-    state.skeleton = t.skeleton; state.usedBox = box;
+    state.skeleton = t.skeleton; state.usedBox = box; state.recognisedHere = true;
     showTransfer(t);
     drawPhoto();
     $("photo").dataset.box = box ? boxParam(box) : "";
@@ -99,6 +105,8 @@ async function uploadBlob(blob, name, box = null) {
   }
 }
 
+// Nothing on show may outlive its photo: results, 2D and 3D views and the sliders are cleared, and Send is
+// disabled, until the new photo (or a hand-set twin) gives a transfer.
 function forgetTransfer() {
   state.transfer = null;
   $("send-btn").disabled = true;
@@ -106,6 +114,16 @@ function forgetTransfer() {
     "acc-actual-right", "acc-actual-mean", "timings", "saturated"]) $(id).textContent = "–";
   for (const id of ["report-link", "viewer-link"]) $(id).hidden = true;
   $("robot-joints").tBodies[0].innerHTML = "";
+  for (const v of ["human-front", "human-side", "robot-front", "robot-side"]) $(v).innerHTML = "";
+  clearScene();
+  forgetTwin();
+}
+
+function forgetTwin() {
+  state.twin = null;
+  $("sliders").innerHTML = "";
+  $("twin-hint").hidden = false;
+  $("reset-last").disabled = !state.recognisedHere;
 }
 
 function clearPhoto() {
@@ -261,6 +279,11 @@ function drawViews(view) {
 function showScene(id) {
   if (state.viewerReady) $("meshcat-frame").contentWindow.showTransferScene(id);
 }
+function clearScene() {
+  $("meshcat-frame").dataset.scene = "";
+  $("meshcat-info").textContent = "";
+  if (state.viewerReady) $("meshcat-frame").contentWindow.clearScene();
+}
 
 window.onViewerEvent = (msg) => { // called by the frame (static/viewer.js)
   if (msg.type === "viewer-ready") {
@@ -278,27 +301,40 @@ window.onViewerEvent = (msg) => { // called by the frame (static/viewer.js)
 async function loadTwin(out, show = true) {
   out = out || await api("GET", "/api/twin");
   state.twin = out;
-  buildSliders(out.slider_ranges_deg, out.twin.euler_deg);
-  $("reset-last").disabled = !out.has_recognised;
+  buildSliders(out.slider_ranges_deg, out.twin.euler_deg, out.slider_labels);
+  $("twin-hint").hidden = true;
+  $("reset-last").disabled = !(out.has_recognised && state.recognisedHere);
   if (show) showTransfer(out.transfer);
 }
 
-function buildSliders(ranges, euler) {
+// One fieldset per person's joint, named by its motion ("left elbow"), with the YuMi joints that follow
+// and a place for a refused edit; one slider per Euler axis, named by what it does ("bend / straighten").
+const shortJoint = (urdf) => urdf.replace("yumi_joint_", "");
+function buildSliders(ranges, euler, labels) {
   const box = $("sliders");
   box.innerHTML = "";
   for (const [joint, axes] of Object.entries(ranges)) {
+    const info = labels[joint];
     const fs = document.createElement("fieldset");
-    fs.innerHTML = `<legend>${joint.replace("_", " ")}</legend>`;
+    fs.dataset.joint = joint;
+    const follow = info.robot_joints.length
+      ? `YuMi follows: ${info.robot_joints.map(shortJoint).join(", ")}`
+      : "YuMi does not follow (only the arms are mapped)";
+    fs.innerHTML = `<legend id="m-${joint}">${info.motion}</legend><p class="follow" id="f-${joint}">${follow}` +
+      ` <span class="muted">(twin joint ${joint})</span></p>`;
     axes.forEach(([lo, hi], i) => {
       const value = euler[joint][i];
       const label = document.createElement("label");
       const id = `s-${joint}-${AXES[i]}`;
-      label.innerHTML = `<span>${AXES[i]}</span><input type="range" id="${id}" step="1"` +
-        ` min="${Math.floor(Math.min(lo, value))}" max="${Math.ceil(Math.max(hi, value))}"` +
-        ` value="${value}" data-joint="${joint}"><output id="o-${joint}-${AXES[i]}" for="${id}">` +
-        `${fmt(value, 0)}</output>`;
+      label.innerHTML = `<span title="Euler ${AXES[i]}">${info.axes[i]}</span><input type="range" id="${id}"` +
+        ` step="1" min="${Math.floor(Math.min(lo, value))}" max="${Math.ceil(Math.max(hi, value))}"` +
+        ` value="${value}" data-joint="${joint}" aria-label="${info.motion}: ${info.axes[i]}">` +
+        `<output id="o-${joint}-${AXES[i]}" for="${id}">${fmt(value, 0)}</output>`;
       fs.appendChild(label);
     });
+    const refused = document.createElement("p");
+    refused.className = "refused"; refused.id = `r-${joint}`; refused.hidden = true; refused.setAttribute("role", "alert");
+    fs.appendChild(refused);
     box.appendChild(fs);
   }
   box.querySelectorAll("input[type=range]").forEach((el) => el.addEventListener("input", () => {
@@ -326,11 +362,19 @@ async function flushTwin() {
     const out = await api("PUT", "/api/twin" + (send ? "?send=true" : ""), { json: { joints }, auth: send });
     state.twin = out;
     clearError();
+    for (const joint of Object.keys(joints)) $(`r-${joint}`).hidden = true;
     showTransfer(out.transfer);
     const box = $("sliders");
     box.dataset.updates = String(Number(box.dataset.updates) + 1);
   } catch (e) {
-    showError(e);
+    // a refused edit is said next to its sliders (the banner at the top may be out of view)
+    for (const joint of Object.keys(joints)) {
+      const where = $(`r-${joint}`);
+      if (where) { where.textContent = "refused: " + e.message; where.hidden = false; }
+    }
+    if (e.status !== 422) showError(e); // not a refused angle (PLC, token...): also in the banner
+    const box = $("sliders");
+    box.dataset.refused = String(Number(box.dataset.refused || 0) + 1);
     for (const joint of Object.keys(joints)) { // back to the last accepted angles
       AXES.forEach((a, i) => {
         const el = $(`s-${joint}-${a}`);
@@ -377,12 +421,28 @@ async function demo(params) {
     const [joint, axis] = key.split(".");
     const el = $(`s-${joint}-${axis}`);
     if (!el) throw new Error(`no slider ${key}`);
-    const before = $("sliders").dataset.updates;
+    const sliders = $("sliders");
+    const before = [sliders.dataset.updates, sliders.dataset.refused];
     el.value = value;
     el.dispatchEvent(new Event("input"));
-    while ($("sliders").dataset.updates === before && $("errors").hidden) await new Promise((r) => setTimeout(r, 20));
+    while (sliders.dataset.updates === before[0] && sliders.dataset.refused === before[1] && $("errors").hidden) {
+      await new Promise((r) => setTimeout(r, 20));
+    }
     document.body.dataset.slider = key + ":" + $(`s-${joint}-${axis}`).value;
   }
+  if (params.get("fail") === "1") await demoFail();
+}
+
+// A photo without a person (blank grey, 64 x 64) after the demo: recognition fails, nothing of the demo
+// photo's results may stay on show.
+async function demoFail() {
+  const canvas = document.createElement("canvas");
+  canvas.width = canvas.height = 64;
+  const ctx = canvas.getContext("2d");
+  ctx.fillStyle = "#808080"; ctx.fillRect(0, 0, 64, 64);
+  const blob = await new Promise((r) => canvas.toBlob(r, "image/png"));
+  try { await uploadBlob(blob, "blank.png"); } catch (_) { /* expected: no person */ }
+  document.body.dataset.fail = "done";
 }
 
 // The drag of a person box as a user makes it, then "Recognise in box": pointer events at ``css``
@@ -409,15 +469,17 @@ async function main() {
     .then((b) => uploadBlob(b, "demo.jpg")).catch(() => {}));
   $("reset-last").addEventListener("click", () => resetTwin("last"));
   $("reset-neutral").addEventListener("click", () => resetTwin("neutral"));
-  $("send-btn").addEventListener("click", () => robotCall("POST", "/api/robot/send", { transfer_id: state.transfer.id }));
+  $("send-btn").addEventListener("click", () => {
+    if (state.transfer) robotCall("POST", "/api/robot/send", { transfer_id: state.transfer.id });
+  });
   $("stop-btn").addEventListener("click", () => robotCall("POST", "/api/robot/stop"));
   $("fault-reset-btn").addEventListener("click", () => robotCall("POST", "/api/robot/reset"));
   $("state-btn").addEventListener("click", () => robotCall("GET", "/api/robot/state"));
   const frame = $("meshcat-frame").contentWindow;
   if (frame && frame.showTransferScene) state.viewerReady = true; // the frame was ready before this script
   try {
-    await loadHealth();
-    await loadTwin();
+    await loadHealth(); // nothing else on load: the service's current twin may be an earlier user's
+    forgetTransfer();
     const params = new URLSearchParams(location.search);
     if (params.get("demo") === "1") await demo(params);
     document.body.dataset.state = "ready";

@@ -7,6 +7,7 @@
 
 const tell = (msg) => { if (parent !== window && parent.onViewerEvent) parent.onViewerEvent(msg); };
 let viewer = null, meshKey = null, paths = [], wanted = null, busy = false;
+let generation = 0; // bumped by clearScene(): a scene fetched before it is dropped
 
 function bytes(b64) {
   const bin = atob(b64);
@@ -16,9 +17,11 @@ function bytes(b64) {
 }
 
 async function show(id) {
+  const mine = generation;
   const q = meshKey ? `?mesh_key=${encodeURIComponent(meshKey)}` : "";
   const response = await fetch(`/api/transfers/${id}/scene${q}`);
   const scene = await response.json();
+  if (mine !== generation) return; // cleared meanwhile
   if (!response.ok) throw new Error(scene.error ? scene.error.message : response.statusText);
   const keep = new Set(scene.paths);
   for (const path of paths) if (!keep.has(path)) viewer.handle_command({ type: "delete", path });
@@ -40,6 +43,16 @@ async function drain() {
     }
   } finally { busy = false; }
 }
+
+// Remove every node of the shown scene (the next scene is then sent in full, meshes included).
+window.clearScene = () => {
+  generation += 1;
+  wanted = null;
+  if (viewer) for (const path of paths) viewer.handle_command({ type: "delete", path });
+  paths = [];
+  meshKey = null;
+  document.body.dataset.scene = "";
+};
 
 window.showTransferScene = (id) => {
   wanted = id; // only the newest scene matters

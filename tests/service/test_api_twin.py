@@ -142,3 +142,56 @@ def test_euler_angles_round_trip_for_the_sliders(client, euler):
         r_q = Rotation.from_quat([x, y, z, w])
         r_e = Rotation.from_euler("XYZ", twin["euler_deg"][name], degrees=True)
         assert (r_q.inv() * r_e).magnitude() < 1e-5
+
+
+def test_slider_labels_name_the_persons_motion_and_the_robot_joints_that_follow(client):
+    """Issue 13 item 15: the slider "left elbow" turned the upper arm (YuMi's shoulder joints follow); the
+    labels now name the person's joint that moves and what each axis does, and list the YuMi joints that
+    follow, measured with the mapping: an arm's sliders move that side's YuMi arm only, the others none."""
+    from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
+
+    out = client.get("/api/twin").json()
+    labels = out["slider_labels"]
+    assert set(labels) == set(out["slider_ranges_deg"])
+    assert labels["left_wrist"]["motion"] == "left elbow" and labels["left_wrist"]["axes"][1] == "bend / straighten"
+    assert labels["right_elbow"]["motion"] == "right shoulder"
+    for joint, info in labels.items():
+        assert len(info["axes"]) == 3 and set(info["robot_joints"]) <= set(URDF_JOINT_NAMES)
+        side = joint.split("_")[0] if "_" in joint else None
+        if side is not None:
+            assert info["motion"].startswith(side)
+        if joint.split("_")[-1] in ("shoulder", "elbow", "wrist"):
+            assert info["robot_joints"] and all(n.endswith(f"_{side[0]}") for n in info["robot_joints"])
+        else:
+            assert info["robot_joints"] == []
+    assert "yumi_joint_3_l" in labels["left_wrist"]["robot_joints"]  # the elbow bend drives YuMi's elbow
+
+
+def test_slider_axis_words_match_the_geometry():
+    """Where an axis label says "forward / back" the segment's end moves mostly forward or back (body x);
+    where it says "sideways" or "out" it moves mostly sideways (body y)."""
+    import numpy as np
+
+    from pose2robot.service.views import slider_motion, slider_ranges_deg
+    from pose2robot.twins.human.manual import set_joints
+    from pose2robot.twins.human.model import HumanTwin
+
+    rest = HumanTwin.default().rest_pose()
+    p0 = rest.positions_in_body_frame()
+    checked = 0
+    for joint, ranges in slider_ranges_deg().items():
+        _, axes = slider_motion(joint)
+        for axis, words in enumerate(axes):
+            lo, hi = ranges[axis]
+            angle = min(10.0, hi) if hi > 0 else max(-10.0, lo)
+            euler = [0.0, 0.0, 0.0]
+            euler[axis] = angle
+            d = set_joints(rest, {joint: {"euler_deg": euler}}).positions_in_body_frame() - p0
+            dx, dy = np.abs(d[np.argmax(np.linalg.norm(d, axis=1))][:2])
+            if "forward / back" in words:
+                assert dx > 2 * dy, (joint, words)
+                checked += 1
+            elif "sideways" in words or " out" in f" {words}":
+                assert dy > 2 * dx, (joint, words)
+                checked += 1
+    assert checked >= 16

@@ -225,3 +225,17 @@ def test_the_page_runs_under_its_content_security_policy(server):
     assert dom.by_id["meshcat-frame"]["data-scene"] == dom.text["result-id"].strip()
     violations = [line for line in console if "Content Security Policy" in line or "Refused to" in line]
     assert violations == []
+
+
+def test_angles_that_round_to_zero_show_as_0_not_minus_0():
+    """Issue 13 item 15: sliders showed "-0" for angles like -0.3° (45 of them for a real photo). A pose
+    with small negative angles on every joint of trunk, head and legs is recognised; no slider shows "-0"."""
+    from pose2robot.twins.human.model import HumanTwin
+
+    small = {j: {"euler_deg": [-0.3, -0.2, -0.4]} for j in ("neck", "head", "left_knee", "right_knee", "left_hip")}
+    estimator = FakeEstimator()
+    estimator.p_body_m = set_joints(HumanTwin.default().rest_pose(), small).positions_in_body_frame()
+    with ServerThread(create_app(ServiceConfig(token=TOKEN), estimator=estimator)) as url:
+        dom, _ = _dump_when_ready(url, page="/?demo=1", done="data-demo")
+    outputs = [v.strip() for k, v in dom.text.items() if k.startswith("o-")]
+    assert len(outputs) == 42 and outputs.count("-0") == 0 and outputs.count("0") > 10

@@ -30,9 +30,16 @@ _EPS = 1e-12
 
 def rot(axis: np.ndarray, theta: float) -> np.ndarray:
     """Rodrigues rotation matrix about a unit axis."""
-    kx, ky, kz = axis
-    k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
-    return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+    kx, ky, kz = (float(a) for a in axis)
+    s, c = math.sin(theta), math.cos(theta)
+    v = 1.0 - c  # R = I + s K + v K^2, written out (numpy on 3x3 costs more than the arithmetic)
+    return np.array(
+        [
+            [c + v * kx * kx, v * kx * ky - s * kz, v * kx * kz + s * ky],
+            [v * kx * ky + s * kz, c + v * ky * ky, v * ky * kz - s * kx],
+            [v * kx * kz - s * ky, v * ky * kz + s * kx, c + v * kz * kz],
+        ]
+    )
 
 
 # The subproblems run on plain Python floats: on single 3-vectors that is several times faster than numpy.
@@ -152,6 +159,28 @@ def aim_arm(geom: ArmGeometry, d_upper: np.ndarray, d_fore: np.ndarray) -> list[
         for q7, q3 in subproblem2(g.axes[2], g.sp_elbow[0], g.sp_elbow[1], F.T @ d_fore):
             candidates.append(_wrap(np.array([q1, q2, q7, q3])))
     return candidates
+
+
+def pointing_axes(geom: ArmGeometry, q4: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Upper-arm axis ``u`` (joint 7) and forearm axis ``f`` (joint 4), unit (3,) in yumi_body, for joints
+    (q1, q2, q7, q3), and their Jacobians (3, 4): a revolute joint with world axis ``w`` turns every axis
+    after it, so ``du/dq_i = w_i x u`` for q1, q2 (0 for q7, q3) and ``df/dq_i = w_i x f`` for all four.
+    The same product of origin rotations as :func:`aim_arm` (and as ``YumiModel.arm_frames``)."""
+    g = geom
+    r1 = g.R_o[0] @ rot(g.axes[0], q4[0])
+    r2 = r1 @ g.R_o[1]
+    r7 = r2 @ rot(g.axes[1], q4[1]) @ g.R_o[2]
+    r3 = r7 @ rot(g.axes[2], q4[2]) @ g.R_o[3]
+    u = r7 @ g.axes[2]
+    f = r3 @ rot(g.axes[3], q4[3]) @ g.fore_dir_link4
+    w = np.stack([r1 @ g.axes[0], r2 @ g.axes[1], u, r3 @ g.axes[3]], axis=1)  # (3, 4) joint axes
+    j_u = _skew(w[:, :2], u)
+    return u, f, np.hstack([j_u, np.zeros((3, 2))]), _skew(w, f)
+
+
+def _skew(w: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Columns w_i x v for the columns of w (3, n): -[v]x @ w (np.cross costs more on tiny arrays)."""
+    return np.array([[0.0, v[2], -v[1]], [-v[2], 0.0, v[0]], [v[1], -v[0], 0.0]]) @ w
 
 
 def _wrap(q: np.ndarray) -> np.ndarray:

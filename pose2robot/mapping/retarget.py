@@ -15,11 +15,11 @@ Steps for one skeleton (15, 3), any rigid frame and uniform scale:
    human upper arm and forearm, so the joint angles are solved for those two directions:
 5. solve joints 1, 2, 7, 3 in closed form (``ik.py``; up to four candidates). Among candidates within
    ABB's limits take the one with the largest margin to its limits (compared joint by joint from the
-   tightest up). If none is within limits (YuMi cannot
-   reach the pose), clip each candidate to its limits and refine it by a bounded minimisation of the
-   Bezier-sample distance (L-BFGS-B, joints 1, 2, 7, 3 inside their limits); the best one wins and the
-   joints left at a limit are reported as ``saturated`` (the accuracy figures show how far the pose is
-   from the person's). Wrist joints 4, 5, 6 carry no information in a 15-joint skeleton and are set to
+   tightest up). If none is within limits (YuMi cannot reach the pose), clip each candidate to its
+   limits and refine it by a bounded minimisation of the Bezier-sample distance (projected
+   Levenberg–Marquardt over joints 1, 2, 7, 3 inside their limits); the best one wins and the joints left
+   at a limit are reported as ``saturated`` (the accuracy figures show how far the pose is from the
+   person's). Wrist joints 4, 5, 6 carry no information in a 15-joint skeleton and are set to
    ``MappingConfig.wrist_rad`` (default 0, 0, 0: hand in line with the forearm).
 
 Every returned joint vector is within ABB's limits by construction and checked again before returning.
@@ -31,18 +31,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
-from threadpoolctl import threadpool_limits
 
 from pose2robot.errors import InvalidInput, JointLimitError
 from pose2robot.mapping.accuracy import (
+    _SAMPLE_WEIGHTS,
     DEFAULT_ARM_LENGTH_CM,
     DEFAULT_D,
+    UPPER_ARM_FRACTION,
     Accuracy,
     accuracy,
-    normalised_samples,
 )
-from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry
+from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry, pointing_axes
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
@@ -113,17 +112,24 @@ def map_skeleton(
     config: MappingConfig = MappingConfig(),
     twin: HumanTwin | None = None,
     model: YumiModel | None = None,
+    q_seed_rad: np.ndarray | None = None,
 ) -> MappingResult:
-    """Map one skeleton (15, 3) to YuMi joint targets; see the module docstring."""
+    """Map one skeleton (15, 3) to YuMi joint targets; see the module docstring. ``q_seed_rad`` (14,): the
+    previous frame's joints when mapping a sequence (stays on its solution branch, see ``_choose``); the
+    function keeps no state, the caller (``sequences/``) owns the seed."""
     p = np.asarray(p, dtype=float)
     twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p, twin)
-    return map_twin(twin_pose, config, model)
+    return map_twin(twin_pose, config, model, q_seed_rad)
 
 
 def map_twin(
-    twin_pose: TwinPose, config: MappingConfig = MappingConfig(), model: YumiModel | None = None
+    twin_pose: TwinPose,
+    config: MappingConfig = MappingConfig(),
+    model: YumiModel | None = None,
+    q_seed_rad: np.ndarray | None = None,
 ) -> MappingResult:
-    """Map an already corrected (or hand-set) human twin pose to YuMi joint targets."""
+    """Map an already corrected (or hand-set) human twin pose to YuMi joint targets (``q_seed_rad``: see
+    :func:`map_skeleton`)."""
     model = model or YumiModel.default()
     human = chest_arms(twin_pose)
     q = np.zeros(14)
@@ -133,7 +139,8 @@ def map_twin(
         geom = arm_geometry(side)
         sl = arm_slice(side)
         d_upper, d_fore = _robot_directions(human[side])
-        q_arm, clipped = _choose(geom, model, side, d_upper, d_fore, np.asarray(config.wrist_rad))
+        seed = None if q_seed_rad is None else np.asarray(q_seed_rad, dtype=float)[sl]
+        q_arm, clipped = _choose(geom, side, d_upper, d_fore, np.asarray(config.wrist_rad), seed)
         q[sl] = q_arm
         saturated += [URDF_JOINT_NAMES[sl][i] for i in clipped]
         robot_arms[side] = arm_bones(geom.key_points(model.arm_frames(side, q_arm)))
@@ -166,18 +173,28 @@ def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _choose(
-    geom: ArmGeometry, model: YumiModel, side: str, d_upper: np.ndarray, d_fore: np.ndarray, wrist: np.ndarray
+    geom: ArmGeometry,
+    side: str,
+    d_upper: np.ndarray,
+    d_fore: np.ndarray,
+    wrist: np.ndarray,
+    seed: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[int]]:
     """The closed-form candidate with the largest limit margin, or — when none is within limits — the
     best reachable pose: each candidate clipped to the limits, then refined by a bounded minimisation of
-    the Bezier-sample distance (``_refine``); the best of those."""
+    the Bezier-sample distance (``_refine``); the best of those.
+
+    With a ``seed`` (7,) — the previous frame's arm joints, for a sequence — the answer stays on the
+    seed's branch: the in-limit candidates and the seed refined compete, the lowest Bezier cost wins
+    (ties within ``_SEED_COST_TOL_CM2``) and among ties the one nearest the seed; only the seed is refined."""
     sl = arm_slice(side)
     lo, hi = LOWER_RAD[sl], UPPER_RAD[sl]
     best, best_key = None, None
-    clipped_starts = []
+    clipped_starts, in_limits = [], []
     for cand in aim_arm(geom, d_upper, d_fore):
         q = np.concatenate([cand, wrist])
         if np.all(q >= lo) and np.all(q <= hi):
+            in_limits.append(q)
             # margins sorted from the tightest joint up, rounded so that candidates tying on a shared joint
             # (equal to rounding error) are decided by their next-tightest joint, not by rounding
             key = tuple(np.round(np.sort(np.minimum(q - lo, hi - q) / (hi - lo)), 9))
@@ -185,34 +202,80 @@ def _choose(
                 best, best_key = q, key
         else:
             clipped_starts.append(np.clip(q, lo, hi))
-    if best is not None:
+    if seed is not None:
+        start = np.concatenate([np.clip(np.asarray(seed, dtype=float)[:4], lo[:4], hi[:4]), wrist])
+        options = [(q, 0.0) for q in in_limits] + [_refine(geom, side, start, d_upper, d_fore)]
+        floor = min(c for _, c in options)
+        near = [q for q, c in options if c <= floor + _SEED_COST_TOL_CM2]
+        q = min(near, key=lambda x: float(np.max(np.abs(x[:4] - start[:4]))))
+    elif best is not None:
         return best, []
-    with threadpool_limits(limits=1, user_api="blas"):  # tiny problem: BLAS threads only cost time
-        refined = [_refine(geom, model, side, q0, d_upper, d_fore) for q0 in clipped_starts]
-    q, _ = min(refined, key=lambda qc: qc[1])
+    else:
+        q, _ = min((_refine(geom, side, q0, d_upper, d_fore) for q0 in clipped_starts), key=lambda qc: qc[1])
     at_limit = [i for i in range(4) if q[i] <= lo[i] + 1e-6 or q[i] >= hi[i] - 1e-6]
     return q, at_limit
 
 
+#: Two seeded answers whose Bezier costs differ by less than this (cm², summed squared sample distance)
+#: count as equally good; the one nearer the seed wins.
+_SEED_COST_TOL_CM2 = 1e-6
+
+# The Bezier-sample cost of an arm depends only on its unit axes u (upper arm) and f (forearm): the canonical
+# arm is [0, Lu u, Lu u + Lf f], so its samples are a_k u + b_k f (accuracy._SAMPLE_WEIGHTS) and
+#   cost = sum_k |a_k (u - u*) + b_k (f - f*)|^2 = |r1|^2 + |r2|^2,  r1 = l11 eu + l21 ef,  r2 = l22 ef,
+# with [[A, C], [C, B]] = [[sum a^2, sum ab], [sum ab, sum b^2]] = L L^T (Cholesky).
+_A_K = (_SAMPLE_WEIGHTS[:, 1] + _SAMPLE_WEIGHTS[:, 2]) * DEFAULT_ARM_LENGTH_CM * UPPER_ARM_FRACTION
+_B_K = _SAMPLE_WEIGHTS[:, 2] * DEFAULT_ARM_LENGTH_CM * (1.0 - UPPER_ARM_FRACTION)
+_L = np.linalg.cholesky(np.array([[_A_K @ _A_K, _A_K @ _B_K], [_A_K @ _B_K, _B_K @ _B_K]]))
+
+
+def _residual(geom: ArmGeometry, x: np.ndarray, d_upper: np.ndarray, d_fore: np.ndarray) -> tuple[np.ndarray, ...]:
+    u, f, j_u, j_f = pointing_axes(geom, x)
+    eu, ef = u - d_upper, f - d_fore
+    r = np.concatenate([_L[0, 0] * eu + _L[1, 0] * ef, _L[1, 1] * ef])
+    jac = np.vstack([_L[0, 0] * j_u + _L[1, 0] * j_f, _L[1, 1] * j_f])
+    return r, jac
+
+
 def _refine(
-    geom: ArmGeometry, model: YumiModel, side: str, q0: np.ndarray, d_upper: np.ndarray, d_fore: np.ndarray
+    geom: ArmGeometry, side: str, q0: np.ndarray, d_upper: np.ndarray, d_fore: np.ndarray
 ) -> tuple[np.ndarray, float]:
     """Minimise the squared distance between the canonical Bezier samples of the robot arm and of the
-    target directions over joints 1, 2, 7, 3 within ABB's limits (L-BFGS-B, from ``q0``)."""
+    target directions over joints 1, 2, 7, 3 within ABB's limits, from ``q0`` (7,). Returns (q, cost cm²).
+
+    Projected Levenberg–Marquardt on the 6 residuals above with their analytic Jacobian (``ik.pointing_axes``):
+    joints at a bound whose gradient points outward are held, the others take the damped Gauss–Newton step,
+    clipped to the box. (It replaced L-BFGS-B with finite-difference gradients: 5 forward kinematics of the
+    whole arm per iteration plus scipy's per-iteration overhead made an unreachable pose cost ~37 ms for its
+    8 refinements; the same optima (to < 3e-7 rad; of two optima with equal cost either may win, as
+    before) at about half the time. A sequence passes a seed and
+    refines once.)"""
     sl = arm_slice(side)
-    bounds = list(zip(LOWER_RAD[sl][:4], UPPER_RAD[sl][:4], strict=True))
-    target = normalised_samples(np.stack([np.zeros(3), d_upper, d_upper + d_fore]))
-    q = q0.copy()
-
-    def cost(x: np.ndarray) -> float:
-        q[:4] = x
-        frames = model.arm_frames(side, q)
-        u, f = frames[2, :3, 2], frames[4, :3, 2]
-        return float(np.sum((normalised_samples(np.stack([np.zeros(3), u, u + f])) - target) ** 2))
-
-    res = minimize(
-        cost, q0[:4], method="L-BFGS-B", bounds=bounds, options={"maxiter": 200, "ftol": 1e-15, "gtol": 1e-10}
-    )
-    out = q0.copy()
-    out[:4] = np.clip(res.x, LOWER_RAD[sl][:4], UPPER_RAD[sl][:4])
-    return out, float(cost(out[:4]))
+    lo, hi = LOWER_RAD[sl][:4], UPPER_RAD[sl][:4]
+    x = np.clip(np.asarray(q0, dtype=float)[:4], lo, hi)
+    r, jac = _residual(geom, x, d_upper, d_fore)
+    cost, damping = float(r @ r), 1e-6
+    for _ in range(200):
+        grad = jac.T @ r
+        free = ~(((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0)))
+        if not free.any() or np.max(np.abs(grad[free])) < 1e-13:
+            break
+        jf = jac[:, free]
+        h = jf.T @ jf
+        step = np.zeros(4)
+        step[free] = -np.linalg.solve(h + damping * np.diag(np.diag(h) + 1e-12), grad[free])
+        x_new = np.clip(x + step, lo, hi)
+        r_new, jac_new = _residual(geom, x_new, d_upper, d_fore)
+        cost_new = float(r_new @ r_new)
+        if cost_new <= cost:
+            moved = float(np.max(np.abs(x_new - x)))
+            x, r, jac, cost, damping = x_new, r_new, jac_new, cost_new, max(damping / 10.0, 1e-12)
+            if moved < 1e-11:
+                break
+        else:
+            damping *= 4.0
+            if damping > 1e10:
+                break
+    out = np.asarray(q0, dtype=float).copy()
+    out[:4] = x
+    return out, cost

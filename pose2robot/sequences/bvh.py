@@ -29,7 +29,7 @@ from __future__ import annotations
 import gzip
 import io
 import warnings
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -308,12 +308,15 @@ def local_translations(skeleton: BvhSkeleton, motion: np.ndarray, node: int) -> 
     return t
 
 
-def bvh_world_pose(skeleton: BvhSkeleton, motion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def bvh_world_pose(
+    skeleton: BvhSkeleton, motion: np.ndarray, nodes: Sequence[int] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """World positions (F, N, 3) in file units and world rotations (F, N, 3, 3) of all N nodes.
 
     Vectorised over frames: one pass over the tree in parent-first order,
     ``R_w[i] = R_w[p] · R_local[i]`` and ``p_w[i] = p_w[p] + R_w[p] · t_local[i]`` (End Sites: identity
-    local rotation).
+    local rotation). ``nodes``: compute only these (with every ancestor among them; the rest stay 0) —
+    a live stream needs ~25 of a 100-node rig per frame.
     """
     motion = np.asarray(motion, dtype=float)
     if motion.ndim != 2 or motion.shape[1] != skeleton.n_channels:
@@ -323,7 +326,11 @@ def bvh_world_pose(skeleton: BvhSkeleton, motion: np.ndarray) -> tuple[np.ndarra
     n_frames, n_nodes = len(motion), len(skeleton.names)
     positions = np.zeros((n_frames, n_nodes, 3))
     rot_world = np.zeros((n_frames, n_nodes, 3, 3))
-    for i, parent in enumerate(skeleton.parents):
+    todo = range(n_nodes) if nodes is None else sorted(set(nodes))
+    for i in todo:
+        parent = skeleton.parents[i]
+        if nodes is not None and parent >= 0 and parent not in todo:
+            raise InvalidInput(f"bvh_world_pose: node {skeleton.names[i]!r} needs its parent in nodes")
         t = local_translations(skeleton, motion, i)
         r_local = local_rotations(skeleton, motion, i).as_matrix().reshape(n_frames, 3, 3)
         if parent < 0:

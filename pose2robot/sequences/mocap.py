@@ -183,27 +183,30 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
 
 
-def _head_top(
-    skeleton: BvhSkeleton,
-    rig: RigMap,
-    pos: np.ndarray,
-    rot: np.ndarray,
-    shoulder_mid: np.ndarray,
-    pelvis: np.ndarray,
-) -> np.ndarray:
+def _head_end_site(skeleton: BvhSkeleton, rig: RigMap) -> int | None:
+    """Index of the Head End Site when the rig marks the vertex with it (non-zero offset), else None."""
+    name = rig.head_joint + END_SITE_SUFFIX
+    if (
+        rig.head_end_site_is_top
+        and name in skeleton.names
+        and np.linalg.norm(skeleton.offsets[skeleton.index(name)]) > 0
+    ):
+        return skeleton.index(name)
+    return None
+
+
+def _head_axis(skeleton: BvhSkeleton, rig: RigMap, rot: np.ndarray) -> np.ndarray:
+    """(F, 3) unit head bone axis ``u_head = R_world_head · unit(OFFSET_head)``."""
     head = skeleton.index(rig.head_joint)
-    end = (
-        skeleton.names.index(rig.head_joint + END_SITE_SUFFIX)
-        if (rig.head_joint + END_SITE_SUFFIX) in skeleton.names
-        else None
-    )
-    if rig.head_end_site_is_top and end is not None and np.linalg.norm(skeleton.offsets[end]) > 0:
-        return pos[:, end]
-    u_head = _unit(np.einsum("fab,b->fa", rot[:, head], _unit(skeleton.offsets[head])))
+    return _unit(np.einsum("fab,b->fa", rot[:, head], _unit(skeleton.offsets[head])))
+
+
+def _head_top_distance(p_head: np.ndarray, shoulder_mid: np.ndarray, pelvis: np.ndarray) -> float:
+    """The take's ``d`` (file units, >= 0) of the module doc from (F, 3) head joint, shoulder mid, pelvis."""
     torso = shoulder_mid - pelvis
-    above_shoulders = np.einsum("fa,fa->f", pos[:, head] - shoulder_mid, _unit(torso))
+    above_shoulders = np.einsum("fa,fa->f", p_head - shoulder_mid, _unit(torso))
     d = HEAD_TOP_PER_TORSO * np.median(np.linalg.norm(torso, axis=1)) - np.median(above_shoulders)
-    return pos[:, head] + max(d, 0.0) * u_head
+    return max(float(d), 0.0)
 
 
 def _unit_scale(p15: np.ndarray) -> float:
@@ -234,6 +237,68 @@ def is_tpose(positions_m: np.ndarray, tol_deg: float = 20.0) -> np.ndarray:
     return ok & (np.einsum("fa,fa->f", dirs[0], dirs[1]) < -np.cos(np.radians(2 * tol_deg)))
 
 
+@dataclass(frozen=True, eq=False)
+class MocapCalibration:
+    """What turns one BVH rig's world positions into 15-joint skeletons (module doc): the rig, the proper
+    rotation ``R_zup_file`` (3, 3) taking the file's up axis to +z, ``m_per_unit`` and the head-top distance
+    ``head_top_d`` (file units; None when the rig's End Site marks the vertex). A whole take decides them
+    from all its frames (:func:`mocap_from_bvh`); a live stream from its first frame(s)."""
+
+    rig: RigMap
+    R_zup_file: np.ndarray
+    m_per_unit: float
+    head_top_d: float | None
+
+    @classmethod
+    def of(cls, skeleton: BvhSkeleton, motion: np.ndarray) -> MocapCalibration:
+        """Decide the calibration from the frames ``motion`` (F, C), F >= 1."""
+        if len(motion) == 0:
+            raise InvalidInput("a BVH take needs at least one frame to decide its units and up axis")
+        rig = detect_rig(skeleton)
+        pos, rot = bvh_world_pose(skeleton, motion)
+        p15 = _direct_joints(skeleton, rig, pos)
+        d = None
+        if _head_end_site(skeleton, rig) is None:
+            shoulder_mid = 0.5 * (p15[:, J.LEFT_SHOULDER] + p15[:, J.RIGHT_SHOULDER])
+            d = _head_top_distance(pos[:, skeleton.index(rig.head_joint)], shoulder_mid, p15[:, J.PELVIS])
+        up = np.median(p15[:, J.NECK] - p15[:, J.PELVIS], axis=0)
+        axis = int(np.argmax(np.abs(up)))
+        return cls(rig, rotation_to_z_up(axis, np.sign(up[axis])), _unit_scale(p15), d)
+
+    def skeletons_m(self, skeleton: BvhSkeleton, pos: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """(F, 15, 3) metres, z up, from world positions (F, N, 3) and rotations (F, N, 3, 3) of the rig."""
+        p15 = _direct_joints(skeleton, self.rig, pos)
+        end = _head_end_site(skeleton, self.rig)
+        if end is not None:
+            p15[:, J.HEAD] = pos[:, end]
+        else:
+            assert self.head_top_d is not None
+            u_head = _head_axis(skeleton, self.rig, rot)
+            p15[:, J.HEAD] = pos[:, skeleton.index(self.rig.head_joint)] + self.head_top_d * u_head
+        return p15 @ self.R_zup_file.T * self.m_per_unit
+
+    def nodes(self, skeleton: BvhSkeleton) -> tuple[int, ...]:
+        """The BVH nodes these skeletons read (with their ancestors: all forward kinematics needs)."""
+        names = [*self.rig.joints.values(), self.rig.head_joint]
+        end = _head_end_site(skeleton, self.rig)
+        wanted = {skeleton.index(n) for n in names} | ({end} if end is not None else set())
+        closed = set()
+        for i in wanted:
+            while i >= 0 and i not in closed:
+                closed.add(i)
+                i = skeleton.parents[i]
+        return tuple(sorted(closed))
+
+
+def _direct_joints(skeleton: BvhSkeleton, rig: RigMap, pos: np.ndarray) -> np.ndarray:
+    """(F, 15, 3) file units: the 13 directly mapped joints and the pelvis (head left at 0)."""
+    p15 = np.zeros((len(pos), len(HumanJoint), 3))
+    for joint in _DIRECT:
+        p15[:, joint] = pos[:, skeleton.index(rig.joints[joint])]
+    p15[:, J.PELVIS] = 0.5 * (p15[:, J.LEFT_HIP] + p15[:, J.RIGHT_HIP])
+    return p15
+
+
 def mocap_from_bvh(
     skeleton: BvhSkeleton,
     motion: np.ndarray,
@@ -252,26 +317,20 @@ def mocap_from_bvh(
     """
     if stride < 1:
         raise InvalidInput(f"stride must be a positive integer, got {stride}")
-    rig = detect_rig(skeleton)
-    pos, rot = bvh_world_pose(skeleton, motion)
-    p15 = np.zeros((len(motion), len(HumanJoint), 3))
-    for joint in _DIRECT:
-        p15[:, joint] = pos[:, skeleton.index(rig.joints[joint])]
-    p15[:, J.PELVIS] = 0.5 * (p15[:, J.LEFT_HIP] + p15[:, J.RIGHT_HIP])
-    shoulder_mid = 0.5 * (p15[:, J.LEFT_SHOULDER] + p15[:, J.RIGHT_SHOULDER])
-    p15[:, J.HEAD] = _head_top(skeleton, rig, pos, rot, shoulder_mid, p15[:, J.PELVIS])
-    if len(p15) == 0:
+    if len(motion) == 0:
         raise InvalidInput(f"take {take!r} has no frames")
-    up = np.median(p15[:, J.NECK] - p15[:, J.PELVIS], axis=0)
-    axis = int(np.argmax(np.abs(up)))
-    p15 = p15 @ rotation_to_z_up(axis, np.sign(up[axis])).T * _unit_scale(p15)
+    calibration = MocapCalibration.of(skeleton, motion)
+    pos, rot = bvh_world_pose(skeleton, motion)
+    p15 = calibration.skeletons_m(skeleton, pos, rot)
     if skip_tpose:
         lead = is_tpose(p15[:max_tpose_frames])
         n_skip = int(np.argmin(lead)) if not lead.all() else len(lead)
         if n_skip and n_skip < len(p15):
             log.info("take %s: dropping %d leading T-pose frame(s)", take, n_skip)
             p15 = p15[n_skip:]
-    return MocapSkeletons(p15[::stride], fps=1.0 / (frame_time_s * stride), source=source, take=take, rig=rig.name)
+    return MocapSkeletons(
+        p15[::stride], fps=1.0 / (frame_time_s * stride), source=source, take=take, rig=calibration.rig.name
+    )
 
 
 def load_mocap(path: str | Path, *, source: str = "", stride: int = 1, skip_tpose: bool = True) -> MocapSkeletons:

@@ -16,7 +16,16 @@ import sys
 from pose2robot.errors import Pose2RobotError
 
 #: Modules under pose2robot.cli that provide sub-commands, in help order.
-COMMAND_MODULES = ("map_cmd", "vision_cmds", "plc_cmds", "run_cmd", "serve_cmd", "view_cmd", "report_cmd")
+COMMAND_MODULES = (
+    "map_cmd",
+    "vision_cmds",
+    "plc_cmds",
+    "run_cmd",
+    "serve_cmd",
+    "view_cmd",
+    "report_cmd",
+    "motion_cmds",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

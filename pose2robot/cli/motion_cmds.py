@@ -1,0 +1,256 @@
+"""Motion commands (docs/motion.md): ``bvh-send``, ``stream``, ``record``, ``fit``, ``optimise``, ``play``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pose2robot.errors import InvalidInput, PlcError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    send = sub.add_parser("bvh-send", help="stream a BVH file over TCP in the BVH line protocol (docs/motion.md)")
+    send.add_argument("file", type=Path, help=".bvh or .bvh.gz")
+    send.add_argument("--to", required=True, help="HOST:PORT of the receiver (pose2robot stream --listen)")
+    send.add_argument("--rate", type=float, default=None, help="frames per second (default: the file's)")
+    send.add_argument("--duration", type=float, default=None, help="loop the take for this many seconds")
+    send.set_defaults(func=_bvh_send)
+
+    stream = sub.add_parser("stream", help="live: frames -> mapping -> filter -> jerk-limited motion -> PLC")
+    _source_args(stream)
+    stream.add_argument("--plc", help="HOST:PORT of the PLC (omit: run the pipeline without a robot)")
+    stream.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
+    stream.add_argument("--json", action="store_true", help="print the summary as JSON")
+    stream.set_defaults(func=_stream)
+
+    rec = sub.add_parser("record", help="record a demonstration (joint time series JSON) from any source")
+    _source_args(rec)
+    rec.add_argument("--out", required=True, type=Path, help="demonstration JSON to write")
+    rec.add_argument("--start", type=float, default=0.0, help="window start, s of the source's time")
+    rec.add_argument("--end", type=float, default=None, help="window end, s (default: the whole source)")
+    rec.add_argument("--teach-speed", type=float, default=0.5, help="fraction of the joint limits while teaching")
+    rec.set_defaults(func=_record)
+
+    fit = sub.add_parser("fit", help="fit per-joint polynomial time functions to a demonstration (paper 002)")
+    fit.add_argument("demo", type=Path, help="demonstration JSON (pose2robot record)")
+    fit.add_argument("--out", required=True, type=Path, help="time function JSON to write")
+    fit.add_argument("--orders", default="5-9", help="candidate orders, e.g. 5-9 (widened if the data say so)")
+    fit.add_argument("--json", action="store_true", help="print the fit report as JSON")
+    fit.set_defaults(func=_fit)
+
+    opt = sub.add_parser("optimise", help="shorten the execution time: (a) paper 002 Alg. 1, (b) ours, (c) TOPP")
+    opt.add_argument("timefn", type=Path, help="time function JSON (pose2robot fit)")
+    opt.add_argument("--out", required=True, type=Path, help="report JSON (with the optimised reference)")
+    opt.add_argument("--budget", type=int, default=600, help="evaluations for (b) (default 600)")
+    opt.add_argument("--outer", type=int, default=300, help="Algorithm 1 outer iterations (default 300)")
+    opt.add_argument("--inner", type=int, default=20, help="Algorithm 1 inner evaluations (default 20)")
+    opt.add_argument("--sigma", type=float, default=1e-3, help="Algorithm 1 relative coefficient noise")
+    opt.add_argument("--skip-a", action="store_true", help="do not run Algorithm 1 (slow: 6000 evaluations)")
+    opt.add_argument("--plots", type=Path, default=None, help="folder for the matplotlib figures")
+    opt.add_argument("--seed", type=int, default=0)
+    opt.set_defaults(func=_optimise)
+
+    play = sub.add_parser("play", help="stream an optimised trajectory to the PLC and time its execution")
+    play.add_argument("report", type=Path, help="report JSON of pose2robot optimise")
+    play.add_argument("--plc", required=True, help="HOST:PORT of the PLC")
+    play.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
+    play.add_argument("--method", choices=["ours", "topp", "algorithm1", "taught"], default="ours")
+    play.set_defaults(func=_play)
+
+
+def _source_args(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--bvh", type=Path, help="BVH file, replayed at its own frame time")
+    src.add_argument("--listen", help="HOST:PORT to receive a BVH stream on (pose2robot bvh-send)")
+    src.add_argument("--video", type=Path, help="video file or image folder (vision stage, tracking)")
+    p.add_argument("--fast", action="store_true", help="BVH file: do not wait for the frame times")
+    p.add_argument("--no-tracking", action="store_true", help="video: run the person finder on every frame")
+    p.add_argument("--fps", type=float, default=30.0, help="image folder frame rate (default 30)")
+    p.add_argument("--mirror", action="store_true", help="operator faces the robot (left drives right)")
+
+
+def _host_port(text: str, flag: str) -> tuple[str, int]:
+    host, sep, port = text.rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 <= int(port) < 65536:
+        raise InvalidInput(f"{flag} must be HOST:PORT, e.g. 127.0.0.1:7001; got {text!r}")
+    return host, int(port)
+
+
+def _open_source(args: argparse.Namespace):  # noqa: ANN202 - a sequences FrameSource
+    if args.bvh is not None:
+        from pose2robot.sequences.bvh_stream import BvhFileSource
+
+        return BvhFileSource(args.bvh, realtime=not args.fast)
+    if args.listen is not None:
+        from pose2robot.sequences.bvh_stream import BvhStreamSource
+
+        host, port = _host_port(args.listen, "--listen")
+        source = BvhStreamSource(host, port)
+        print(f"listening for a BVH stream on {host}:{source.port}", file=sys.stderr, flush=True)
+        return source
+    from pose2robot.sequences.video import VideoSource
+    from pose2robot.vision.estimator import make_estimator
+
+    return VideoSource(args.video, make_estimator(), fps=args.fps, tracking=not args.no_tracking)
+
+
+def _mapper(args: argparse.Namespace, q_initial: np.ndarray | None = None):  # noqa: ANN202
+    from pose2robot.mapping.retarget import MappingConfig
+    from pose2robot.sequences.temporal import SequenceMapper, bezier_mapping
+
+    return SequenceMapper(bezier_mapping(MappingConfig(mirror=args.mirror)), q_initial_rad=q_initial)
+
+
+def _bar(desc: str, total: int | None = None):  # noqa: ANN202
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="frame", file=sys.stderr, leave=False)
+
+
+def _bvh_send(args: argparse.Namespace) -> int:
+    from pose2robot.sequences.bvh_stream import send_bvh
+
+    host, port = _host_port(args.to, "--to")
+    report = send_bvh(args.file, host, port, rate_hz=args.rate, duration_s=args.duration, progress=True)
+    print(f"sent {report.sent} frames in {report.duration_s:.2f} s ({report.late} more than a period late)")
+    return 0
+
+
+def _plc(args: argparse.Namespace):  # noqa: ANN202
+    import logging
+
+    from pose2robot.plc.client import PlcClient
+    from pose2robot.plc.registers import RegisterMap
+
+    host, port = _host_port(args.plc, "--plc")
+    if not args.verbose:
+        logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
+    return PlcClient(host, port, register_map=RegisterMap(unit_id=args.unit_id))
+
+
+def _stream(args: argparse.Namespace) -> int:
+    from pose2robot.motion.live import NullSink, PlcSink, run_live
+
+    with _open_source(args) as source:
+        bar = _bar("stream")
+        on_frame = lambda _f, _q: bar.update(1)  # noqa: E731
+        if args.plc:
+            with _plc(args) as client:
+                q0 = client.read_feedback().q_actual_rad
+                result = run_live(source, lambda: source.frame_time_s, _mapper(args, q0), PlcSink(client), q0,
+                                  on_frame=on_frame)  # fmt: skip
+        else:
+            q0 = np.zeros(14)
+            result = run_live(source, lambda: source.frame_time_s, _mapper(args, None), NullSink(), q0,
+                              on_frame=on_frame)  # fmt: skip
+        bar.close()
+        summary = result.summary()
+        stats = getattr(source, "stats", None)
+        if stats is not None:
+            summary["lost_frames"] = max(summary["lost_frames"], stats.lost)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(", ".join(f"{k} {v}" for k, v in summary.items()))
+    return 0
+
+
+def _record(args: argparse.Namespace) -> int:
+    from pose2robot.motion.limits import YUMI_LIMITS
+    from pose2robot.motion.record import record
+
+    with _open_source(args) as source:
+        bar = _bar("record")
+        limits = YUMI_LIMITS.scaled(args.teach_speed)
+        demo = record(source, lambda: source.frame_time_s, _mapper(args), source=source.name, start_s=args.start,
+                      end_s=args.end, limits=limits, on_frame=lambda _f: bar.update(1))  # fmt: skip
+        bar.close()
+    demo.save(args.out)
+    print(f"recorded {len(demo.t_s)} samples, {demo.duration_s:.2f} s -> {args.out}")
+    return 0
+
+
+def _parse_orders(text: str) -> range:
+    lo, sep, hi = text.partition("-")
+    if not lo.isdigit() or (sep and not hi.isdigit()) or (sep and int(hi) < int(lo)):
+        raise InvalidInput(f"--orders must be N or N-M with N <= M, e.g. 5-9; got {text!r}")
+    return range(int(lo), int(hi or lo) + 1)
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from pose2robot.motion.demo import load_demonstration
+    from pose2robot.motion.timefn import fit_time_function
+    from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
+
+    demo = load_demonstration(args.demo)
+    tf, fits = fit_time_function(demo, _parse_orders(args.orders))
+    out = tf.to_json()
+    out["fit"] = {
+        n: {"order": f.order, "rms_deg": round(float(np.degrees(f.rms_rad)), 4),
+            "max_deg": round(float(np.degrees(f.max_rad)), 4),
+            "holdout_rms_deg": {str(k): round(float(np.degrees(v)), 4) for k, v in f.holdout_rms_rad.items()}}
+        for n, f in zip(URDF_JOINT_NAMES, fits, strict=True)
+    }  # fmt: skip
+    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(out["fit"], indent=2))
+    else:
+        for n, f in out["fit"].items():
+            print(f"  {n:<16} order {f['order']:>2}  rms {f['rms_deg']:.3f}°  max {f['max_deg']:.3f}°")
+    return 0
+
+
+def _optimise(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from pose2robot.motion.optimise import algorithm1, ours, run_taught
+    from pose2robot.motion.report import optimisation_report
+    from pose2robot.motion.timefn import TimeFunction
+    from pose2robot.motion.topp import time_optimal
+
+    try:
+        tf = TimeFunction.from_json(json.loads(args.timefn.read_text()))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise InvalidInput(f"cannot read time function {args.timefn}: {exc}") from None
+    if args.budget < 20 or args.outer < 1 or args.inner < 1:
+        raise InvalidInput("--budget must be >= 20 and --outer/--inner >= 1")
+    q_taught, ex = run_taught(tf)
+    t_taught = float(ex.time_s[0])
+    results = {}
+    with tqdm(total=args.budget, desc="(b) ours", unit="eval", file=sys.stderr, leave=False) as bar:
+        results["ours"] = ours(tf, t_taught, budget=args.budget, seed=args.seed,
+                               progress=lambda n: bar.update(n - bar.n))  # fmt: skip
+    if not args.skip_a:
+        with tqdm(total=args.outer, desc="(a) algorithm 1", unit="iter", file=sys.stderr, leave=False) as bar:
+            results["algorithm1"] = algorithm1(tf, t_taught, outer=args.outer, inner=args.inner, sigma_rel=args.sigma,
+                                               seed=args.seed, progress=lambda _j: bar.update(1))  # fmt: skip
+    topp = time_optimal(tf, 0.004)
+    report = optimisation_report(tf, q_taught, ex, results, topp, args.plots)
+    args.out.write_text(json.dumps(report) + "\n")
+    for name, row in report["summary"].items():
+        print(f"  {name:<11} {row['time_s']:8.3f} s  {row.get('shortening_pct', 0):6.1f} %  "
+              f"evaluations {row.get('evaluations', '-')}")  # fmt: skip
+    return 0
+
+
+def _play(args: argparse.Namespace) -> int:
+    from pose2robot.motion.play import play_reference
+
+    try:
+        report = json.loads(args.report.read_text())
+        q_ref = np.array(report["references"][args.method]["q_rad"], dtype=float)
+        dt = float(report["dt_s"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise InvalidInput(f"{args.report}: not an optimise report with a {args.method!r} reference ({exc})") from None
+    with _plc(args) as client:
+        t0 = time.perf_counter()
+        result = play_reference(client, q_ref, dt)
+    if result["final_error_rad"] > 0.05:
+        raise PlcError(f"robot ended {result['final_error_rad']:.3f} rad from the trajectory's end")
+    print(f"played {len(q_ref)} targets in {time.perf_counter() - t0:.3f} s; {json.dumps(result)}")
+    return 0

@@ -1,0 +1,225 @@
+"""Execution-time optimisation of a taught time function: (a) paper 002's Algorithm 1 and (b) ours.
+
+Both are black-box searches scored by ``execution.execute`` (the emulated robot under velocity and
+acceleration limits, the stated path tolerance); every scored candidate counts as one evaluation.
+
+(a) **Algorithm 1 as printed**: the time function in paper 002's representation (Eq. 1: monomials in t,
+seconds, from ``TimeFunction.monomials``), executed at its own timing. 300 outer iterations x 20 inner
+evaluations; each inner candidate adds noise to every coefficient, ``a'_k = a_k + eps_k``; the best of the 20
+replaces the current function if it is faster. The paper does not give the noise; here
+``eps_k ~ N(0, (sigma_rel |a_k|)^2)`` (relative, since the a_k span many decades).
+
+(b) **Ours: path-preserving time scaling, then CMA-ES**. The taught path P(s) = q(t0 + s T), s in [0, 1], is
+kept; only the timing changes. The timing is the path speed squared ``x = s_dot^2`` at K + 1 equally spaced
+knots, linear in s between them (constant path acceleration per segment, as in TOPP-RA), x = 0 at both ends
+(rest to rest). Start: the velocity bound ``x_v(s) = min_j (v_max_j / |P'_j(s)|)^2``, uniformly scaled by
+bisection until the robot follows within tolerance with no limit hit; then CMA-ES (``cma``) on log x at the
+inner knots, scored by the execution time with a penalty for deviation or limit hits, within ``budget``
+evaluations in all. Since the path is the taught one, only tracking can make the robot leave it.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pose2robot.errors import InvalidInput
+from pose2robot.motion.execution import DEFAULT_EXECUTION, Execution, ExecutionConfig, execute
+from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
+from pose2robot.motion.timefn import TimeFunction
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class OptimisationResult:
+    """``best_time_s`` after each evaluation (``history_s``, best-so-far, inf while none is feasible),
+    the final reference ``q_ref`` (K, 14) every ``dt_s``, and its execution."""
+
+    method: str
+    t_taught_s: float
+    best_time_s: float
+    evaluations: int
+    history_s: list[float] = field(default_factory=list)
+    q_ref: np.ndarray | None = None
+    execution: Execution | None = None
+
+    @property
+    def shortening(self) -> float:
+        return 1.0 - self.best_time_s / self.t_taught_s
+
+
+def path_points(tf: TimeFunction, n: int) -> np.ndarray:
+    """The taught path: (n, 14) samples of the time function, equally spaced in time."""
+    return tf(np.linspace(tf.t0_s, tf.t1_s, n))
+
+
+def taught_reference(tf: TimeFunction, dt_s: float) -> np.ndarray:
+    """(K, 14) the time function at its own timing, one sample per cycle (last sample at t1)."""
+    t = np.append(np.arange(tf.t0_s, tf.t1_s, dt_s), tf.t1_s)
+    return tf(t)
+
+
+def run_taught(
+    tf: TimeFunction, config: ExecutionConfig = DEFAULT_EXECUTION, limits: MotionLimits = YUMI_LIMITS
+) -> tuple[np.ndarray, Execution]:
+    q_ref = taught_reference(tf, config.dt_s)
+    return q_ref, execute(q_ref[None], path_points(tf, config.n_path_points), config, limits)
+
+
+class _Tracker:
+    """Counts evaluations and keeps the best feasible candidate and the best-so-far history."""
+
+    def __init__(self, method: str, t_taught: float, tol: float) -> None:
+        self.result = OptimisationResult(method, t_taught, np.inf, 0)
+        self.tol = tol
+
+    def score(self, q_ref: np.ndarray, run: Callable[[np.ndarray], Execution]) -> Execution:
+        ex = run(q_ref)
+        ok = ex.feasible(self.tol) & (ex.limit_hits == 0)
+        for i in range(len(ex.time_s)):
+            self.result.evaluations += 1
+            if ok[i] and ex.time_s[i] < self.result.best_time_s:
+                self.result.best_time_s = float(ex.time_s[i])
+                self.result.q_ref = q_ref[i].copy()
+                self.result.execution = Execution(*(np.asarray(a)[i : i + 1] for a in vars(ex).values()))
+            self.result.history_s.append(self.result.best_time_s)
+        return ex
+
+
+def algorithm1(
+    tf: TimeFunction,
+    t_taught_s: float,
+    *,
+    outer: int = 300,
+    inner: int = 20,
+    sigma_rel: float = 1e-3,
+    seed: int = 0,
+    config: ExecutionConfig = DEFAULT_EXECUTION,
+    limits: MotionLimits = YUMI_LIMITS,
+    progress: Callable[[int], None] | None = None,
+) -> OptimisationResult:
+    """(a) paper 002's Algorithm 1 (module doc). Candidates run at the function's own timing on [t0, t1]."""
+    rng = np.random.default_rng(seed)
+    path = path_points(tf, config.n_path_points)
+    t = np.append(np.arange(tf.t0_s, tf.t1_s, config.dt_s), tf.t1_s)
+    order = max(tf.orders)
+    powers = t[:, None] ** np.arange(order + 1)[None, :]  # (K, n+1), Eq. 1's t^k
+    coef = np.zeros((14, order + 1))
+    for j, c in enumerate(tf.monomials()):
+        coef[j, : len(c)] = c
+    tracker = _Tracker("algorithm1", t_taught_s, config.path_tol_rad)
+    tracker.result.best_time_s = t_taught_s  # T_0: the taught function, already executed by the caller
+    best_t = t_taught_s
+    for j in range(outer):
+        noisy = coef[None] + rng.normal(size=(inner, *coef.shape)) * sigma_rel * np.abs(coef)[None]
+        q_ref = np.einsum("kn,bjn->bkj", powers, noisy)
+        ex = tracker.score(q_ref, lambda q: execute(q, path, config, limits))
+        ok = ex.feasible(config.path_tol_rad) & (ex.limit_hits == 0)
+        times = np.where(ok, ex.time_s, np.inf)
+        i = int(np.argmin(times))
+        if times[i] < best_t:
+            best_t, coef = float(times[i]), noisy[i]
+        if progress is not None:
+            progress(j)
+    return tracker.result
+
+
+class TimeScaling:
+    """Reference trajectories along the taught path for speed profiles ``x = s_dot^2`` at K + 1 knots."""
+
+    def __init__(self, tf: TimeFunction, knots: int, dt_s: float) -> None:
+        if knots < 2:
+            raise InvalidInput(f"need >= 2 time-scaling segments, got {knots}")
+        self.tf, self.k, self.dt = tf, knots, dt_s
+        self.s_knots = np.linspace(0.0, 1.0, knots + 1)
+
+    def path(self, s: np.ndarray, derivative: int = 0) -> np.ndarray:
+        """P(s) and its s-derivatives, (..., 14)."""
+        t = self.tf.t0_s + np.clip(s, 0.0, 1.0) * self.tf.duration_s
+        return self.tf(t, derivative) * self.tf.duration_s**derivative
+
+    def velocity_bound(self, limits: MotionLimits) -> np.ndarray:
+        """(K + 1,) x_v at the knots (ends 0), the largest s_dot^2 with every |P'_j s_dot| <= v_max_j."""
+        dense = np.linspace(0, 1, 8 * self.k + 1)
+        d = np.abs(self.path(dense, 1))
+        x = np.min((limits.v_max_rad_s / np.maximum(d, 1e-9)) ** 2, axis=1)
+        x_knots = np.array([x[max(0, 8 * i - 4) : 8 * i + 5].min() for i in range(self.k + 1)])
+        x_knots[[0, -1]] = 0.0
+        return x_knots
+
+    def references(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(B, T, 14) references and (B,) durations for speed profiles ``x`` (B, K + 1) (x >= 0)."""
+        x = np.maximum(np.atleast_2d(x), 0.0)
+        ds = 1.0 / self.k
+        sd = np.sqrt(x)
+        seg_t = 2.0 * ds / np.maximum(sd[:, :-1] + sd[:, 1:], 1e-12)
+        t_knots = np.concatenate([np.zeros((len(x), 1)), np.cumsum(seg_t, axis=1)], axis=1)
+        durations = t_knots[:, -1]
+        n = int(np.ceil(durations.max() / self.dt)) + 1
+        t = np.arange(n) * self.dt
+        s_all = np.empty((len(x), n))
+        for b in range(len(x)):
+            i = np.clip(np.searchsorted(t_knots[b], t, side="right") - 1, 0, self.k - 1)
+            tau = t - t_knots[b, i]
+            acc = (x[b, i + 1] - x[b, i]) / (2.0 * ds)
+            s_all[b] = np.where(t >= durations[b], 1.0, self.s_knots[i] + sd[b, i] * tau + 0.5 * acc * tau**2)
+        return self.path(np.clip(s_all, 0.0, 1.0)), durations
+
+
+def ours(
+    tf: TimeFunction,
+    t_taught_s: float,
+    *,
+    budget: int = 600,
+    knots: int = 24,
+    seed: int = 0,
+    config: ExecutionConfig = DEFAULT_EXECUTION,
+    limits: MotionLimits = YUMI_LIMITS,
+    progress: Callable[[int], None] | None = None,
+) -> OptimisationResult:
+    """(b) time scaling along the taught path + CMA-ES (module doc), at most ``budget`` evaluations."""
+    import cma  # the optimiser's only user
+
+    path = path_points(tf, config.n_path_points)
+    scaling = TimeScaling(tf, knots, config.dt_s)
+    tracker = _Tracker("ours", t_taught_s, config.path_tol_rad)
+    run = lambda q: execute(q, path, config, limits)  # noqa: E731
+    x_v = scaling.velocity_bound(limits)
+
+    def score(x_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q_ref, durations = scaling.references(x_batch)
+        ex = tracker.score(q_ref, run)
+        if progress is not None:
+            progress(tracker.result.evaluations)
+        over = np.maximum(ex.max_deviation_rad / config.path_tol_rad - 1.0, 0.0) + 0.01 * ex.limit_hits
+        t = np.where(np.isfinite(ex.time_s), ex.time_s, 2.0 * durations + 1.0)
+        f = t * (1.0 + 2.0 * over) + (over > 0) * 0.05 + ex.out_of_range * 100.0
+        return f, ex.feasible(config.path_tol_rad) & (ex.limit_hits == 0)
+
+    # uniform factor c on the velocity bound: halve until feasible, then bisect (feasible lo, infeasible hi)
+    lo, hi = 0.0, 1.0
+    c = 1.0
+    for _ in range(12):
+        ok = bool(score((c * x_v)[None])[1][0])
+        lo, hi = (c, hi) if ok else (lo, c)
+        if ok and c == 1.0:
+            break
+        c = 0.5 * (lo + hi) if lo > 0 else 0.5 * hi
+    c0 = lo if lo > 0 else hi
+    inner = np.log(c0 * np.maximum(x_v[1:-1], 1e-9))
+    remaining = budget - tracker.result.evaluations
+    if remaining > 0:
+        es = cma.CMAEvolutionStrategy(inner, 0.3, {"seed": seed + 1, "maxfevals": remaining, "verbose": -9})
+        while not es.stop() and tracker.result.evaluations < budget:
+            cand = es.ask(number=min(es.popsize, budget - tracker.result.evaluations))
+            x = np.array([np.concatenate([[0.0], np.exp(c), [0.0]]) for c in cand])
+            if len(cand) < es.popsize:  # the budget ends mid-generation: score the last ones, stop
+                score(x)
+                break
+            es.tell(cand, score(x)[0].tolist())
+    log.info("ours: %d evaluations, best %.3f s", tracker.result.evaluations, tracker.result.best_time_s)
+    return tracker.result

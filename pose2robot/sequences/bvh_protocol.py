@@ -80,7 +80,7 @@ def read_header(lines: Iterable[str]) -> tuple[StreamHeader, _Lines]:
     return StreamHeader(skeleton, int(frames), frame_time), src
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class FrameLine:
     """A parsed frame line: ``seq`` (None for plain BVH lines) and the C channel values."""
 

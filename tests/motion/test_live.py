@@ -1,0 +1,90 @@
+"""Live loop accounting and the temporal pipeline's guarantees."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pose2robot.motion.limits import YUMI_LIMITS
+from pose2robot.motion.live import DeadlineCounter, NullSink, run_live
+from pose2robot.motion.online import OnlineLimiter
+from pose2robot.sequences.frames import Frame
+from pose2robot.sequences.temporal import SequenceMapper, TemporalConfig
+from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S
+
+
+def test_missed_deadline_counter() -> None:
+    c = DeadlineCounter()
+    period = 0.01
+    assert not c.observe(Frame(0, 0.0, None, 1.000), 1.005, period)
+    assert c.observe(Frame(1, 0.01, None, 1.010), 1.030, period)  # 20 ms > 10 ms period
+    assert not c.observe(Frame(4, 0.04, None, 1.040), 1.041, period)  # frames 2, 3 never came
+    assert (c.frames, c.missed, c.lost) == (3, 1, 2)
+    s = c.summary()
+    assert s["missed_deadlines"] == 1 and s["lost_frames"] == 2 and s["latency_ms_max"] == 20.0
+
+
+class _Slow:
+    """A sink slower than the frame period: every frame misses its deadline and is still delivered."""
+
+    def __init__(self) -> None:
+        self.sent = 0
+
+    def send(self, q: np.ndarray) -> None:
+        import time
+
+        time.sleep(0.003)
+        self.sent += 1
+
+
+def test_run_live_counts_every_frame_and_misses() -> None:
+    frames = [Frame(k, k * 0.001, None, 0.0) for k in range(5)]
+    frames = [Frame(f.index, f.t_s, None, __import__("time").perf_counter()) for f in frames]
+    sink = _Slow()
+    mapper = SequenceMapper(lambda p, seed: np.zeros(14), TemporalConfig(filter=None))
+    result = run_live(frames, lambda: 0.001, mapper, sink, np.zeros(14))
+    assert sink.sent == 5 and result.counter.frames == 5 and result.counter.missed >= 4
+
+
+def test_rate_limit_and_warm_start_seed() -> None:
+    seeds = []
+
+    def mapping(p: np.ndarray, seed: np.ndarray | None) -> np.ndarray:
+        seeds.append(seed)
+        q = np.zeros(14)
+        q[0] = p[0, 0]
+        return q
+
+    m = SequenceMapper(mapping, TemporalConfig(filter=None))
+    dt = 0.01
+    p = np.zeros((15, 3))
+    outs = []
+    for x in (0.0, 2.0, 2.0, -2.0):
+        p[0, 0] = x
+        outs.append(m.step(p.copy(), dt).q_rad)
+    steps = np.abs(np.diff(np.array(outs), axis=0))
+    assert np.all(steps <= MAX_SPEED_RAD_S * dt + 1e-12)
+    assert seeds[0] is None and seeds[1][0] == 0.0 and seeds[3][0] == 2.0
+    assert m.rate_limited == 3
+
+
+def test_online_limiter_keeps_limits() -> None:
+    rng = np.random.default_rng(3)
+    dt = 0.008
+    lim = OnlineLimiter(np.zeros(14), dt)
+    q = [np.zeros(14)]
+    target = np.zeros(14)
+    for k in range(400):
+        if k % 40 == 0:
+            target = rng.uniform(YUMI_LIMITS.lower_rad, YUMI_LIMITS.upper_rad)
+        q.append(lim.step(target))
+    q = np.array(q)
+    v = np.diff(q, axis=0) / dt
+    assert np.all(q >= YUMI_LIMITS.lower_rad) and np.all(q <= YUMI_LIMITS.upper_rad)
+    assert np.all(np.abs(v) <= YUMI_LIMITS.v_max_rad_s * 1.001)
+    assert lim.position_clips == 0
+
+
+def test_null_sink_keeps_commands() -> None:
+    s = NullSink()
+    s.send(np.ones(14))
+    assert len(s.commands) == 1

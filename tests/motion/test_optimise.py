@@ -1,0 +1,54 @@
+"""Execution time and the optimisers: limits kept, the TOPP bound below the others."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pose2robot.motion.demo import Demonstration
+from pose2robot.motion.execution import execute
+from pose2robot.motion.limits import YUMI_LIMITS
+from pose2robot.motion.optimise import algorithm1, ours, path_points, run_taught
+from pose2robot.motion.timefn import fit_time_function
+from pose2robot.motion.topp import time_optimal
+
+
+def _slow_demo() -> Demonstration:
+    t = np.linspace(0.0, 4.0, 121)
+    s = 0.5 * (1 - np.cos(np.pi * t / 4.0))
+    q = np.zeros((len(t), 14))
+    q[:, 0] = 1.2 * s
+    q[:, 1] = -0.8 * s**2
+    q[:, 8] = -0.5 * np.sin(np.pi * s)
+    return Demonstration(t, q)
+
+
+def test_execution_of_a_slow_feasible_reference_follows_the_path() -> None:
+    tf, _ = fit_time_function(_slow_demo())
+    _, ex = run_taught(tf)
+    assert ex.feasible(0.05)[0] and ex.limit_hits[0] == 0
+    assert 3.0 < ex.time_s[0] <= 4.0 + 1e-9
+
+
+def test_too_fast_reference_leaves_the_path_or_hits_limits() -> None:
+    t = np.arange(0, 0.3, 0.004)
+    q = np.zeros((1, len(t), 14))
+    q[0, :, 0] = 2.0 * t / 0.3  # 6.7 rad/s, twice the speed limit
+    ex = execute(q, q[0][:: len(t) // 50])
+    assert ex.limit_hits[0] > 0
+
+
+def test_optimisers_keep_the_limits_and_the_bound_holds() -> None:
+    tf, _ = fit_time_function(_slow_demo())
+    _, taught = run_taught(tf)
+    t0 = float(taught.time_s[0])
+    b = ours(tf, t0, budget=60, knots=8)
+    a = algorithm1(tf, t0, outer=2, inner=5)
+    c = time_optimal(tf, 0.004)
+    assert b.evaluations <= 60 and a.evaluations == 10
+    assert b.best_time_s < t0 and c.duration_s <= b.best_time_s
+    for q in (b.q_ref, c.q_ref):
+        assert np.all(q >= YUMI_LIMITS.lower_rad) and np.all(q <= YUMI_LIMITS.upper_rad)
+    v = np.diff(b.q_ref, axis=0) / 0.004
+    assert np.all(np.abs(v) <= YUMI_LIMITS.v_max_rad_s * 1.001)
+    ex = execute(b.q_ref[None], path_points(tf, 200))
+    assert ex.feasible(0.05)[0] and ex.limit_hits[0] == 0

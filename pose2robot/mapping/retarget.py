@@ -185,7 +185,8 @@ def _choose(
     the Bezier-sample distance (``_refine``); the best of those.
 
     With a ``seed`` (7,) — the previous frame's arm joints, for a sequence — the answer stays on the
-    seed's branch: the in-limit candidates and the seed refined compete, the lowest Bezier cost wins
+    seed's branch: an in-limit candidate within ``_SEED_NEAR_RAD`` of the seed is taken as is; otherwise the
+    in-limit candidates and the seed refined compete, the lowest Bezier cost wins
     (ties within ``_SEED_COST_TOL_CM2``) and among ties the one nearest the seed; only the seed is refined."""
     sl = arm_slice(side)
     lo, hi = LOWER_RAD[sl], UPPER_RAD[sl]
@@ -204,6 +205,9 @@ def _choose(
             clipped_starts.append(np.clip(q, lo, hi))
     if seed is not None:
         start = np.concatenate([np.clip(np.asarray(seed, dtype=float)[:4], lo[:4], hi[:4]), wrist])
+        nearest = min(in_limits, key=lambda x: float(np.max(np.abs(x[:4] - start[:4]))), default=None)
+        if nearest is not None and np.max(np.abs(nearest[:4] - start[:4])) <= _SEED_NEAR_RAD:
+            return nearest, []  # an exact answer on the seed's branch: no refinement needed
         options = [(q, 0.0) for q in in_limits] + [_refine(geom, side, start, d_upper, d_fore)]
         floor = min(c for _, c in options)
         near = [q for q, c in options if c <= floor + _SEED_COST_TOL_CM2]
@@ -216,6 +220,8 @@ def _choose(
     return q, at_limit
 
 
+#: An in-limit closed-form candidate this close to the seed (rad, every joint) is taken without refining.
+_SEED_NEAR_RAD = 0.25
 #: Two seeded answers whose Bezier costs differ by less than this (cm², summed squared sample distance)
 #: count as equally good; the one nearer the seed wins.
 _SEED_COST_TOL_CM2 = 1e-6

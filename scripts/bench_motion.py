@@ -1,0 +1,179 @@
+"""Motion benchmarks (docs/motion.md): live BVH -> PLC emulator, per-frame mapping time, stability, time-function
+fit and execution-time optimisation. Measured, not asserted; prints one JSON object.
+
+    python scripts/bench_motion.py --mocap ../shared/data/mocap --part live --seconds 60
+    python scripts/bench_motion.py --mocap ../shared/data/mocap --part mapping --every 10
+    python scripts/bench_motion.py --mocap ../shared/data/mocap --part optimise --outer 30 --plots out/
+
+The live part runs the PLC emulator (``pose2robot plc-sim``) and the sender (``pose2robot bvh-send``) as
+separate processes, so neither shares the receiver's interpreter lock.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pose2robot.sequences.mocap import load_mocap
+from pose2robot.sequences.temporal import SequenceMapper, TemporalConfig
+from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S
+
+DEMOS = (  # (file, start s, end s): the five demonstrations of docs/motion.md
+    ("bandai_namco_ds1/dataset-1_slash_normal_001.bvh.gz", 0.0, 4.0),  # throwing-like arm swing
+    ("bandai_namco_ds2_subset/dataset-2_wave-right-hand_normal_001.bvh.gz", 0.0, 4.0),
+    ("bandai_namco_ds2_subset/dataset-2_raise-up-both-hands_elderly_001.bvh.gz", 0.0, 4.0),
+    ("bandai_namco_ds1/dataset-1_bye_old_001.bvh.gz", 0.0, 4.0),
+    ("bandai_namco_ds1/dataset-1_punch_normal_001.bvh.gz", 0.0, 4.0),
+)
+
+
+def _pct(a: list[float] | np.ndarray, q: float) -> float:
+    return round(float(np.percentile(np.asarray(a) * 1e3, q)), 3)
+
+
+def bench_live(mocap: Path, seconds: float, rate: float) -> dict:
+    from pose2robot.motion.live import PlcSink, run_live
+    from pose2robot.plc.client import PlcClient
+    from pose2robot.sequences.bvh_stream import BvhStreamSource
+
+    take = mocap / "bandai_namco_ds2_subset/dataset-2_wave-right-hand_normal_001.bvh.gz"
+    env = dict(os.environ)
+    sim = subprocess.Popen([sys.executable, "-m", "pose2robot", "plc-sim", "--port", "0"], stdout=subprocess.PIPE,
+                           text=True, env=env)  # fmt: skip
+    try:
+        port = int(sim.stdout.readline().split()[3].rsplit(":", 1)[1])
+        with BvhStreamSource("127.0.0.1", 0) as source, PlcClient("127.0.0.1", port) as client:
+            sender = subprocess.Popen([sys.executable, "-m", "pose2robot", "bvh-send", str(take), "--to",
+                                       f"127.0.0.1:{source.port}", "--rate", str(rate), "--duration", str(seconds)],
+                                      stderr=subprocess.DEVNULL, env=env)  # fmt: skip
+            q0 = client.read_feedback().q_actual_rad
+            result = run_live(source, lambda: source.frame_time_s, SequenceMapper(q_initial_rad=q0),
+                              PlcSink(client), q0)  # fmt: skip
+            sender.wait(timeout=30)
+            out = result.summary()
+            out["lost_frames_by_counter"] = source.stats.lost
+            out["sent_announced"] = source.stats.announced
+    finally:
+        sim.terminate()
+        sim.wait(timeout=10)
+    return out
+
+
+def bench_mapping(mocap: Path, every: int) -> dict:
+    """Per-frame time of the sequence mapping (warm-started) on every ``every``-th training take, and the
+    stability figures on the same takes (raw mapping vs filter vs filter + rate limit)."""
+    files = sorted(glob.glob(str(mocap / "*/*.bvh.gz")))[::every]
+    times = []
+    acc_raw, acc_filt, acc_out = [], [], []
+    steps = {"raw": 0, "filtered": 0, "output": 0}
+    lags_f, lags_o = [], []
+    for f in files:
+        take = load_mocap(f)
+        dt = 1.0 / take.fps
+        m_raw = SequenceMapper(config=TemporalConfig(filter=None, speed_fraction=1.0))
+        q_raw = []
+        for p in take.positions_m:
+            t0 = time.perf_counter()
+            step = m_raw.step(p, dt)
+            elapsed = time.perf_counter() - t0
+            times.append(elapsed)
+            q_raw.append(step.q_map_rad)
+        q_raw = np.array(q_raw)
+        replay = iter(q_raw)
+        m = SequenceMapper(lambda p, s, it=replay: next(it))  # the same mapped joints, filtered + rate-limited
+        res = [m.step(p, dt) for p in take.positions_m]
+        q_f = np.array([r.q_filtered_rad for r in res])
+        q_o = np.array([r.q_rad for r in res])
+        lim = MAX_SPEED_RAD_S * dt + 1e-12
+        for name, q in (("raw", q_raw), ("filtered", q_f), ("output", q_o)):
+            steps[name] += int(np.sum(np.abs(np.diff(q, axis=0)) > lim))
+        for store, q in ((acc_raw, q_raw), (acc_filt, q_f), (acc_out, q_o)):
+            store.append(np.diff(q, 2, axis=0).ravel() / dt**2)
+        lags_f.append(_lag(q_raw, q_f))
+        lags_o.append(_lag(q_raw, q_o))
+    sat_note = "includes unreachable poses (refined from the seed)"
+    rms = {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in
+           (("raw", acc_raw), ("filtered", acc_filt), ("output", acc_out))}  # fmt: skip
+    return {
+        "takes": len(files), "frames": len(times), "map_ms_median": _pct(times, 50), "map_ms_p99": _pct(times, 99),
+        "map_ms_max": _pct(times, 100), "note": sat_note, "steps_above_vmax_dt": steps,
+        "rms_acc_rad_s2": {k: round(v, 2) for k, v in rms.items()},
+        "acc_reduction": {k: round(rms["raw"] / rms[k], 2) for k in ("filtered", "output")},
+        "lag_frames_filter": {"median": float(np.median(lags_f)), "max": int(max(lags_f))},
+        "lag_frames_output": {"median": float(np.median(lags_o)), "max": int(max(lags_o))},
+    }  # fmt: skip
+
+
+def _lag(ref: np.ndarray, y: np.ndarray, max_shift: int = 10) -> int:
+    errs = [np.sqrt(np.mean((y[k:] - ref[: len(ref) - k]) ** 2)) for k in range(min(max_shift, len(ref) - 1))]
+    return int(np.argmin(errs))
+
+
+def bench_optimise(mocap: Path, outer: int, budget: int, teach_speed: float, plots: Path | None) -> dict:
+    from pose2robot.motion.limits import YUMI_LIMITS
+    from pose2robot.motion.optimise import algorithm1, ours, run_taught
+    from pose2robot.motion.record import record
+    from pose2robot.motion.report import optimisation_report
+    from pose2robot.motion.timefn import fit_time_function
+    from pose2robot.motion.topp import time_optimal
+    from pose2robot.sequences.bvh_stream import BvhFileSource
+
+    out = {}
+    for file, start, end in DEMOS:
+        src = BvhFileSource(mocap / file, realtime=False)
+        demo = record(src, lambda s=src: s.frame_time_s, SequenceMapper(), start_s=start, end_s=end,
+                      limits=YUMI_LIMITS.scaled(teach_speed))  # fmt: skip
+        tf, fits = fit_time_function(demo)
+        q_taught, ex = run_taught(tf)
+        t0 = float(ex.time_s[0])
+        t = time.perf_counter()
+        b = ours(tf, t0, budget=budget)
+        tb = time.perf_counter() - t
+        t = time.perf_counter()
+        a = algorithm1(tf, t0, outer=outer)
+        ta = time.perf_counter() - t
+        c = time_optimal(tf, 0.004)
+        name = Path(file).name.removesuffix(".bvh.gz")
+        rep = optimisation_report(tf, q_taught, ex, {"ours": b, "algorithm1": a}, c,
+                                  None if plots is None else plots / name)  # fmt: skip
+        moving = [f for f in fits if f.max_rad > 0]
+        out[name] = {
+            "samples": len(demo.t_s), "duration_s": round(demo.duration_s, 3),
+            "fit_rms_deg": [round(float(np.degrees(f.rms_rad)), 3) for f in fits],
+            "fit_orders": [f.order for f in fits], "moving_joints": len(moving),
+            "summary": rep["summary"], "cpu_s": {"ours": round(tb, 1), "algorithm1": round(ta, 1)},
+        }  # fmt: skip
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mocap", type=Path, required=True)
+    ap.add_argument("--part", choices=["live", "mapping", "optimise"], required=True)
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--rate", type=float, default=120.0)
+    ap.add_argument("--every", type=int, default=1)
+    ap.add_argument("--outer", type=int, default=300)
+    ap.add_argument("--budget", type=int, default=600)
+    ap.add_argument("--teach-speed", type=float, default=0.3)
+    ap.add_argument("--plots", type=Path, default=None)
+    args = ap.parse_args()
+    if args.part == "live":
+        result = bench_live(args.mocap, args.seconds, args.rate)
+    elif args.part == "mapping":
+        result = bench_mapping(args.mocap, args.every)
+    else:
+        result = bench_optimise(args.mocap, args.outer, args.budget, args.teach_speed, args.plots)
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "view_cmd",
     "report_cmd",
     "robot_sim_cmd",
+    "motion_cmds",
 )
 
 

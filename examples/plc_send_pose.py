@@ -33,7 +33,7 @@ def main() -> None:
             host, port = sim.host, sim.port
         plc = stack.enter_context(PlcClient(host, int(port)))
         result = plc.move_to(np.deg2rad(POSE_DEG))  # far move: streamed in step-limited commands
-        logging.info("delivered cmd_seq %d, status %r, %d reconnects", result.cmd_seq, result.status,
+        logging.info("delivered cmd_seq %d, state %s, %d reconnects", result.cmd_seq, result.state.name,
                      result.reconnects)  # fmt: skip
         for name, q in zip(URDF_JOINT_NAMES, result.q_actual_rad, strict=True):
             logging.info("  %-14s %8.3f°", name, np.rad2deg(q))

@@ -56,7 +56,7 @@ def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
     assert not limit_violations(q_target)
     plc = result["plc"]
     assert plc["delivered"] and plc["ack_seq"] == plc["cmd_seq"] > 0
-    assert "AT_TARGET" in plc["status"]
+    assert plc["state"] == "AT_TARGET"
     q_actual = np.array([plc["actual"][n] for n in URDF_JOINT_NAMES])
     # what the emulator's robot holds is what we asked for (float32 on the wire)
     assert np.allclose(sim.q_actual_rad(), q_target, atol=1e-5)

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput
+from pose2robot.errors import InvalidInput, PlcError, PlcErrorKind
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.emulator import PlcEmulator
-from pose2robot.plc.registers import FaultCode, RegisterMap, StatusBits
+from pose2robot.plc.registers import FaultCode, RegisterMap
 from pose2robot.plc.safety import SafetyConfig
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
@@ -33,7 +33,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     sim.add_argument("--step-limit-deg", type=float, default=30.0, help="max |target-actual| per command")
     sim.add_argument("--watchdog-hold-ms", type=float, default=200.0, help="stale PC heartbeat -> hold")
     sim.add_argument("--watchdog-fault-ms", type=float, default=1000.0, help="stale PC heartbeat -> fault")
-    sim.add_argument("--speed-scale", type=float, default=1.0, help="fraction of ABB's max axis speeds")
+    sim.add_argument(
+        "--speed-scale",
+        type=float,
+        default=1.0,
+        help="speed override, fraction 0.001..1 of ABB's max axis speeds (published in IR32)",
+    )
     inj = sim.add_argument_group("fault injection (tests)")
     inj.add_argument("--ack-delay-ms", type=float, default=0.0, help="process each new cmd_seq this late")
     inj.add_argument("--never-ack", action="store_true", help="never acknowledge a command")
@@ -136,17 +141,25 @@ def _plc_client(args: argparse.Namespace) -> PlcClient:
 
 def _send(args: argparse.Namespace) -> int:
     q = load_joints(args.joints)
-    with _plc_client(args) as plc:
-        if args.reset:
-            plc.reset()
-        result = plc.move_to(q, timeout_s=args.timeout, wait=not args.no_wait)
+    try:
+        with _plc_client(args) as plc:
+            if args.reset:
+                plc.reset()
+            result = plc.move_to(q, timeout_s=args.timeout, wait=not args.no_wait)
+    except PlcError as exc:
+        if exc.kind != PlcErrorKind.FAULTED or exc.fault_code is None or args.reset:
+            raise
+        joint = f" ({exc.fault_joint})" if exc.fault_joint else ""  # the CLI's own remedy
+        raise exc.rephrased(
+            f"PLC {exc.address} is faulted: {FaultCode.describe(exc.fault_code)}{joint} (code {exc.fault_code}); "
+            "add --reset to clear the fault before sending"
+        ) from None
     if args.json:
         json.dump(result.as_dict(), sys.stdout, indent=2)
         sys.stdout.write("\n")
     else:
-        status = "|".join(b.name for b in StatusBits if b & result.status) or "-"
         print(
-            f"delivered cmd_seq {result.cmd_seq} (ack {result.ack_seq}), status {status}, "
+            f"delivered cmd_seq {result.cmd_seq} (ack {result.ack_seq}), state {result.state.name}, "
             f"round trip {result.round_trip_s * 1e3:.2f} ms"
         )
         for name, qt, qa in zip(URDF_JOINT_NAMES, result.q_target_rad, result.q_actual_rad, strict=True):
@@ -166,5 +179,5 @@ def _stop(args: argparse.Namespace) -> int:
         sys.stdout.write("\n")
         return 0
     how = f"already stopped by its fault: {fb.fault_text}" if out["fault"] else f"stop acknowledged (ack {fb.ack_seq})"
-    print(f"robot stopped and holding; {plc.where} {how}, status {'|'.join(out['status']) or '-'}")
+    print(f"robot stopped and holding; {plc.where} {how}, state {out['state']}")
     return 0

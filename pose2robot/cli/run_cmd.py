@@ -13,7 +13,7 @@ from pose2robot.cli.vision_cmds import person_box_arg
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.pipeline import Pipeline, Transfer, deliver
 from pose2robot.plc.client import PlcClient
-from pose2robot.plc.registers import RegisterMap, StatusBits
+from pose2robot.plc.registers import PlcState, RegisterMap
 from pose2robot.vision.image_io import read_image
 
 
@@ -74,7 +74,7 @@ def _summary(t: Transfer) -> str:
     if t.delivery is not None:
         d = t.delivery
         lines.append(f"  delivered: cmd_seq {d.cmd_seq} acknowledged; round trip {d.round_trip_s * 1e3:.2f} ms")
-        moving = "" if d.status & StatusBits.AT_TARGET else " (robot still moving; --wait reports the arrival pose)"
+        moving = "" if d.state == PlcState.AT_TARGET else " (robot still moving; --wait reports the arrival pose)"
         lines.append(f"  accuracy type II (read-back pose -> twin): {t.robot_accuracy.mean_pct:.2f} %{moving}")
         for name, qt, qa in zip(t.mapping.robot_joints(), t.mapping.q_rad, d.q_actual_rad, strict=True):
             lines.append(f"    {name:<16} target {np.degrees(qt):9.3f}°  actual {np.degrees(qa):9.3f}°")

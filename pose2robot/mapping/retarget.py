@@ -34,7 +34,7 @@ import numpy as np
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
-from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.errors import InvalidInput
 from pose2robot.mapping.accuracy import (
     DEFAULT_ARM_LENGTH_CM,
     DEFAULT_D,
@@ -46,7 +46,14 @@ from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
-from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice, limit_violations
+from pose2robot.twins.yumi.joints import (
+    LOWER_RAD,
+    UPPER_RAD,
+    URDF_JOINT_NAMES,
+    arm_slice,
+    check_joint_limits,
+    limit_violations,
+)
 from pose2robot.twins.yumi.model import YumiModel
 from pose2robot.vecmath import norm3
 
@@ -137,9 +144,8 @@ def map_twin(
         q[sl] = q_arm
         saturated += [URDF_JOINT_NAMES[sl][i] for i in clipped]
         robot_arms[side] = arm_bones(geom.key_points(model.arm_frames(side, q_arm)))
-    problems = limit_violations(q)
-    if problems:  # unreachable by construction; a wrong robot command must never leave this function
-        raise JointLimitError("mapping produced out-of-limit targets: " + "; ".join(problems))
+    # unreachable by construction; a wrong robot command must never leave this function
+    check_joint_limits(q, 0.0, "mapping produced out-of-limit targets")
     acc = accuracy(human, robot_arms, config.d, config.arm_length_cm)
     return MappingResult(twin_pose, q, acc, human, robot_arms, tuple(saturated))
 

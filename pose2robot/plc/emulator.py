@@ -27,9 +27,9 @@ from pymodbus.constants import ExcCodes
 from pymodbus.server import ModbusTcpServer
 from pymodbus.simulator import DataType, SimData, SimDevice
 
-from pose2robot.errors import PlcError
+from pose2robot.errors import PlcError, PlcErrorKind
 from pose2robot.plc.plc_logic import Injection, PlcLogic
-from pose2robot.plc.registers import BLOCK_WORDS, RegisterMap
+from pose2robot.plc.registers import HR_WORDS, IR_WORDS, RegisterMap
 from pose2robot.plc.robot_sim import SimulatedYumi
 from pose2robot.plc.safety import SafetyConfig
 
@@ -73,30 +73,35 @@ class PlcEmulator:
 
     # ---- the pymodbus data model ---------------------------------------------------------------------
     def _devices(self) -> list[SimDevice]:
-        def block(base: int) -> list[SimData]:
-            return [SimData(base, count=BLOCK_WORDS, values=0, datatype=DataType.REGISTERS)]
+        def block(base: int, words: int) -> list[SimData]:
+            return [SimData(base, count=words, values=0, datatype=DataType.REGISTERS)]
 
-        bits = [SimData(0, values=False, datatype=DataType.BITS)]
-        plc = SimDevice(
-            self.map.unit_id,
-            simdata=(bits, bits, block(self.map.hr_base), block(self.map.ir_base)),
-            action=self._on_request,
-        )
-        other = SimDevice(
-            0, simdata=(bits, bits, block(self.map.hr_base), block(self.map.ir_base)), action=self._wrong_unit
-        )
+        def simdata() -> tuple[list[SimData], list[SimData], list[SimData], list[SimData]]:
+            bits = [SimData(0, values=False, datatype=DataType.BITS)]
+            return bits, bits, block(self.map.hr_base, HR_WORDS), block(self.map.ir_base, IR_WORDS)
+
+        plc = SimDevice(self.map.unit_id, simdata=simdata(), action=self._on_request)
+        other = SimDevice(0, simdata=simdata(), action=self._wrong_unit)
         return [plc] if self.map.unit_id == 0 else [plc, other]
 
-    async def _on_request(self, func_code, _start, address, count, _registers, set_values) -> ExcCodes | None:
+    async def _on_request(
+        self,
+        func_code: int,
+        _start: int,
+        address: int,
+        count: int,
+        _registers: object,
+        set_values: list[int] | list[bool] | None,
+    ) -> ExcCodes | None:
         if self._in_scan or set_values is None:
             return None
-        if func_code != FC_WRITE_MULTIPLE or address != self.map.hr_base or count != BLOCK_WORDS:
+        if func_code != FC_WRITE_MULTIPLE or address != self.map.hr_base or count != HR_WORDS:
             log.warning(
                 "refused write FC%d at %d x%d: the holding block is written by one FC16 of %d words",
                 func_code,
                 address,
                 count,
-                BLOCK_WORDS,
+                HR_WORDS,
             )
             return ExcCodes.ILLEGAL_VALUE
         self.writes += 1
@@ -104,27 +109,31 @@ class PlcEmulator:
         self._wake.set()
         return None
 
-    async def _wrong_unit(self, *_args) -> ExcCodes:
+    async def _wrong_unit(self, *_args: object) -> ExcCodes:
         return ExcCodes.GATEWAY_NO_RESPONSE
 
     # ---- scan cycle ----------------------------------------------------------------------------------
-    async def _scan_forever(self) -> None:
-        assert self._server is not None and self._wake is not None
+    async def _scan_once(self) -> None:
+        assert self._server is not None
         unit = self.map.unit_id
+        self._in_scan = True
+        try:
+            hr = await self._server.async_getValues(unit, FC_READ_HOLDING, self.map.hr_base, HR_WORDS)
+            with self._lock:
+                ir = self.logic.scan(hr, time.monotonic())
+            await self._server.async_setValues(unit, FC_READ_INPUT, self.map.ir_base, ir)
+        finally:
+            self._in_scan = False
+
+    async def _scan_forever(self) -> None:
+        assert self._wake is not None
         while True:
             try:
                 await asyncio.wait_for(self._wake.wait(), timeout=self.scan_period_s)
             except TimeoutError:
                 pass
             self._wake.clear()
-            self._in_scan = True
-            try:
-                hr = await self._server.async_getValues(unit, FC_READ_HOLDING, self.map.hr_base, BLOCK_WORDS)
-                with self._lock:
-                    ir = self.logic.scan(hr, time.monotonic())
-                await self._server.async_setValues(unit, FC_READ_INPUT, self.map.ir_base, ir)
-            finally:
-                self._in_scan = False
+            await self._scan_once()
 
     async def _main(self) -> None:
         self._loop = asyncio.get_running_loop()
@@ -133,8 +142,13 @@ class PlcEmulator:
         try:
             await self._server.serve_forever(background=True)
         except RuntimeError as exc:
-            raise PlcError(f"cannot listen on {self.host}:{self.port} ({exc}); is the port in use?") from exc
+            raise PlcError(
+                PlcErrorKind.LISTEN,
+                f"{self.host}:{self.port}",
+                f"cannot listen on {self.host}:{self.port} ({exc}); is the port in use?",
+            ) from exc
         self.port = self._server.transport.sockets[0].getsockname()[1]
+        await self._scan_once()  # the input block is published before anyone can connect to a started emulator
         scan = asyncio.create_task(self._scan_forever())
         self._started.set()
         log.info("PLC emulator listening on %s:%d (unit %d)", self.host, self.port, self.map.unit_id)
@@ -161,7 +175,11 @@ class PlcEmulator:
         self._thread = threading.Thread(target=self._run_thread, name="plc-emulator", daemon=True)
         self._thread.start()
         if not self._started.wait(timeout_s):
-            raise PlcError(f"PLC emulator did not start listening within {timeout_s} s")
+            raise PlcError(
+                PlcErrorKind.LISTEN,
+                f"{self.host}:{self.port}",
+                f"PLC emulator did not start listening within {timeout_s} s",
+            )
         if self._error is not None:
             raise self._error
         return self
@@ -180,7 +198,7 @@ class PlcEmulator:
     def __enter__(self) -> PlcEmulator:
         return self.start()
 
-    def __exit__(self, *_exc) -> None:
+    def __exit__(self, *_exc: object) -> None:
         self.stop()
 
     # ---- fault injection and inspection --------------------------------------------------------------
@@ -202,3 +220,8 @@ class PlcEmulator:
     def q_actual_rad(self) -> np.ndarray:
         with self._lock:
             return self.logic.robot.q_rad
+
+    def set_speed_scale(self, speed_scale: float) -> None:
+        """Turn the robot's speed override (as an operator would); the next scan publishes it in IR32."""
+        with self._lock:
+            self.logic.robot.speed_scale = speed_scale

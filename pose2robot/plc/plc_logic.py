@@ -3,14 +3,17 @@
 ``PlcLogic.scan(hr_words, now_s)`` is what one PLC scan does (docs/plc.md, "PLC scan"):
 
 1. If the holding block changed since the last scan and ``cmd_seq != 0``: check the CRC (bad -> BAD_CRC
-   fault); note a changed PC heartbeat; if ``cmd_seq`` differs from the last one processed, handle the
-   command. RESET clears a fault and holds; while faulted nothing else is accepted; STOP and "enable off"
-   hold and are acknowledged; an enable command is checked (``safety.check_target``) and either latched and
-   acknowledged (``ack_seq = cmd_seq``) or refused with a latched fault (``ack_seq`` unchanged).
+   fault); note a changed PC heartbeat; an unchanged ``cmd_seq`` carries only the heartbeat; a ``cmd_seq``
+   that is not 1..SEQ_WINDOW ahead of the last one processed (uint16 arithmetic, ``codec.seq_ahead``) is a
+   replayed or out-of-order frame: STALE_SEQ fault, nothing latched. A new ``cmd_seq`` is handled: RESET
+   clears a fault and holds; while faulted nothing else is accepted; STOP and "enable off" hold and are
+   acknowledged; an enable command is checked (``safety.check_target``) and either latched and acknowledged
+   (``ack_seq = cmd_seq``) or refused with a latched fault (``ack_seq`` unchanged).
 2. Watchdog, armed by the last accepted command having ENABLE without STOP: heartbeat older than
    ``watchdog_hold_s`` -> hold (latched target discarded, so only a fresh ``cmd_seq`` moves the robot
    again); older than ``watchdog_fault_s`` -> stop and latch WATCHDOG_TIMEOUT (RESET required).
-3. Move the robot one scan toward the latched target; publish actuals, ack, status, heartbeat, fault.
+3. Move the robot one scan toward the latched target; publish actuals, ack, the state (one
+   :class:`PlcState`), heartbeat, fault and speed override.
 
 Fault injection for tests (``Injection``) lives here too, because it changes what a scan does.
 """
@@ -24,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pose2robot.plc.codec import Command, Feedback, decode_command, encode_feedback
-from pose2robot.plc.registers import KNOWN_COMMAND_BITS, CommandBits, FaultCode, StatusBits
+from pose2robot.plc.codec import Command, Feedback, decode_command, encode_feedback, seq_ahead
+from pose2robot.plc.registers import KNOWN_COMMAND_BITS, SPEED_OVERRIDE_FULL, CommandBits, FaultCode, PlcState
 from pose2robot.plc.robot_sim import SimulatedYumi
 from pose2robot.plc.safety import SafetyConfig, check_target
 from pose2robot.twins.yumi.joints import YumiJoint
@@ -63,6 +66,8 @@ class PlcLogic:
         self._hb_value: int | None = None
         self._hb_changed_s = 0.0
         self._last_scan_s: float | None = None
+        self._scanned = False
+        self._holding = False
         #: the most recent accepted commands, newest last (for tests and logs)
         self.accepted: deque[Command] = deque(maxlen=64)
 
@@ -83,6 +88,10 @@ class PlcLogic:
             self._hb_value, self._hb_changed_s = cmd.pc_heartbeat, now_s
         if cmd.cmd_seq == self._last_seq:
             self._pending_since = None
+            return
+        if not seq_ahead(cmd.cmd_seq, self._last_seq):
+            if changed:
+                self._fault(FaultCode.STALE_SEQ, None, f"cmd_seq {cmd.cmd_seq} after {self._last_seq}")
             return
         if self._pending_since is None:
             self._pending_since = now_s
@@ -143,27 +152,43 @@ class PlcLogic:
 
     # ---- the scan ------------------------------------------------------------------------------------
     def scan(self, hr_words: Sequence[int], now_s: float) -> list[int]:
-        """One PLC scan at monotonic time ``now_s`` (s); returns the 32 input-register words to publish."""
+        """One PLC scan at monotonic time ``now_s`` (s); returns the 33 input-register words to publish."""
         self._read_frame(tuple(int(w) for w in hr_words), now_s)
-        stale = self._watchdog(now_s)
+        self._holding = self._watchdog(now_s)
         dt_s = 0.0 if self._last_scan_s is None else now_s - self._last_scan_s
         self._last_scan_s = now_s
-        moved = self.robot.step(self.target_rad, dt_s)
+        self.robot.step(self.target_rad, dt_s)
+        self._scanned = True
         if not self.injection.stall_heartbeat:
             self.plc_heartbeat = (self.plc_heartbeat + 1) & 0xFFFF
-        return encode_feedback(self.feedback(moved, stale))
+        return encode_feedback(self.feedback())
 
-    def feedback(self, moved: bool = False, stale: bool = False) -> Feedback:
-        q = self.robot.q_rad
-        status = StatusBits(0)
+    def state(self) -> PlcState:
+        """The one state the PLC publishes in IR29, in priority order: fault, watchdog hold, target."""
         if self.fault_code:
-            status |= StatusBits.FAULT
-        elif not stale:
-            status |= StatusBits.READY
-        if moved:
-            status |= StatusBits.IN_MOTION
-        if self.target_rad is not None and np.all(np.abs(self.target_rad - q) <= self.safety.at_target_tol_rad):
-            status |= StatusBits.AT_TARGET
-        if stale:
-            status |= StatusBits.WATCHDOG
-        return Feedback(q, self.ack_seq, status, self.plc_heartbeat, self.fault_code, self.fault_joint)
+            return PlcState.FAULTED
+        if not self._scanned:
+            return PlcState.STARTING
+        if self._holding:
+            return PlcState.HOLDING
+        if self.target_rad is None:
+            return PlcState.IDLE
+        if np.all(np.abs(self.target_rad - self.robot.q_rad) <= self.safety.at_target_tol_rad):
+            return PlcState.AT_TARGET
+        return PlcState.IN_MOTION
+
+    def speed_override(self) -> int:
+        """IR32: the robot's speed in 0.1 % of ABB's maximum axis speeds (at least 1 while it can move)."""
+        return max(1, min(SPEED_OVERRIDE_FULL, round(self.robot.speed_scale * SPEED_OVERRIDE_FULL)))
+
+    def feedback(self) -> Feedback:
+        """The input block as the last scan left it."""
+        return Feedback(
+            self.robot.q_rad,
+            self.ack_seq,
+            self.state(),
+            self.plc_heartbeat,
+            self.fault_code,
+            self.fault_joint,
+            self.speed_override(),
+        )

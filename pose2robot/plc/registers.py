@@ -1,11 +1,11 @@
 """The PC <-> PLC register map: layout, bit meanings, fault codes and addressing (docs/plc.md).
 
-Two blocks of 32 registers each, 0-based addresses relative to a configurable base:
+Two blocks, 0-based addresses relative to a configurable base:
 
-* holding registers (PC -> PLC, one FC16 write per cycle): 14 float32 joint targets (28 words, high word
+* 32 holding registers (PC -> PLC, one FC16 write per cycle): 14 float32 joint targets (28 words, high word
   first), ``cmd_seq``, command bits, PC heartbeat, CRC-16/MODBUS over the 31 words before it;
-* input registers (PLC -> PC, read with FC4): 14 float32 actual positions, ``ack_seq``, status bits,
-  PLC heartbeat, fault code.
+* 33 input registers (PLC -> PC, read with FC4): 14 float32 actual positions, ``ack_seq``, the state word
+  (one :class:`PlcState`), PLC heartbeat, fault code, speed override.
 
 Joint order in both blocks is :class:`~pose2robot.twins.yumi.joints.YumiJoint` (canonical) order.
 """
@@ -21,8 +21,14 @@ from pose2robot.twins.yumi.joints import YumiJoint
 #: Words per float32 value and number of joints carried.
 WORDS_PER_FLOAT = 2
 N_JOINTS = len(YumiJoint)
-#: Registers in each block.
-BLOCK_WORDS = 32
+#: Registers in the holding block (PC -> PLC) and in the input block (PLC -> PC).
+HR_WORDS = 32
+IR_WORDS = 33
+#: cmd_seq acceptance window: a new cmd_seq is accepted only 1..SEQ_WINDOW ahead of the last one the PLC
+#: processed, counted in uint16 arithmetic (mod 2^16); anything else is a stale or replayed frame.
+SEQ_WINDOW = 256
+#: IR32 unit: the speed override is published in 0.1 % of ABB's maximum axis speeds (1000 = full speed).
+SPEED_OVERRIDE_FULL = 1000
 
 
 class HoldingRegister(IntEnum):
@@ -40,9 +46,10 @@ class InputRegister(IntEnum):
 
     ACTUALS = 0  #: 28 words: 14 float32 actual joint positions, rad, high word first
     ACK_SEQ = 28  #: cmd_seq of the last command the PLC accepted (0 = none yet)
-    STATUS_BITS = 29  #: :class:`StatusBits`
+    STATE = 29  #: :class:`PlcState`, exactly one value
     PLC_HEARTBEAT = 30  #: incremented by every PLC scan
     FAULT_CODE = 31  #: low byte :class:`FaultCode`, high byte 1-based joint number (0 = not joint-specific)
+    SPEED_OVERRIDE = 32  #: robot speed as 0..1000 = 0..100.0 % of ABB's maximum axis speeds
 
 
 class CommandBits(IntFlag):
@@ -56,14 +63,22 @@ class CommandBits(IntFlag):
 KNOWN_COMMAND_BITS = CommandBits.ENABLE | CommandBits.STOP | CommandBits.RESET
 
 
-class StatusBits(IntFlag):
-    """IR29."""
+class PlcState(IntEnum):
+    """IR29: what the PLC is doing, one value at a time (docs/plc.md, "State word").
 
-    READY = 1 << 0  #: no fault, watchdog healthy: a new motion command would be accepted
-    IN_MOTION = 1 << 1  #: the robot moved during the last scan
-    AT_TARGET = 1 << 2  #: a target is latched and every axis is within tolerance of it
-    FAULT = 1 << 3  #: a fault is latched (see IR31); only a RESET command is accepted
-    WATCHDOG = 1 << 4  #: PC heartbeat stale beyond the hold time (holding, or faulted after the fault time)
+    ``FAULTED`` if and only if IR31 holds a fault code; the code says which fault."""
+
+    STARTING = 0  #: the PLC program has not published a scan yet (power-up)
+    IDLE = 1  #: no target latched, robot holds its actual position; a motion command is accepted
+    IN_MOTION = 2  #: a target is latched and the robot is moving to it
+    AT_TARGET = 3  #: a target is latched and every axis is within tolerance of it
+    HOLDING = 4  #: PC heartbeat stale beyond the hold time: target discarded, robot holds (watchdog)
+    FAULTED = 5  #: a fault is latched (IR31); robot stopped; only a RESET command is accepted
+
+    @property
+    def accepts_motion(self) -> bool:
+        """Whether a new motion command (with a changed heartbeat) would be accepted in this state."""
+        return self in (PlcState.IDLE, PlcState.IN_MOTION, PlcState.AT_TARGET, PlcState.HOLDING)
 
 
 class FaultCode(IntEnum):
@@ -77,6 +92,7 @@ class FaultCode(IntEnum):
     WATCHDOG_TIMEOUT = 5
     BAD_COMMAND_BITS = 6
     ROBOT_FAULT = 7
+    STALE_SEQ = 8
 
     @staticmethod
     def describe(code: int) -> str:
@@ -93,6 +109,10 @@ _FAULT_TEXT = {
     FaultCode.WATCHDOG_TIMEOUT: "the PC heartbeat (HR30) stopped changing for longer than the fault time",
     FaultCode.BAD_COMMAND_BITS: "HR29 had bits set that are not enable/stop/reset",
     FaultCode.ROBOT_FAULT: "the robot controller reported a fault (drives off, emergency stop, collision)",
+    FaultCode.STALE_SEQ: (
+        f"cmd_seq was not 1..{SEQ_WINDOW} ahead of the last one processed (a replayed or out-of-order frame, "
+        "or a second writer)"
+    ),
 }
 
 
@@ -119,7 +139,7 @@ class RegisterMap:
     def __post_init__(self) -> None:
         if not 0 <= self.unit_id <= 255:
             raise InvalidInput(f"Modbus unit id must be 0..255, got {self.unit_id}")
-        for name in ("hr_base", "ir_base"):
+        for name, words in (("hr_base", HR_WORDS), ("ir_base", IR_WORDS)):
             base = getattr(self, name)
-            if not 0 <= base <= 0xFFFF - BLOCK_WORDS + 1:
-                raise InvalidInput(f"{name} must be 0..{0xFFFF - BLOCK_WORDS + 1}, got {base}")
+            if not 0 <= base <= 0xFFFF - words + 1:
+                raise InvalidInput(f"{name} must be 0..{0xFFFF - words + 1}, got {base}")

@@ -15,8 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from pose2robot.errors import InvalidInput
+from pose2robot.errors import InvalidInput, JointLimitError
 from pose2robot.plc.registers import FaultCode
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, YumiJoint
 
@@ -58,21 +59,45 @@ class SafetyConfig:
 
 @dataclass(frozen=True)
 class Rejection:
-    """Why a target set is refused: the fault code the PLC reports, the first offending joint, a message."""
+    """Why a target set is refused: the fault code the PLC reports, the first offending joint, a message,
+    and the numbers: the target ``value_rad`` and the interval [``lower_rad``, ``upper_rad``] it had to lie
+    in (the axis range, or actual ± step limit for STEP_TOO_LARGE; NaN bounds for a non-finite target)."""
 
     code: FaultCode
     joint: YumiJoint | None
     message: str
+    value_rad: float = float("nan")
+    lower_rad: float = float("nan")
+    upper_rad: float = float("nan")
+
+    def error(self, context: str) -> InvalidInput:
+        """The PC-side exception: JointLimitError (with fields) for a range or step violation, InvalidInput
+        for a non-finite target."""
+        if self.joint is None or self.code == FaultCode.NON_FINITE_TARGET:
+            return InvalidInput(f"{context}: {self.message}")
+        quantity = "step" if self.code == FaultCode.STEP_TOO_LARGE else "angle"
+        return JointLimitError(
+            self.joint.urdf_name,
+            self.value_rad,
+            self.lower_rad,
+            self.upper_rad,
+            quantity=quantity,
+            text=self.message,
+            context=context,
+        )
 
 
-def check_target(q_target_rad: np.ndarray, q_actual_rad: np.ndarray | None, cfg: SafetyConfig) -> Rejection | None:
+def check_target(q_target_rad: ArrayLike, q_actual_rad: ArrayLike | None, cfg: SafetyConfig) -> Rejection | None:
     """First rule a (14,) target breaks, or None. ``q_actual_rad=None`` skips the step check."""
     q = np.asarray(q_target_rad, dtype=float)
     bad = np.flatnonzero(~np.isfinite(q))
     if bad.size:
         j = YumiJoint(int(bad[0]))
         return Rejection(
-            FaultCode.NON_FINITE_TARGET, j, f"{j.urdf_name} is {q[j]} (must be a finite number of radians)"
+            FaultCode.NON_FINITE_TARGET,
+            j,
+            f"{j.urdf_name} is {q[j]} (must be a finite number of radians)",
+            float(q[j]),
         )
     outside = np.flatnonzero((q < LOWER_RAD - cfg.limit_tol_rad) | (q > UPPER_RAD + cfg.limit_tol_rad))
     if outside.size:
@@ -82,9 +107,13 @@ def check_target(q_target_rad: np.ndarray, q_actual_rad: np.ndarray | None, cfg:
             j,
             f"{j.urdf_name} = {q[j]:.6f} rad ({np.rad2deg(q[j]):.2f}°) is outside "
             f"[{LOWER_RAD[j]:.6f}, {UPPER_RAD[j]:.6f}] rad",
+            float(q[j]),
+            float(LOWER_RAD[j]),
+            float(UPPER_RAD[j]),
         )
     if q_actual_rad is not None:
-        step = np.abs(q - np.asarray(q_actual_rad, dtype=float))
+        q_actual = np.asarray(q_actual_rad, dtype=float)
+        step = np.abs(q - q_actual)
         big = np.flatnonzero(step > cfg.step_limit_rad)
         if big.size:
             j = YumiJoint(int(big[0]))
@@ -93,11 +122,14 @@ def check_target(q_target_rad: np.ndarray, q_actual_rad: np.ndarray | None, cfg:
                 j,
                 f"{j.urdf_name} would move {np.rad2deg(step[j]):.2f}° in one command "
                 f"(step limit {np.rad2deg(cfg.step_limit_rad[j]):.2f}°; split the move: PlcClient.move_to)",
+                float(q[j]),
+                float(q_actual[j] - cfg.step_limit_rad[j]),
+                float(q_actual[j] + cfg.step_limit_rad[j]),
             )
     return None
 
 
-def step_toward(q_from_rad: np.ndarray, q_to_rad: np.ndarray, cfg: SafetyConfig, fraction: float = 0.9) -> np.ndarray:
+def step_toward(q_from_rad: ArrayLike, q_to_rad: ArrayLike, cfg: SafetyConfig, fraction: float = 0.9) -> np.ndarray:
     """Point on the joint-space line from ``q_from`` to ``q_to`` whose largest per-axis step is at most
     ``fraction`` × the step limit (``q_to`` itself if it is already that close). Shapes (14,), rad."""
     q_from = np.asarray(q_from_rad, dtype=float)

@@ -36,7 +36,7 @@ async def send_if_asked(service: Service, transfer: Transfer, send: bool) -> Tra
     try:
         return await run_in_threadpool(service.deliver, transfer)
     except PlcError as exc:
-        raise PlcError(
+        raise exc.rephrased(
             f"{exc}. The transfer {transfer.id} was computed and kept: retry with POST "
             f'/api/robot/send {{"transfer_id": "{transfer.id}"}}'
         ) from None

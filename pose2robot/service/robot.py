@@ -4,14 +4,13 @@
 own short connection (a few ms on a LAN) and closes it when done; closing releases control (ENABLE off),
 so the PLC holds position and disarms its watchdog while the service is idle (docs/plc.md, "Watchdog").
 
-Moves (:meth:`RobotLink.move_to`) are the step-limited stream of ``PlcClient.move_to`` — intermediate
-targets on the straight joint-space line, each at most 0.9 x the step limit ahead, then the target, then
-waiting for AT_TARGET while re-sending it as the heartbeat — written here with the public client API so
-that :meth:`RobotLink.stop` can cut a move short between two commands: a stop bumps a generation counter;
-every move (running or queued) started under an older generation ends with :class:`MotionStopped` at its
-next step, and the stop then sends the PLC a controlled stop (``PlcClient.stop``: STOP, the latched
-target discarded, the robot holds, the watchdog disarmed). Reading the state uses its own connection and
-never waits for a move.
+Moves (:meth:`RobotLink.move_to`) are ``PlcClient.move_to`` (the step-limited stream, its target check,
+its time budget from the PLC's speed override) with a cancel hook; this module keeps only the locks and a
+generation counter: a stop bumps the generation; every move (running or queued) started under an older
+generation is cancelled before its next command and ends with :class:`MotionStopped`, and the stop then
+sends the PLC a controlled stop (``PlcClient.stop``: STOP, the latched target discarded, the robot holds,
+the watchdog disarmed). Reading the state uses its own connection and never waits for a move. Every PLC
+failure (including a PLC whose state changed underneath a move) is recorded in ``last_error``.
 """
 
 from __future__ import annotations
@@ -20,21 +19,19 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, JointLimitError, PlcError
-from pose2robot.plc.client import PlcClient, SendResult
+from pose2robot.errors import MotionCancelled, PlcError, PlcErrorKind
+from pose2robot.plc.client import PlcClient, SendResult, checked_targets
 from pose2robot.plc.codec import Feedback
-from pose2robot.plc.registers import StatusBits
-from pose2robot.plc.safety import SafetyConfig, step_toward
+from pose2robot.plc.registers import FaultCode
+from pose2robot.plc.safety import SafetyConfig
 from pose2robot.service.errors import ServiceError
-from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, URDF_JOINT_NAMES, limit_violations
 
 log = logging.getLogger(__name__)
-#: Period of the command stream of a move (s), as PlcClient.move_to.
-STEP_PERIOD_S = 0.01
+T = TypeVar("T")
 
 
 class MotionStopped(ServiceError):
@@ -80,7 +77,7 @@ class RobotLink:
             request_timeout_s=max(self.ack_timeout_s, 0.2),
         )
 
-    def _record(self, fn: Callable[[], Any]) -> Any:
+    def _record(self, fn: Callable[[], T]) -> T:
         try:
             out = fn()
         except PlcError as exc:
@@ -104,49 +101,42 @@ class RobotLink:
         with self._gen_lock:
             return self._generation
 
-    def _check(self, generation: int) -> None:
-        if self._generation_now() != generation:
-            raise MotionStopped()
-
     def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> SendResult:
-        """Drive to a (14,) target (rad, YumiJoint order) and wait until the PLC reports AT_TARGET.
-        ``timeout_s`` defaults to 1.5 x the move time at full speed + 1 s. Raises PlcError (unreachable,
-        faulted, no ack, timeout), JointLimitError (unsafe target, nothing written) or MotionStopped.
-        ``wait`` must be True (PlcClient's signature): the connection is closed after the move, and
-        releasing control before arrival would stop the robot short."""
+        """Drive to a (14,) target (rad, YumiJoint order) and wait until the PLC reports AT_TARGET
+        (``PlcClient.move_to``; ``timeout_s`` defaults to its budget at the PLC's speed override). Raises
+        PlcError (unreachable, faulted, no ack, timeout, state changed underneath), JointLimitError /
+        InvalidInput (unsafe target, nothing written) or MotionStopped. ``wait`` must be True
+        (PlcClient's signature): the connection is closed after the move, and releasing control before
+        arrival would stop the robot short."""
         if not wait:
             raise ValueError("RobotLink.move_to always waits for arrival (wait=True)")
         generation = self._generation_now()
-        q = _checked(q_rad)
+        q = checked_targets(q_rad, SafetyConfig())  # refused before connecting
         with self._command_lock:
-            self._check(generation)
-            return self._record(lambda: self._move(q, generation, timeout_s))
+            if self._generation_now() != generation:
+                raise MotionStopped()
 
-    def _move(self, q: np.ndarray, generation: int, timeout_s: float | None) -> SendResult:
-        with self._client() as plc:
-            fb = plc.read_feedback()
-            if fb.status & StatusBits.FAULT:
-                raise PlcError(f"PLC {self.address} is faulted: {fb.fault_text}; POST /api/robot/reset first")
-            if timeout_s is None:
-                timeout_s = 1.5 * float(np.max(np.abs(q - fb.q_actual_rad) / MAX_SPEED_RAD_S)) + 1.0
-            deadline = time.monotonic() + timeout_s
-            while True:  # stream step-limited targets
-                self._check(generation)
-                via = step_toward(plc.last_feedback.q_actual_rad, q, plc.safety)
-                result = plc.send_targets(via, timeout_s=self.ack_timeout_s)
-                if np.array_equal(via, q):
-                    break
-                self._wait(deadline, timeout_s, "move")
-            while not result.status & StatusBits.AT_TARGET:  # re-send the target as the heartbeat
-                self._check(generation)
-                self._wait(deadline, timeout_s, "arrival")
-                result = plc.send_targets(q, timeout_s=self.ack_timeout_s)
-            return result
+            def move() -> SendResult:
+                with self._client() as plc:
+                    try:
+                        return plc.move_to(
+                            q,
+                            timeout_s=timeout_s,
+                            ack_timeout_s=self.ack_timeout_s,
+                            cancel=lambda: self._generation_now() != generation,
+                        )
+                    except MotionCancelled:
+                        raise MotionStopped() from None
+                    except PlcError as exc:
+                        if exc.kind != PlcErrorKind.FAULTED or exc.fault_code is None:
+                            raise
+                        joint = f" ({exc.fault_joint})" if exc.fault_joint else ""  # the API's own remedy:
+                        raise exc.rephrased(
+                            f"PLC {exc.address} is faulted: {FaultCode.describe(exc.fault_code)}{joint}; "
+                            "POST /api/robot/reset first"
+                        ) from None
 
-    def _wait(self, deadline: float, timeout_s: float, what: str) -> None:
-        if time.monotonic() > deadline:
-            raise PlcError(f"PLC {self.address}: {what} not finished within {timeout_s:.2f} s")
-        time.sleep(STEP_PERIOD_S)
+            return self._record(move)
 
     # ---- stop / reset ------------------------------------------------------------------------------
     def stop(self) -> Feedback:
@@ -171,16 +161,3 @@ class RobotLink:
                     return plc.reset(timeout_s=self.ack_timeout_s)
 
             return self._record(reset)
-
-
-def _checked(q_rad: np.ndarray) -> np.ndarray:
-    """The (14,) target as it will travel (float32), refused whole before any intermediate step is sent."""
-    q = np.asarray(q_rad, dtype=float)
-    if q.shape != (len(URDF_JOINT_NAMES),):
-        raise InvalidInput(f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}")
-    q32 = q.astype(np.float32).astype(float)
-    problems = limit_violations(q32, tol_rad=SafetyConfig().limit_tol_rad)
-    if problems:
-        cls = InvalidInput if not np.all(np.isfinite(q)) else JointLimitError
-        raise cls("refusing to send joint targets: " + "; ".join(problems))
-    return q32

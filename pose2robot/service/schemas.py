@@ -124,7 +124,7 @@ class RobotSend(BaseModel):
 
 class RobotStateOut(_Open):
     actual: dict[str, float] = Field(description="actual joint positions by URDF name, rad")
-    status: list[str] = Field(description="status bits set: READY, IN_MOTION, AT_TARGET, FAULT, WATCHDOG")
+    state: str = Field(description="the PLC's state, one of STARTING, IDLE, IN_MOTION, AT_TARGET, HOLDING, FAULTED")
     fault: dict[str, Any] | None
     plc: str
 

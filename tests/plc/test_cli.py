@@ -11,7 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pose2robot.plc.emulator import PlcEmulator
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES, YumiJoint
+
+from .helpers import wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "pose2robot"]
@@ -56,7 +59,7 @@ def test_send_map_output_json(tmp_path, sim_port):
     res = send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{sim_port}", "--json")
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
-    assert out["delivered"] and out["ack_seq"] == out["cmd_seq"] and "AT_TARGET" in out["status"]
+    assert out["delivered"] and out["ack_seq"] == out["cmd_seq"] and out["state"] == "AT_TARGET"
     actual = np.array([out["actual"][n] for n in URDF_JOINT_NAMES])
     np.testing.assert_allclose(actual, TARGET, atol=1e-3)
 
@@ -112,7 +115,7 @@ def test_send_to_faulted_plc_exits_4_even_after_reset(tmp_path):
     proc, port = start_sim("--reject", "ROBOT_FAULT")
     try:
         res = send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}")
-        assert res.returncode == 4 and "robot controller reported a fault" in res.stderr
+        assert res.returncode == 4 and "robot controller reported a fault" in res.stderr and "--reset" in res.stderr
         res = send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}", "--reset")
         assert res.returncode == 4  # the injected fault persists: reset clears it, the next command re-faults
     finally:
@@ -134,7 +137,7 @@ def test_stop_is_acknowledged(sim_port):
     res = stop("--plc", f"127.0.0.1:{sim_port}", "--json")
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
-    assert out["stopped"] and out["fault"] is None and out["ack_seq"] >= 1 and "IN_MOTION" not in out["status"]
+    assert out["stopped"] and out["fault"] is None and out["ack_seq"] >= 1 and out["state"] == "IDLE"
     assert set(out["actual"]) == set(URDF_JOINT_NAMES)
     res = stop("--plc", f"127.0.0.1:{sim_port}")
     assert res.returncode == 0 and "stop acknowledged" in res.stdout
@@ -150,3 +153,38 @@ def test_stop_of_a_faulted_plc_reports_the_fault_and_unreachable_exits_4(tmp_pat
         assert stop_sim(proc) == 0
     res = stop("--plc", f"127.0.0.1:{port}", "--connect-timeout", "0.3")
     assert res.returncode == 4 and "unreachable" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_send_to_a_slow_robot_finishes_within_its_budget(tmp_path):
+    """Issue 13 item 7: 30° on axis 1 at --speed-scale 0.1 takes 1.7 s; the old budget was 1.25 s."""
+    proc, port = start_sim("--speed-scale", "0.1")
+    q = np.zeros(14)
+    q[YumiJoint.J1_L] = np.deg2rad(30)
+    try:
+        res = send("--joints", str(joints_file(tmp_path, q)), "--plc", f"127.0.0.1:{port}", "--json")
+    finally:
+        assert stop_sim(proc) == 0
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["state"] == "AT_TARGET"
+
+
+def test_plc_restart_mid_send_exits_4_state_changed(tmp_path):
+    """Issue 13 item 3: was exit 2 "would move 57° in one command"."""
+    sim = PlcEmulator(port=0, speed_scale=0.5).start()
+    restarted: list[PlcEmulator] = []
+    q = np.zeros(14)
+    q[YumiJoint.J1_L] = np.deg2rad(150)
+    proc = subprocess.Popen([*CLI, "send", "--joints", str(joints_file(tmp_path, q)), "--plc",
+                             f"127.0.0.1:{sim.port}", "--connect-timeout", "5"], cwd=REPO, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)  # fmt: skip
+    try:
+        assert wait_until(lambda: sim.q_actual_rad()[YumiJoint.J1_L] > np.deg2rad(45), timeout_s=30.0)
+        sim.stop()
+        restarted.append(PlcEmulator(port=sim.port).start())
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+        for s in [sim, *restarted]:
+            s.stop()
+    assert proc.returncode == 4, stderr
+    assert "state changed underneath" in stderr and "Traceback" not in stderr

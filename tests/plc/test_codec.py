@@ -24,9 +24,18 @@ from pose2robot.plc.codec import (
     encode_feedback,
     floats_to_words,
     next_seq,
+    seq_ahead,
     words_to_floats,
 )
-from pose2robot.plc.registers import CommandBits, FaultCode, StatusBits, pack_fault, unpack_fault
+from pose2robot.plc.registers import (
+    SEQ_WINDOW,
+    CommandBits,
+    FaultCode,
+    InputRegister,
+    PlcState,
+    pack_fault,
+    unpack_fault,
+)
 from pose2robot.twins.yumi.joints import YumiJoint
 
 from .helpers import GOLDEN_Q
@@ -102,15 +111,58 @@ def test_every_single_bit_flip_breaks_the_crc():
 
 def test_feedback_round_trip():
     rng = np.random.default_rng(3)
-    fb = Feedback(rng.uniform(-1, 1, 14).astype(np.float32), 65535, StatusBits.FAULT | StatusBits.WATCHDOG,
-                  1234, FaultCode.STEP_TOO_LARGE, YumiJoint.J6_R)  # fmt: skip
+    fb = Feedback(rng.uniform(-1, 1, 14).astype(np.float32), 65535, PlcState.FAULTED, 1234,
+                  FaultCode.STEP_TOO_LARGE, YumiJoint.J6_R, speed_override=250)  # fmt: skip
     words = encode_feedback(fb)
+    assert len(words) == 33 and words[InputRegister.STATE] == PlcState.FAULTED == 5
     assert words[31] == pack_fault(FaultCode.STEP_TOO_LARGE, YumiJoint.J6_R) == 0x0E04
+    assert words[InputRegister.SPEED_OVERRIDE] == 250
     back = decode_feedback(words)
     np.testing.assert_array_equal(back.q_actual_rad, fb.q_actual_rad)
-    assert (back.ack_seq, back.status, back.plc_heartbeat) == (65535, fb.status, 1234)
+    assert (back.ack_seq, back.state, back.plc_heartbeat) == (65535, PlcState.FAULTED, 1234)
     assert (back.fault_code, back.fault_joint) == (FaultCode.STEP_TOO_LARGE, YumiJoint.J6_R)
+    assert back.speed_scale == 0.25 and back.faulted
     assert "step limit" in back.fault_text and "yumi_joint_6_r" in back.fault_text
+    assert back.as_dict()["state"] == "FAULTED" and back.as_dict()["fault"]["joint"] == "yumi_joint_6_r"
+
+
+@pytest.mark.parametrize(
+    "state, fault, speed, complaint",
+    [
+        (9, FaultCode.NONE, 1000, "not a state"),
+        (int(PlcState.AT_TARGET), FaultCode.BAD_CRC, 1000, "FAULTED exactly"),  # a fault code without FAULTED
+        (int(PlcState.FAULTED), FaultCode.NONE, 1000, "FAULTED exactly"),  # FAULTED without a code
+        (int(PlcState.IDLE), FaultCode.NONE, 1001, "speed override"),
+    ],
+)
+def test_feedback_words_that_break_the_spec_are_named(state, fault, speed, complaint):
+    words = encode_feedback(Feedback(np.zeros(14), 1, PlcState.IDLE, 1))
+    words[InputRegister.STATE], words[InputRegister.FAULT_CODE], words[InputRegister.SPEED_OVERRIDE] = (
+        state,
+        fault,
+        speed,
+    )
+    with pytest.raises(InvalidInput, match=complaint):
+        decode_feedback(words)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(1, 0xFFFF), st.integers(1, SEQ_WINDOW - 1))  # - 1: a wrap skips 0, one step more
+def test_seq_ahead_accepts_the_window_and_refuses_replays(last, k):
+    seq = last
+    for _ in range(k):  # k commands later, counting as the PC does (1..65535, 0 skipped)
+        seq = next_seq(seq)
+    assert seq_ahead(seq, last)
+    assert not seq_ahead(last, seq)  # going back is never "ahead" (the replayed frame)
+    assert not seq_ahead(last, last)  # unchanged: a heartbeat frame, not a new command
+    far = (last + SEQ_WINDOW + 1) & 0xFFFF
+    assert far == 0 or not seq_ahead(far, last)  # one beyond the window
+
+
+def test_seq_ahead_edges():
+    assert seq_ahead(1, 65535) and seq_ahead(2, 65535)  # the wrap: 65535 -> 1 is a distance of 2
+    assert seq_ahead(41, 0)  # nothing processed since the PLC started: any first cmd_seq
+    assert not seq_ahead(0, 5) and not seq_ahead(1, 2)
 
 
 def test_unknown_fault_code_still_decodes():
@@ -135,3 +187,5 @@ def test_command_rejects_bad_fields(kwargs):
 def test_decode_rejects_wrong_block_length():
     with pytest.raises(InvalidInput, match="32 words"):
         decode_command(GOLDEN_WORDS[:31])
+    with pytest.raises(InvalidInput, match="33 words"):
+        decode_feedback([0] * 32)

@@ -37,7 +37,8 @@ def ieee_floats(words) -> np.ndarray:
 
 
 class EchoPlc(DataBank):
-    """A minimal PLC on pyModbusTCP's data bank: every full-block write is 'reached' at once and acked."""
+    """A minimal PLC on pyModbusTCP's data bank: every full-block write is 'reached' at once and acked
+    (state 3 = AT_TARGET, no fault, speed override 1000 = 100 %)."""
 
     def __init__(self) -> None:
         super().__init__()
@@ -51,7 +52,7 @@ class EchoPlc(DataBank):
             self.frames.append(words)
             self.heartbeat += 1
             crc_ok = utils.crc16(struct.pack(">31H", *words[:31])) == words[31]
-            self.set_input_registers(0, words[:28] + [words[28] if crc_ok else 0, 0b101, self.heartbeat, 0])
+            self.set_input_registers(0, words[:28] + [words[28] if crc_ok else 0, 3, self.heartbeat, 0, 1000])
         return ok
 
 
@@ -83,19 +84,19 @@ def test_pymodbustcp_client_against_our_emulator():
         client = ModbusClient(host="127.0.0.1", port=sim.port, unit_id=1, timeout=1.0)
         try:
             time.sleep(0.01)
-            ir = client.read_input_registers(0, 32)
+            ir = client.read_input_registers(0, 33)
             assert ir is not None, client.last_error_as_txt
             np.testing.assert_array_equal(ieee_floats(ir[:28]), np.float32(GOLDEN_Q))
-            assert ir[29] & 0b1 and ir[31] == 0  # READY, no fault
+            assert (ir[29], ir[31], ir[32]) == (1, 0, 1000)  # IDLE, no fault, speed override 100 %
 
             target = GOLDEN_Q + 0.05
             words = ieee_words(target) + [41, 0b001, 1]
             words.append(utils.crc16(struct.pack(">31H", *words)))
             assert client.write_multiple_registers(0, words), client.last_error_as_txt
             deadline = time.monotonic() + 1.0
-            while (ir := client.read_input_registers(0, 32))[28] != 41 and time.monotonic() < deadline:
+            while (ir := client.read_input_registers(0, 33))[28] != 41 and time.monotonic() < deadline:
                 time.sleep(0.002)
-            assert ir[28] == 41 and ir[31] == 0  # acknowledged, no fault
+            assert ir[28] == 41 and ir[31] == 0 and ir[29] in (2, 3)  # acknowledged, no fault, IN_MOTION/AT_TARGET
             np.testing.assert_array_equal(sim.logic.accepted[-1].q_target_rad, np.float32(target))
             assert client.read_holding_registers(0, 32) == words
         finally:

@@ -9,7 +9,7 @@ import pytest
 
 from pose2robot.plc.codec import decode_feedback
 from pose2robot.plc.plc_logic import PlcLogic
-from pose2robot.plc.registers import CommandBits, FaultCode, StatusBits
+from pose2robot.plc.registers import SEQ_WINDOW, CommandBits, FaultCode, PlcState
 from pose2robot.plc.robot_sim import SimulatedYumi
 from pose2robot.plc.safety import SafetyConfig
 from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, UPPER_RAD, YumiJoint
@@ -49,16 +49,16 @@ def q_with(**deg) -> np.ndarray:
 
 def test_never_written_block_is_ignored():
     fb = Rig().run([0] * 32, 0.1)
-    assert fb.ack_seq == 0 and fb.status == StatusBits.READY and fb.fault_code == 0
+    assert fb.ack_seq == 0 and fb.state == PlcState.IDLE and fb.fault_code == 0
 
 
 def test_accepted_command_is_acked_and_reached():
     rig = Rig()
     q = q_with(J1_L=10, J4_R=-20)
     fb = rig.run(frame(q, 7), 2 * DT)
-    assert fb.ack_seq == 7 and fb.status & StatusBits.IN_MOTION and fb.fault_code == 0
+    assert fb.ack_seq == 7 and fb.state == PlcState.IN_MOTION and fb.fault_code == 0
     fb = rig.run(frame(q, 7), 0.2, heartbeat_from=100)
-    assert fb.status & StatusBits.AT_TARGET and not fb.status & StatusBits.IN_MOTION
+    assert fb.state == PlcState.AT_TARGET
     np.testing.assert_allclose(fb.q_actual_rad, q, atol=1e-6)
 
 
@@ -92,7 +92,7 @@ def test_synchronised_motion_all_axes_arrive_together():
 def test_bad_targets_fault_without_ack_or_motion(q, code, joint):
     rig = Rig()
     fb = rig.run(frame(q, 3), 0.1, heartbeat_from=3)
-    assert fb.ack_seq == 0 and fb.status & StatusBits.FAULT and not fb.status & StatusBits.READY
+    assert fb.ack_seq == 0 and fb.state == PlcState.FAULTED
     assert (fb.fault_code, fb.fault_joint) == (code, joint)
     np.testing.assert_array_equal(fb.q_actual_rad, np.zeros(14))
 
@@ -111,12 +111,12 @@ def test_bad_crc_faults_and_only_reset_with_fresh_seq_recovers():
     fb = rig.run(words, 0.05)
     assert fb.fault_code == FaultCode.BAD_CRC and fb.ack_seq == 0
     fb = rig.run(frame(q_with(J1_L=5), 2), 0.05, heartbeat_from=10)  # valid but not a reset: ignored
-    assert fb.ack_seq == 0 and fb.status & StatusBits.FAULT
+    assert fb.ack_seq == 0 and fb.state == PlcState.FAULTED
     fb = rig.run(frame(q_with(J1_L=5), 3, CommandBits.RESET | CommandBits.ENABLE), 0.05, heartbeat_from=30)
-    assert fb.ack_seq == 3 and fb.fault_code == 0 and fb.status & StatusBits.READY
+    assert fb.ack_seq == 3 and fb.fault_code == 0 and fb.state == PlcState.IDLE
     np.testing.assert_array_equal(fb.q_actual_rad, np.zeros(14))  # the reset frame's targets are not latched
     fb = rig.run(frame(q_with(J1_L=5), 4), 0.1, heartbeat_from=60)
-    assert fb.ack_seq == 4 and fb.status & StatusBits.AT_TARGET
+    assert fb.ack_seq == 4 and fb.state == PlcState.AT_TARGET
 
 
 def test_unknown_command_bits_fault():
@@ -130,22 +130,22 @@ def test_watchdog_holds_then_faults_and_needs_reset():
     q = q_with(J2_L=-28)  # 28° at 90°/s: 0.31 s of motion
     rig.run(frame(q, 1), 0.1)  # heartbeat frozen from here on
     fb = rig.run(frame(q, 1), 0.08)  # 0.18 s: still fine
-    assert fb.status & StatusBits.READY and fb.status & StatusBits.IN_MOTION
+    assert fb.state == PlcState.IN_MOTION
     fb = rig.run(frame(q, 1), 0.04)  # 0.22 s: hold
     held = fb.q_actual_rad.copy()
-    assert fb.status & StatusBits.WATCHDOG and not fb.status & (StatusBits.READY | StatusBits.FAULT)
+    assert fb.state == PlcState.HOLDING
     assert not np.allclose(held, q)  # stopped short of the target
     fb = rig.run(frame(q, 1), 0.5)
     np.testing.assert_array_equal(fb.q_actual_rad, held)  # holding
     fb = rig.run(frame(q, 1), 0.4)  # > 1 s: fault
-    assert fb.status & StatusBits.FAULT and fb.fault_code == FaultCode.WATCHDOG_TIMEOUT
+    assert fb.state == PlcState.FAULTED and fb.fault_code == FaultCode.WATCHDOG_TIMEOUT
     fb = rig.run(frame(q, 1), 0.1, heartbeat_from=1000)  # heartbeat back, same seq: still faulted
     assert fb.fault_code == FaultCode.WATCHDOG_TIMEOUT
     fb = rig.run(frame(held, 2, CommandBits.RESET | CommandBits.ENABLE), 0.1, heartbeat_from=2000)
-    assert fb.fault_code == 0 and fb.status & StatusBits.READY
+    assert fb.fault_code == 0 and fb.state == PlcState.IDLE
     np.testing.assert_array_equal(fb.q_actual_rad, held)  # never resumes the stale target
     fb = rig.run(frame(q, 3), 0.3, heartbeat_from=3000)
-    assert fb.ack_seq == 3 and fb.status & StatusBits.AT_TARGET
+    assert fb.ack_seq == 3 and fb.state == PlcState.AT_TARGET
 
 
 def test_watchdog_hold_resumes_only_with_a_fresh_seq():
@@ -154,17 +154,17 @@ def test_watchdog_hold_resumes_only_with_a_fresh_seq():
     rig.run(frame(q, 1), 0.3)  # hold after 0.2 s
     held = rig.fb.q_actual_rad.copy()
     fb = rig.run(frame(q, 1), 0.2, heartbeat_from=10)  # heartbeat resumes: ready again, but no motion
-    assert fb.status & StatusBits.READY and not fb.status & StatusBits.WATCHDOG
+    assert fb.state == PlcState.IDLE  # not holding any more, and no target: it waits for a fresh cmd_seq
     np.testing.assert_array_equal(fb.q_actual_rad, held)
     fb = rig.run(frame(q, 2), 0.2, heartbeat_from=100)
-    assert fb.ack_seq == 2 and fb.status & StatusBits.AT_TARGET
+    assert fb.ack_seq == 2 and fb.state == PlcState.AT_TARGET
 
 
 def test_enable_off_disarms_the_watchdog():
     rig = Rig()
     rig.run(frame(q_with(J1_L=5), 1), 0.1, heartbeat_from=1)
     fb = rig.run(frame(q_with(J1_L=5), 2, CommandBits(0)), 3.0)  # released, then silence
-    assert fb.ack_seq == 2 and fb.status & StatusBits.READY and fb.fault_code == 0
+    assert fb.ack_seq == 2 and fb.state == PlcState.IDLE and fb.fault_code == 0
 
 
 def test_stop_discards_the_target():
@@ -173,7 +173,7 @@ def test_stop_discards_the_target():
     fb = rig.run(frame(q_with(J1_L=25), 2, CommandBits.STOP | CommandBits.ENABLE), DT, heartbeat_from=100)
     stopped = fb.q_actual_rad.copy()
     fb = rig.run(frame(q_with(J1_L=25), 2, CommandBits.STOP | CommandBits.ENABLE), 0.2, heartbeat_from=200)
-    assert fb.ack_seq == 2 and not fb.status & StatusBits.IN_MOTION
+    assert fb.ack_seq == 2 and fb.state == PlcState.IDLE
     np.testing.assert_array_equal(fb.q_actual_rad, stopped)
 
 
@@ -182,8 +182,7 @@ def test_stop_disarms_the_watchdog(bits):
     rig = Rig()
     rig.run(frame(q_with(J1_L=5), 1), 0.1, heartbeat_from=1)
     fb = rig.run(frame(q_with(J1_L=5), 2, bits), 3.0)  # stopped, then silence for 3 x the fault time
-    assert fb.ack_seq == 2 and fb.status & StatusBits.READY and fb.fault_code == 0
-    assert not fb.status & StatusBits.WATCHDOG
+    assert fb.ack_seq == 2 and fb.state == PlcState.IDLE and fb.fault_code == 0
 
 
 def test_ack_delay_injection():
@@ -202,3 +201,49 @@ def test_plc_heartbeat_counts_scans_unless_stalled():
     assert b - a == 5
     rig.logic.injection.stall_heartbeat = True
     assert rig.run([0] * 32, 5 * DT).plc_heartbeat == b
+
+
+def test_state_is_one_value_from_motion_to_arrival():
+    """Issue 13 item 8: the arrival scan used to read READY|IN_MOTION|AT_TARGET at once."""
+    rig = Rig()
+    q = q_with(J1_L=10)
+    states, at = [], []
+    for k in range(40):  # 10° at 180°/s: 56 ms, 14 scans; then at rest
+        fb = rig.run(frame(q, 1, hb=k + 1))
+        states.append(fb.state)
+        at.append(bool(np.all(np.abs(fb.q_actual_rad - q) <= rig.logic.safety.at_target_tol_rad)))
+    assert all(isinstance(s, PlcState) for s in states)
+    assert [s == PlcState.AT_TARGET for s in states] == at  # AT_TARGET exactly when within tolerance
+    first = states.index(PlcState.AT_TARGET)
+    assert set(states[:first]) == {PlcState.IN_MOTION} and set(states[first:]) == {PlcState.AT_TARGET}
+
+
+def test_replayed_frame_is_refused_and_the_robot_does_not_move_back():
+    """Issue 13 item 1: an old frame written again byte for byte used to be accepted (ack 2 -> 1)."""
+    rig = Rig()
+    old = frame(q_with(J1_L=5), 1)
+    rig.run(old, 0.1, heartbeat_from=1)
+    fb = rig.run(frame(q_with(J1_L=10), 2), 0.1, heartbeat_from=100)
+    assert fb.ack_seq == 2 and fb.state == PlcState.AT_TARGET
+    fb = rig.run(old, 0.1)  # the replay
+    assert fb.ack_seq == 2 and (fb.state, fb.fault_code) == (PlcState.FAULTED, FaultCode.STALE_SEQ)
+    assert fb.q_actual_rad[YumiJoint.J1_L] == pytest.approx(np.deg2rad(10), abs=1e-6)  # not moved back
+    fb = rig.run(frame(fb.q_actual_rad, 3, CommandBits.RESET | CommandBits.ENABLE), 0.05, heartbeat_from=200)
+    assert fb.ack_seq == 3 and fb.state == PlcState.IDLE  # a RESET ahead of the last seq recovers
+
+
+@pytest.mark.parametrize(
+    "last, seq, accepted",
+    [(65535, 1, True), (65534, 2, True), (10, 10 + SEQ_WINDOW, True), (10, 11 + SEQ_WINDOW, False), (10, 9, False)],
+)
+def test_seq_window_wraps_mod_2_16(last, seq, accepted):
+    rig = Rig()
+    rig.logic._last_seq = last  # as if `last` was the last command processed
+    fb = rig.run(frame(q_with(J1_L=1), seq), 0.05, heartbeat_from=1)
+    assert (fb.ack_seq == seq) == accepted
+    assert fb.fault_code == (FaultCode.NONE if accepted else FaultCode.STALE_SEQ)
+
+
+@pytest.mark.parametrize("scale, word", [(1.0, 1000), (0.25, 250), (0.001, 1)])
+def test_speed_override_is_published(scale, word):
+    assert Rig(speed_scale=scale).run([0] * 32).speed_override == word

@@ -61,7 +61,8 @@ def test_state_is_read_only_and_needs_no_token(robot_client, sim):
     r = robot_client.get("/api/robot/state")
     assert r.status_code == 200, r.text
     out = r.json()
-    assert list(out["actual"]) == list(URDF_JOINT_NAMES) and "READY" in out["status"] and out["fault"] is None
+    assert list(out["actual"]) == list(URDF_JOINT_NAMES) and out["state"] == "IDLE" and out["fault"] is None
+    assert out["speed_override"] == 1.0
     assert sim.writes == 0
 
 
@@ -71,7 +72,7 @@ def test_twin_send_drives_the_robot_there_and_reads_back(robot_client, sim):
     transfer = r.json()["transfer"]
     target = np.array(list(transfer["robot"]["joints"].values()))
     plc = transfer["plc"]
-    assert plc["delivered"] and "AT_TARGET" in plc["status"]
+    assert plc["delivered"] and plc["state"] == "AT_TARGET"
     np.testing.assert_allclose(list(plc["actual"].values()), target, atol=1.5e-3)
     np.testing.assert_allclose(sim.q_actual_rad(), target, atol=1.5e-3)
     actual_acc = transfer["accuracy"]["type_ii_robot_actual"]
@@ -85,7 +86,7 @@ def test_twin_send_drives_the_robot_there_and_reads_back(robot_client, sim):
 def test_upload_send_and_send_by_transfer_id_and_by_joints(robot_client, sim, photo_jpg):
     r = robot_client.post("/api/transfers?send=true", files={"image": ("p.jpg", photo_jpg)}, headers=AUTH)
     assert r.status_code == 200, r.text
-    assert "AT_TARGET" in r.json()["plc"]["status"]
+    assert r.json()["plc"]["state"] == "AT_TARGET"
     twin = robot_client.get("/api/twin").json()["transfer"]  # stored, not sent
     r = robot_client.post("/api/robot/send", json={"transfer_id": twin["id"]}, headers=AUTH)
     assert r.status_code == 200 and r.json()["id"] == twin["id"] and r.json()["plc"]["delivered"]
@@ -156,10 +157,13 @@ def test_fault_is_reported_and_reset_clears_it(robot_client, sim):
     message = assert_error(r, 503, "PlcError", "fault", "retry with POST /api/robot/send")
     assert "transfer_id" in message
     state = robot_client.get("/api/robot/state").json()
-    assert "FAULT" in state["status"] and state["fault"]["code"] == FaultCode.ROBOT_FAULT
+    assert state["state"] == "FAULTED" and state["fault"]["code"] == FaultCode.ROBOT_FAULT
+    assert state["fault"]["name"] == "ROBOT_FAULT"
+    r = robot_client.post("/api/robot/send", json=joints_body(np.zeros(14)), headers=AUTH)
+    assert_error(r, 503, "PlcError", "POST /api/robot/reset first")  # the API's own remedy
     sim.injection.reject_code = None
     reset = robot_client.post("/api/robot/reset", headers=AUTH)
-    assert reset.status_code == 200 and "FAULT" not in reset.json()["status"]
+    assert reset.status_code == 200 and reset.json()["state"] == "IDLE" and reset.json()["fault"] is None
 
 
 def test_plc_down_is_503_with_the_reason_while_health_stays_200(estimator):
@@ -174,3 +178,29 @@ def test_plc_down_is_503_with_the_reason_while_health_stays_200(estimator):
         assert health.json()["plc"]["address"] == f"127.0.0.1:{port}"
         assert "unreachable" in health.json()["plc"]["last_error"]
         assert c.get("/api/twin").status_code == 200  # the rest of the service keeps working
+
+
+def test_plc_restart_mid_move_is_503_and_recorded_in_health():
+    """Issue 13 item 3: was 422 JointLimitError "would move 57° in one command", health last_error empty."""
+    sim = PlcEmulator(port=0, speed_scale=0.5).start()
+    restarted: list[PlcEmulator] = []
+    q = np.zeros(14)
+    q[0] = np.deg2rad(150)  # 150° at 90°/s: 1.7 s
+
+    def restart_once_moving() -> None:
+        deadline = time.monotonic() + 10.0
+        while sim.q_actual_rad()[0] < np.deg2rad(45) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        sim.stop()
+        restarted.append(PlcEmulator(port=sim.port).start())
+
+    try:
+        with make_client(None, plc=("127.0.0.1", sim.port), plc_connect_timeout_s=3.0) as c:
+            threading.Thread(target=restart_once_moving).start()
+            r = c.post("/api/robot/send", json=joints_body(q), headers=AUTH)
+            assert_error(r, 503, "PlcError", "state changed underneath")
+            assert "state changed underneath" in c.get("/api/health").json()["plc"]["last_error"]
+    finally:
+        sim.stop()
+        for s in restarted:
+            s.stop()

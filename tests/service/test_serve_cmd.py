@@ -54,7 +54,7 @@ def test_serve_with_plc_and_token(sim):
         assert httpx.put(url + "/api/twin?send=true", json=body).status_code == 401
         r = httpx.put(url + "/api/twin?send=true", json=body, headers=AUTH, timeout=10)
         assert r.status_code == 200, r.text
-        assert "AT_TARGET" in r.json()["transfer"]["plc"]["status"]
+        assert r.json()["transfer"]["plc"]["state"] == "AT_TARGET"
         assert httpx.get(url + "/").text.startswith("<!doctype html>")
     finally:
         proc.terminate()

@@ -352,7 +352,7 @@ async function resetTwin(from) {
 // ---- robot --------------------------------------------------------------------------------------
 function showRobotState(s) {
   const fault = s.fault ? ` · fault: ${s.fault.text}` : "";
-  $("robot-status").textContent = `${s.plc}: ${s.status.join(", ") || "no status bits"}${fault}`;
+  $("robot-status").textContent = `${s.plc}: ${s.state}${fault}`;
   const rows = $("robot-joints").tBodies[0].rows;
   for (const row of rows) if (row.dataset.joint in s.actual) row.cells[2].textContent = fmt(deg(s.actual[row.dataset.joint]));
 }

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pose2robot.errors import LimitViolation
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.theorem import line_rotation
 from pose2robot.vecmath import clip1
@@ -67,13 +68,21 @@ class SwingTwistLimit:
         return float(1.0 / np.sqrt((ca / la) ** 2 + (sa / lb) ** 2))
 
     def violations(self, r: np.ndarray, tol_deg: float = 0.0) -> list[str]:
+        """Describe every limit the rotation ``r`` (3, 3) breaks (empty if none)."""
+        return [v.text for v in self.limit_violations(r, tol_deg)]
+
+    def limit_violations(self, r: np.ndarray, tol_deg: float = 0.0, joint: str = "") -> list[LimitViolation]:
+        """Every limit ``r`` breaks, as fields (degrees): the swing against [0, cone half-angle towards its
+        azimuth], the twist against [twist_min, twist_max]. ``joint`` names the segment in the fields."""
         swing, azimuth, twist = self.swing_twist_deg(r)
         out = []
         limit = self.swing_limit_deg(azimuth)
         if swing > limit + tol_deg:
-            out.append(f"swing {swing:.1f}° towards azimuth {azimuth:.0f}° exceeds its {limit:.1f}° limit")
+            text = f"swing {swing:.1f}° towards azimuth {azimuth:.0f}° exceeds its {limit:.1f}° limit"
+            out.append(LimitViolation(joint, swing, 0.0, limit, "deg", "swing", text))
         if not (self.twist_min - tol_deg <= twist <= self.twist_max + tol_deg):
-            out.append(f"twist {twist:.1f}° outside [{self.twist_min:.0f}°, {self.twist_max:.0f}°]")
+            text = f"twist {twist:.1f}° outside [{self.twist_min:.0f}°, {self.twist_max:.0f}°]"
+            out.append(LimitViolation(joint, twist, self.twist_min, self.twist_max, "deg", "twist", text))
         return out
 
 

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.errors import InvalidInput, JointLimitError, LimitViolation
 from pose2robot.twins.human.joints import JOINT_NAMES, NAME_TO_JOINT, HumanJoint
 from pose2robot.twins.human.limits import RANGE_OF_MOTION
 from pose2robot.twins.human.model import TwinPose
@@ -72,13 +72,14 @@ def set_joints(pose: TwinPose, joints: Mapping[str, Any]) -> TwinPose:
     if unknown:
         raise InvalidInput(f"unknown joint(s) {', '.join(map(str, unknown))}; valid names: {', '.join(JOINT_NAMES)}")
     r_local = pose.r_local.copy()
-    problems = []
+    problems: list[LimitViolation] = []
     for name, spec in joints.items():
         j = NAME_TO_JOINT[name]
         r = rotation_from_spec(name, spec)
         if j != HumanJoint.PELVIS:
-            problems += [f"{name}: {p}" for p in RANGE_OF_MOTION[j].violations(r, ROM_TOL_DEG)]
+            found = RANGE_OF_MOTION[j].limit_violations(r, ROM_TOL_DEG, name)
+            problems += [replace(v, text=f"{name}: {v.text}") for v in found]
         r_local[j] = r
     if problems:
-        raise JointLimitError("outside the human twin's range of motion: " + "; ".join(problems))
+        raise JointLimitError.of(problems, "outside the human twin's range of motion")
     return replace(pose, r_local=r_local)

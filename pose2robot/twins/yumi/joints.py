@@ -15,6 +15,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from pose2robot.errors import InvalidInput, JointLimitError, LimitViolation
+
 
 class YumiJoint(IntEnum):
     J1_L = 0
@@ -87,15 +89,39 @@ def limit_violations(q_rad: np.ndarray, tol_rad: float = 0.0) -> list[str]:
         return [f"expected 14 joint values in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}"]
     if np.all(q >= LOWER_RAD - tol_rad) and np.all(q <= UPPER_RAD + tol_rad):  # fast path (NaN fails it)
         return []
+    out_of_range = {v.joint: str(v) for v in range_violations(q, tol_rad)}
     problems = []
     for j in YumiJoint:
-        v = q[j]
-        lo, hi = LOWER_RAD[j], UPPER_RAD[j]
-        if not np.isfinite(v):
-            problems.append(f"{j.urdf_name} is {v} (must be a finite number of radians)")
-        elif v < lo - tol_rad or v > hi + tol_rad:
-            problems.append(
+        if not np.isfinite(q[j]):
+            problems.append(f"{j.urdf_name} is {q[j]} (must be a finite number of radians)")
+        elif j.urdf_name in out_of_range:
+            problems.append(out_of_range[j.urdf_name])
+    return problems
+
+
+def range_violations(q_rad: np.ndarray, tol_rad: float = 0.0) -> list[LimitViolation]:
+    """Every finite joint of a (14,) vector outside ABB's range, as fields (non-finite values are skipped)."""
+    q = np.asarray(q_rad, dtype=float)
+    out = []
+    for j in YumiJoint:
+        v, lo, hi = float(q[j]), float(LOWER_RAD[j]), float(UPPER_RAD[j])
+        if np.isfinite(v) and (v < lo - tol_rad or v > hi + tol_rad):
+            text = (
                 f"{j.urdf_name} = {v:.6f} rad ({np.rad2deg(v):.2f}°) is outside "
                 f"[{lo:.6f}, {hi:.6f}] rad ([{np.rad2deg(lo):.1f}°, {np.rad2deg(hi):.1f}°])"
             )
-    return problems
+            out.append(LimitViolation(j.urdf_name, v, lo, hi, "rad", "angle", text))
+    return out
+
+
+def check_joint_limits(q_rad: np.ndarray, tol_rad: float, context: str) -> None:
+    """Raise for a (14,) vector a robot must not receive: InvalidInput if a value is non-finite or the
+    shape is wrong, JointLimitError (fields of the first joint, every violation listed) if outside ABB's
+    range. ``context`` starts the message, e.g. "refusing to send joint targets"."""
+    q = np.asarray(q_rad, dtype=float)
+    problems = limit_violations(q, tol_rad)
+    if not problems:
+        return
+    if q.shape != (14,) or not np.all(np.isfinite(q)):
+        raise InvalidInput(f"{context}: " + "; ".join(problems))
+    raise JointLimitError.of(range_violations(q, tol_rad), context)

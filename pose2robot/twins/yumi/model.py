@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.errors import InvalidInput
 from pose2robot.resources import asset_path
-from pose2robot.twins.yumi.joints import ARM_SIDES, URDF_JOINT_NAMES, arm_slice, limit_violations
+from pose2robot.twins.yumi.joints import ARM_SIDES, URDF_JOINT_NAMES, arm_slice, check_joint_limits
 
 ROOT_LINK = "yumi_body"
 #: Link that carries the tool flange (ABB tool0 orientation) of each arm.
@@ -260,11 +260,10 @@ class YumiModel:
         return np.einsum("nij,nj->ni", frames[:, :3, :3], axes)
 
     def check_limits(self, q14, tol_rad: float = 0.0) -> None:
-        """Raise :class:`JointLimitError` naming every joint outside ABB's range (or non-finite)."""
+        """Raise :class:`JointLimitError` naming every joint outside ABB's range (fields: the first one), or
+        InvalidInput if a value is non-finite."""
         q = _as_angles(q14, (14,), "joint vector q14")
-        problems = limit_violations(q, tol_rad)
-        if problems:
-            raise JointLimitError("YuMi joint limits violated: " + "; ".join(problems))
+        check_joint_limits(q, tol_rad, "YuMi joint limits violated")
 
     # ---- helpers ----------------------------------------------------------------------------------------
     def _joint_frames(self, q14) -> np.ndarray:

@@ -138,7 +138,8 @@ class PlcClient:
         self.backoff_s, self.backoff_max_s = backoff_s, backoff_max_s
         self.heartbeat_period_s = heartbeat_period_s
         self.plc_heartbeat_timeout_s = plc_heartbeat_timeout_s
-        self._modbus = ModbusTcpClient(host, port=port, timeout=request_timeout_s, retries=0, reconnect_delay=0)
+        # Any: pymodbus' client is only partly annotated (connect/close are untyped)
+        self._modbus: Any = ModbusTcpClient(host, port=port, timeout=request_timeout_s, retries=0, reconnect_delay=0)
         self._seq = 0
         self._pc_heartbeat = 0
         self._last_cmd: Command | None = None

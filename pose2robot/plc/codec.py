@@ -65,7 +65,7 @@ def crc16_modbus(words: Sequence[int]) -> int:
     return crc16_modbus_bytes(np.asarray(words, dtype=">u2").tobytes())
 
 
-def floats_to_words(values: Sequence[float]) -> list[int]:
+def floats_to_words(values: ArrayLike) -> list[int]:
     """(n,) floats -> 2n words, float32, high word first. Rounds to the nearest float32."""
     return [int(w) for w in np.asarray(values, dtype=">f4").view(">u2")]
 
@@ -200,7 +200,7 @@ class Feedback:
         code = int(self.fault_code)
         return {
             "code": code,
-            "name": FaultCode(code).name if code in iter(FaultCode) else None,
+            "name": _fault_name(code),
             "joint": None if self.fault_joint is None else self.fault_joint.urdf_name,
             "text": self.fault_text,
         }
@@ -216,6 +216,13 @@ class Feedback:
             "speed_override": self.speed_scale,
             "fault": self.fault_json(),
         }
+
+
+def _fault_name(code: int) -> str | None:
+    try:
+        return FaultCode(code).name
+    except ValueError:  # a real PLC's own code
+        return None
 
 
 def encode_feedback(fb: Feedback) -> list[int]:

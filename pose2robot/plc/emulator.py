@@ -21,6 +21,7 @@ import asyncio
 import logging
 import threading
 import time
+from typing import Any
 
 import numpy as np
 from pymodbus.constants import ExcCodes
@@ -58,7 +59,7 @@ class PlcEmulator:
         self.logic = PlcLogic(SimulatedYumi(q_initial_rad, speed_scale), safety)
         self.writes = 0  #: accepted FC16 writes to the holding block
         self._lock = threading.Lock()
-        self._server: ModbusTcpServer | None = None
+        self._server: Any = None  # ModbusTcpServer; Any: pymodbus' server is only partly annotated
         self._loop: asyncio.AbstractEventLoop | None = None
         self._wake: asyncio.Event | None = None
         self._stop: asyncio.Event | None = None

@@ -100,7 +100,7 @@ class FaultCode(IntEnum):
         return _FAULT_TEXT.get(code, f"unknown fault code {code} (valid: {sorted(_FAULT_TEXT)})")
 
 
-_FAULT_TEXT = {
+_FAULT_TEXT: dict[int, str] = {
     FaultCode.NONE: "no fault",
     FaultCode.BAD_CRC: "CRC-16/MODBUS of HR0-30 did not match HR31 (corrupted or torn frame)",
     FaultCode.NON_FINITE_TARGET: "a joint target was NaN or infinite",

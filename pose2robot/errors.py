@@ -112,9 +112,20 @@ class JointLimitError(InvalidInput):
 
 
 class NoPersonDetected(Pose2RobotError):
-    """The image was readable but no person was found in it."""
+    """The image was readable but no person was found in it.
+
+    Optional fields, where the estimator has them: ``person_score`` and the ``min_score`` it had to reach."""
 
     exit_code = 3
+
+    def __init__(self, message: str, *, person_score: float | None = None, min_score: float | None = None) -> None:
+        super().__init__(message)
+        self.person_score, self.min_score = person_score, min_score
+
+    def details(self) -> dict[str, Any]:
+        if self.person_score is None:
+            return {}
+        return {"person_score": self.person_score, "min_score": self.min_score}
 
 
 class PlcErrorKind(StrEnum):

@@ -48,8 +48,13 @@ def unavailable(what: str) -> ServiceError:
     return ServiceError(503, "ServiceUnavailable", what)
 
 
-def error_body(type_: str, message: str) -> dict[str, Any]:
-    return {"error": {"type": type_, "message": message}}
+def error_body(type_: str, message: str, details: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``{"error": {"type", "message"}}``, plus ``"details"`` (the error's fields) for errors that carry them
+    (``Pose2RobotError.details()``: JointLimitError's violations, PlcError's kind and address, ...)."""
+    error: dict[str, Any] = {"type": type_, "message": message}
+    if details:
+        error["details"] = details
+    return {"error": error}
 
 
 def _status_of(exc: Pose2RobotError) -> int:
@@ -89,7 +94,7 @@ def install_error_handlers(app: FastAPI) -> None:
         status = _status_of(exc)
         if status >= 500:
             log.error("%s: %s", type(exc).__name__, exc)
-        return JSONResponse(error_body(type(exc).__name__, str(exc)), status_code=status)
+        return JSONResponse(error_body(type(exc).__name__, str(exc), exc.details()), status_code=status)
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:

@@ -19,6 +19,7 @@ class _Open(BaseModel):
 class ErrorDetail(BaseModel):
     type: str = Field(description="what went wrong, e.g. InvalidImage, NoPersonDetected, PlcError")
     message: str = Field(description="what was wrong and what would be valid")
+    details: dict[str, Any] | None = Field(None, description="the error's fields, for errors that carry them")
 
 
 class ErrorOut(BaseModel):

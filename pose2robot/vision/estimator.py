@@ -169,7 +169,9 @@ class PoseEstimator(_Lifecycle):
             if p1 < self.min_person_score:
                 raise NoPersonDetected(
                     f"no person found in the {w}x{h} image (person score {p1:.2f} < {self.min_person_score}); "
-                    "use a photo showing one person, most of the body in view"
+                    "use a photo showing one person, most of the body in view",
+                    person_score=p1,
+                    min_score=self.min_person_score,
                 )
             located = person_box(kp1)  # all joints: measured to locate better than confident joints only
         else:
@@ -184,7 +186,9 @@ class PoseEstimator(_Lifecycle):
             where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
             raise NoPersonDetected(
                 f"no person confirmed in {where} (person score {score:.2f} < {self.min_person_score}); "
-                "use a photo showing one person, most of the body in view"
+                "use a photo showing one person, most of the body in view",
+                person_score=score,
+                min_score=self.min_person_score,
             )
         j3_cam = pred2.joints_3d[0] if self._lifter is None else self._lifter.run(kp2)
         try:

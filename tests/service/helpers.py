@@ -78,7 +78,7 @@ def assert_error(response, status: int, type_: str, *words: str) -> str:  # noqa
     assert response.status_code == status, response.text
     assert response.headers["content-type"].startswith("application/json")
     body = response.json()
-    assert set(body) == {"error"} and set(body["error"]) == {"type", "message"}, body
+    assert set(body) == {"error"} and {"type", "message"} <= set(body["error"]) <= {"type", "message", "details"}, body
     assert body["error"]["type"] == type_, body
     message = body["error"]["message"]
     for word in words:

@@ -103,6 +103,10 @@ def test_unsafe_or_malformed_targets_are_refused_before_writing(robot_client, si
     writes = sim.writes
     r = robot_client.post("/api/robot/send", json=joints_body(q), headers=AUTH)
     assert_error(r, 422, "JointLimitError", "yumi_joint_2_l")
+    (violation,) = r.json()["error"]["details"]["violations"]  # the fields, for the page to phrase
+    assert (violation["joint"], violation["quantity"], violation["unit"]) == ("yumi_joint_2_l", "angle", "rad")
+    assert violation["value"] == pytest.approx(np.deg2rad(60), abs=1e-6)
+    assert violation["upper"] == pytest.approx(np.deg2rad(43.5)) and violation["lower"] < 0
     partial = {"joints": {"yumi_joint_1_l": 0.0}}
     assert_error(
         robot_client.post("/api/robot/send", json=partial, headers=AUTH),
@@ -156,6 +160,8 @@ def test_fault_is_reported_and_reset_clears_it(robot_client, sim):
     r = robot_client.put("/api/twin?send=true", json={"joints": ARM_UP}, headers=AUTH)
     message = assert_error(r, 503, "PlcError", "fault", "retry with POST /api/robot/send")
     assert "transfer_id" in message
+    details = r.json()["error"]["details"]
+    assert (details["kind"], details["fault_code"], details["fault_joint"]) == ("faulted", FaultCode.ROBOT_FAULT, None)
     state = robot_client.get("/api/robot/state").json()
     assert state["state"] == "FAULTED" and state["fault"]["code"] == FaultCode.ROBOT_FAULT
     assert state["fault"]["name"] == "ROBOT_FAULT"
@@ -169,7 +175,9 @@ def test_fault_is_reported_and_reset_clears_it(robot_client, sim):
 def test_plc_down_is_503_with_the_reason_while_health_stays_200(estimator):
     port = free_port()  # nothing listens here
     with make_client(estimator, plc=("127.0.0.1", port), plc_connect_timeout_s=0.3) as c:
-        assert_error(c.get("/api/robot/state"), 503, "PlcError", "unreachable", f"127.0.0.1:{port}")
+        r = c.get("/api/robot/state")
+        assert_error(r, 503, "PlcError", "unreachable", f"127.0.0.1:{port}")
+        assert r.json()["error"]["details"] == {"kind": "unreachable", "address": f"127.0.0.1:{port}"}
         r = c.put("/api/twin?send=true", json={"joints": ARM_UP}, headers=AUTH)
         assert_error(r, 503, "PlcError", "unreachable", "was computed and kept")
         assert_error(c.post("/api/robot/stop", headers=AUTH), 503, "PlcError", "unreachable")
@@ -199,6 +207,7 @@ def test_plc_restart_mid_move_is_503_and_recorded_in_health():
             threading.Thread(target=restart_once_moving).start()
             r = c.post("/api/robot/send", json=joints_body(q), headers=AUTH)
             assert_error(r, 503, "PlcError", "state changed underneath")
+            assert r.json()["error"]["details"]["kind"] == "state_changed"
             assert "state changed underneath" in c.get("/api/health").json()["plc"]["last_error"]
     finally:
         sim.stop()

@@ -20,12 +20,11 @@ ends the move with ``PlcError(kind=STATE_CHANGED)``: a link fault, not bad input
 from __future__ import annotations
 
 import logging
-import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from types import TracebackType
-from typing import Any, NamedTuple, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -34,78 +33,27 @@ from pymodbus.exceptions import ModbusException
 
 from pose2robot.errors import InvalidInput, MotionCancelled, PlcError, PlcErrorKind
 from pose2robot.plc.codec import Command, Feedback, decode_feedback, encode_command, next_seq, seq_ahead
+from pose2robot.plc.motion import (
+    STEP_PERIOD_S,
+    CancelHook,
+    MoveBudget,
+    SendResult,
+    cancel_check,
+    checked_targets,
+    move_timeout_s,
+    with_reconnects,
+)
 from pose2robot.plc.registers import IR_WORDS, CommandBits, HoldingRegister, PlcState, RegisterMap
 from pose2robot.plc.safety import SafetyConfig, check_target, step_toward
-from pose2robot.twins.yumi.joints import MAX_SPEED_RAD_S, URDF_JOINT_NAMES, check_joint_limits
 
+__all__ = ["CancelHook", "PlcClient", "SendResult"]
 log = logging.getLogger(__name__)
 T = TypeVar("T")
-#: A move's cancel hook: an Event that is set, or a callable that returns True, cancels the move.
-CancelHook = threading.Event | Callable[[], bool]
-#: Period of the command stream of a move, s (docs/plc.md, "Checks the PLC applies").
-STEP_PERIOD_S = 0.01
 Kind = PlcErrorKind
 
 
 class _LinkDown(Exception):
     """Internal: the TCP link failed (ModbusException / OSError); the caller may reconnect."""
-
-
-class _Budget(NamedTuple):
-    """A move's time budget: monotonic ``deadline``, the ``seconds`` it allows, and the IR32
-    ``speed_override`` it was derived from."""
-
-    deadline: float
-    seconds: float
-    speed_override: int
-
-
-@dataclass(frozen=True)
-class SendResult:
-    """Outcome of a delivered command. ``q_*_rad`` (14,) rad in YumiJoint order; ``state`` the PLC's state
-    in the read-back; ``round_trip_s`` from the FC16 write to the read-back that carried the ack;
-    ``reconnects`` during this call."""
-
-    cmd_seq: int
-    ack_seq: int
-    q_target_rad: np.ndarray
-    q_actual_rad: np.ndarray
-    state: PlcState
-    plc_heartbeat: int
-    round_trip_s: float
-    reconnects: int = 0
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready view, joints by URDF name."""
-        return {
-            "delivered": True,
-            "cmd_seq": self.cmd_seq,
-            "ack_seq": self.ack_seq,
-            "state": self.state.name,
-            "plc_heartbeat": self.plc_heartbeat,
-            "round_trip_ms": round(self.round_trip_s * 1e3, 3),
-            "reconnects": self.reconnects,
-            "target": dict(zip(URDF_JOINT_NAMES, map(float, self.q_target_rad), strict=True)),
-            "actual": dict(zip(URDF_JOINT_NAMES, map(float, self.q_actual_rad), strict=True)),
-        }
-
-
-def checked_targets(q_rad: ArrayLike, safety: SafetyConfig) -> np.ndarray:
-    """The (14,) target as it travels (float32 values), refused whole before anything is written:
-    InvalidInput for a wrong shape or a non-finite value, JointLimitError outside ABB's range."""
-    q = np.asarray(q_rad, dtype=float)
-    if q.shape != (len(URDF_JOINT_NAMES),):
-        raise InvalidInput(f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}")
-    q32 = q.astype(np.float32).astype(float)  # what travels in the registers
-    check_joint_limits(q32, safety.limit_tol_rad, "refusing to send joint targets")
-    return q32
-
-
-def move_timeout_s(q_from_rad: np.ndarray, q_to_rad: np.ndarray, speed_scale: float) -> float:
-    """Default time budget of a move: 1.5 x the synchronised move time at ``speed_scale`` x ABB's maximum
-    axis speeds (the override the PLC reports in IR32), plus 1 s. Shapes (14,), rad."""
-    duration_s = float(np.max(np.abs(np.asarray(q_to_rad) - q_from_rad) / (MAX_SPEED_RAD_S * speed_scale)))
-    return 1.5 * duration_s + 1.0
 
 
 class PlcClient:
@@ -347,7 +295,7 @@ class PlcClient:
             return SendResult(cmd.cmd_seq, fb.ack_seq, q, fb.q_actual_rad, fb.state, fb.plc_heartbeat, rtt)
 
         result, reconnects = self._with_reconnect(attempt)
-        return result if not reconnects else _with_reconnects(result, reconnects)
+        return result if not reconnects else with_reconnects(result, reconnects)
 
     def _state_changed(self, fb: Feedback, what: str) -> PlcError:
         restarted = " (ack_seq 0: the PLC restarted)" if fb.ack_seq == 0 else ""
@@ -384,7 +332,7 @@ class PlcClient:
         Streams step-limited intermediate targets on the straight joint-space line from the actual
         position, each planned from the latest read-back and at most 0.9 x the step limit ahead, every
         ``period_s``, then the target itself; with ``wait`` it then waits for AT_TARGET, re-writing the
-        heartbeat. ``timeout_s`` (whole move) defaults to :func:`move_timeout_s` at the speed override the
+        heartbeat. ``timeout_s`` (whole move) defaults to ``motion.move_timeout_s`` at the speed override the
         PLC reports (IR32), re-derived from the remaining distance whenever the override changes.
         ``ack_timeout_s``: per command (default: the time left). ``cancel``: checked before every command
         and every wait step; once it is set (Event) or returns True (callable) the robot gets a controlled
@@ -395,7 +343,7 @@ class PlcClient:
         not finished in time, or its state changes underneath the move (STATE_CHANGED).
         """
         q = self._checked(q_rad)
-        cancelled = _cancel_check(cancel)
+        cancelled = cancel_check(cancel)
         fb = self.read_feedback()
         while fb.state == PlcState.STARTING:  # no scan published yet (a stalled PLC raises NOT_SCANNING)
             time.sleep(period_s)
@@ -435,13 +383,13 @@ class PlcClient:
             result = replace(
                 result, ack_seq=fb.ack_seq, q_actual_rad=fb.q_actual_rad, state=fb.state, plc_heartbeat=fb.plc_heartbeat
             )
-        return _with_reconnects(result, reconnects)
+        return with_reconnects(result, reconnects)
 
-    def _budget(self, q: np.ndarray, fb: Feedback, timeout_s: float | None) -> _Budget:
+    def _budget(self, q: np.ndarray, fb: Feedback, timeout_s: float | None) -> MoveBudget:
         """The time budget for the rest of a move from ``fb``: ``timeout_s`` if given, else
-        :func:`move_timeout_s` at the override ``fb`` reports."""
+        ``motion.move_timeout_s`` at the override ``fb`` reports."""
         if timeout_s is not None:
-            return _Budget(time.monotonic() + timeout_s, timeout_s, fb.speed_override)
+            return MoveBudget(time.monotonic() + timeout_s, timeout_s, fb.speed_override)
         if fb.speed_override == 0 and not np.array_equal(q, fb.q_actual_rad):
             raise self._error(
                 Kind.NO_SPEED,
@@ -449,9 +397,9 @@ class PlcClient:
                 "override on the robot controller, then send again",
             )
         seconds = move_timeout_s(fb.q_actual_rad, q, max(fb.speed_scale, 1e-3))
-        return _Budget(time.monotonic() + seconds, seconds, fb.speed_override)
+        return MoveBudget(time.monotonic() + seconds, seconds, fb.speed_override)
 
-    def _check_deadline(self, budget: _Budget, what: str) -> None:
+    def _check_deadline(self, budget: MoveBudget, what: str) -> None:
         if time.monotonic() > budget.deadline:
             raise self._error(
                 Kind.TIMEOUT,
@@ -512,15 +460,3 @@ class PlcClient:
             return fb
 
         return self._with_reconnect(attempt)[0]
-
-
-def _cancel_check(cancel: CancelHook | None) -> Callable[[], bool]:
-    if cancel is None:
-        return lambda: False
-    if isinstance(cancel, threading.Event):
-        return cancel.is_set
-    return cancel
-
-
-def _with_reconnects(result: SendResult, n: int) -> SendResult:
-    return replace(result, reconnects=result.reconnects + n)

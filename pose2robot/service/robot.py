@@ -24,8 +24,9 @@ from typing import Any, TypeVar
 import numpy as np
 
 from pose2robot.errors import MotionCancelled, PlcError, PlcErrorKind
-from pose2robot.plc.client import PlcClient, SendResult, checked_targets
+from pose2robot.plc.client import PlcClient
 from pose2robot.plc.codec import Feedback
+from pose2robot.plc.motion import SendResult, checked_targets
 from pose2robot.plc.registers import FaultCode
 from pose2robot.plc.safety import SafetyConfig
 from pose2robot.service.errors import ServiceError

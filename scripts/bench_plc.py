@@ -24,7 +24,7 @@ from pymodbus.client import ModbusTcpClient
 
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.codec import Command, encode_command
-from pose2robot.plc.registers import CommandBits
+from pose2robot.plc.registers import IR_WORDS, CommandBits
 
 log = logging.getLogger("bench_plc")
 
@@ -47,7 +47,7 @@ def bench_raw_pair(host: str, port: int, n: int) -> dict:
     for _ in range(n):
         t0 = time.perf_counter()
         client.write_registers(0, words, device_id=1)
-        client.read_input_registers(0, count=32, device_id=1)
+        client.read_input_registers(0, count=IR_WORDS, device_id=1)
         times.append(time.perf_counter() - t0)
     client.close()
     return _stats_ms(times)

@@ -89,6 +89,7 @@ class PlcClient:
         # Any: pymodbus' client is only partly annotated (connect/close are untyped)
         self._modbus: Any = ModbusTcpClient(host, port=port, timeout=request_timeout_s, retries=0, reconnect_delay=0)
         self._seq = 0
+        self._written_seq = 0  #: cmd_seq of the last new command written (it may have landed even if the write failed)
         self._pc_heartbeat = 0
         self._last_cmd: Command | None = None
         self._last_write_s = 0.0
@@ -232,6 +233,7 @@ class PlcClient:
         self._pc_heartbeat = (self._pc_heartbeat + 1) & 0xFFFF
         cmd = Command(q_rad, self._seq, bits, self._pc_heartbeat)
         t0 = time.perf_counter()
+        self._written_seq = cmd.cmd_seq
         self._write(cmd)
         poll_s = 0.0002
         while True:
@@ -280,10 +282,14 @@ class PlcClient:
         caller could know; after a reconnect (or inside a move, whose targets are planned from the last
         read-back) it means the PLC's state changed underneath: PlcError STATE_CHANGED."""
 
+        ours = {acked_before}  # acks the move may find: its last one, or this call's frame that landed before a drop
+
         def attempt(reconnects: int) -> SendResult:
             fb = self._read()
             self._raise_fault(fb)
-            if acked_before is not None and fb.ack_seq != acked_before:
+            if reconnects:
+                ours.add(self._written_seq)
+            if acked_before is not None and fb.ack_seq not in ours:
                 how = " after reconnecting" if reconnects else ""
                 raise self._state_changed(fb, f"its ack_seq is {fb.ack_seq}{how}, the move's last was {acked_before}")
             why = check_target(q, fb.q_actual_rad, self.safety)

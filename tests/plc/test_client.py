@@ -315,7 +315,9 @@ def test_the_budget_follows_an_override_turned_down_mid_move():
         q = np.zeros(14)
         q[YumiJoint.J1_L] = np.deg2rad(60)  # budget at 100 %: 1.5 s; at 10 % from 15°: 3.5 s more
         threading.Thread(
-            target=lambda: wait_until(lambda: sim.q_actual_rad()[0] > np.deg2rad(15)) and sim.set_speed_scale(0.1)
+            target=lambda: (
+                wait_until(lambda: sim.q_actual_rad()[0] > np.deg2rad(15), timeout_s=10.0) and sim.set_speed_scale(0.1)
+            )
         ).start()
         result = plc.move_to(q)
         assert result.state == PlcState.AT_TARGET and plc.last_feedback.speed_override == 100
@@ -338,7 +340,7 @@ def test_cancel_hook_stops_the_move_between_two_commands(hook):
         event = threading.Event()
         cancel = event if hook == "event" else event.is_set
         threading.Thread(
-            target=lambda: wait_until(lambda: sim.q_actual_rad()[0] > np.deg2rad(5)) and event.set()
+            target=lambda: wait_until(lambda: sim.q_actual_rad()[0] > np.deg2rad(5), timeout_s=10.0) and event.set()
         ).start()
         with pytest.raises(MotionCancelled) as e:
             plc.move_to(q, cancel=cancel)
@@ -364,3 +366,19 @@ def test_a_replayed_frame_faults_the_plc_and_the_client_recovers_with_reset(plc,
     assert plc.reset().state == PlcState.IDLE
     result = plc.send_targets(np.full(14, 0.03))
     assert result.ack_seq == result.cmd_seq and sim.logic.fault_code == 0
+
+
+def test_move_survives_a_dropped_connection_to_the_same_plc():
+    """The client's own retry inside a move (fresh cmd_seq after HR28/IR28) stays in the PLC's window."""
+    with PlcEmulator(port=0, speed_scale=0.5) as sim, PlcClient("127.0.0.1", sim.port) as plc:
+        q = np.zeros(14)
+        q[YumiJoint.J1_L] = np.deg2rad(90)  # 90° at 90°/s: 1 s of streaming
+        threading.Thread(
+            target=lambda: (
+                wait_until(lambda: sim.q_actual_rad()[0] > np.deg2rad(30), timeout_s=10.0) and sim.drop_connections()
+            )
+        ).start()
+        result = plc.move_to(q)
+        assert result.state == PlcState.AT_TARGET and result.reconnects >= 1 and sim.logic.fault_code == 0
+        seqs = [c.cmd_seq for c in sim.logic.accepted]
+        assert all(b - a in (1, 2) for a, b in zip(seqs, seqs[1:], strict=False))  # never back, never far

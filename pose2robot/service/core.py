@@ -131,6 +131,7 @@ class Service:
                 "address": robot.address if robot else None,
                 "last_error": robot.last_error if robot else None,
                 "last_ok_s": robot.last_ok_s if robot else None,
+                "last_state": robot.last_state if robot else None,
             },
             "robot_control": self.config.token is not None,
         }

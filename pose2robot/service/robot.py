@@ -46,7 +46,8 @@ class MotionStopped(ServiceError):
 
 class RobotLink:
     """Robot operations on the PLC at ``host:port``; ``client_factory(host, port, **kw)`` builds a client
-    (default :class:`PlcClient`). ``last_error`` / ``last_ok_s`` describe the latest PLC exchange."""
+    (default :class:`PlcClient`). ``last_error`` / ``last_ok_s`` / ``last_state`` (the PLC's state name in
+    the latest read-back, None after a failure) describe the latest PLC exchange."""
 
     def __init__(
         self,
@@ -65,6 +66,7 @@ class RobotLink:
         self._generation = 0
         self.last_error: str | None = None
         self.last_ok_s: float | None = None
+        self.last_state: str | None = None
 
     @property
     def address(self) -> str:
@@ -78,24 +80,26 @@ class RobotLink:
             request_timeout_s=max(self.ack_timeout_s, 0.2),
         )
 
-    def _record(self, fn: Callable[[], T]) -> T:
+    def _exchange(self, op: Callable[[Any], T]) -> T:
+        """Run ``op(client)`` on a fresh connection (closed, releasing control, when done) and record the
+        outcome: ``last_error``, ``last_ok_s`` and ``last_state`` from the last read-back of the
+        connection (after the release)."""
+        plc = self._client()
         try:
-            out = fn()
+            with plc:
+                out = op(plc)
         except PlcError as exc:
-            self.last_error = str(exc)
+            self.last_error, self.last_state = str(exc), None
             raise
         self.last_error, self.last_ok_s = None, time.time()
+        fb = getattr(plc, "last_feedback", None)
+        self.last_state = fb.state.name if isinstance(fb, Feedback) else None
         return out
 
     # ---- read ------------------------------------------------------------------------------------
     def state(self) -> Feedback:
         """One read-back of the PLC's input block (own connection; never waits for a running move)."""
-
-        def read() -> Feedback:
-            with self._client() as plc:
-                return plc.read_feedback()
-
-        return self._record(read)
+        return self._exchange(lambda plc: plc.read_feedback())
 
     # ---- move ------------------------------------------------------------------------------------
     def _generation_now(self) -> int:
@@ -113,31 +117,30 @@ class RobotLink:
             raise ValueError("RobotLink.move_to always waits for arrival (wait=True)")
         generation = self._generation_now()
         q = checked_targets(q_rad, SafetyConfig())  # refused before connecting
+
+        def move(plc: PlcClient) -> SendResult:
+            try:
+                return plc.move_to(
+                    q,
+                    timeout_s=timeout_s,
+                    ack_timeout_s=self.ack_timeout_s,
+                    cancel=lambda: self._generation_now() != generation,
+                )
+            except MotionCancelled:
+                raise MotionStopped() from None
+            except PlcError as exc:
+                if exc.kind != PlcErrorKind.FAULTED or exc.fault_code is None:
+                    raise
+                joint = f" ({exc.fault_joint})" if exc.fault_joint else ""  # the API's own remedy:
+                raise exc.rephrased(
+                    f"PLC {exc.address} is faulted: {FaultCode.describe(exc.fault_code)}{joint}; "
+                    "POST /api/robot/reset first"
+                ) from None
+
         with self._command_lock:
             if self._generation_now() != generation:
                 raise MotionStopped()
-
-            def move() -> SendResult:
-                with self._client() as plc:
-                    try:
-                        return plc.move_to(
-                            q,
-                            timeout_s=timeout_s,
-                            ack_timeout_s=self.ack_timeout_s,
-                            cancel=lambda: self._generation_now() != generation,
-                        )
-                    except MotionCancelled:
-                        raise MotionStopped() from None
-                    except PlcError as exc:
-                        if exc.kind != PlcErrorKind.FAULTED or exc.fault_code is None:
-                            raise
-                        joint = f" ({exc.fault_joint})" if exc.fault_joint else ""  # the API's own remedy:
-                        raise exc.rephrased(
-                            f"PLC {exc.address} is faulted: {FaultCode.describe(exc.fault_code)}{joint}; "
-                            "POST /api/robot/reset first"
-                        ) from None
-
-            return self._record(move)
+            return self._exchange(move)
 
     # ---- stop / reset ------------------------------------------------------------------------------
     def stop(self) -> Feedback:
@@ -146,19 +149,9 @@ class RobotLink:
         with self._gen_lock:
             self._generation += 1
         with self._command_lock:  # the running move ends within one step (~10 ms)
-
-            def hold() -> Feedback:
-                with self._client() as plc:
-                    return plc.stop(timeout_s=self.ack_timeout_s)
-
-            return self._record(hold)
+            return self._exchange(lambda plc: plc.stop(timeout_s=self.ack_timeout_s))
 
     def reset(self) -> Feedback:
         """Clear a latched PLC fault (RESET with a fresh cmd_seq; the robot holds its actual position)."""
         with self._command_lock:
-
-            def reset() -> Feedback:
-                with self._client() as plc:
-                    return plc.reset(timeout_s=self.ack_timeout_s)
-
-            return self._record(reset)
+            return self._exchange(lambda plc: plc.reset(timeout_s=self.ack_timeout_s))

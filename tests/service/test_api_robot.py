@@ -80,6 +80,7 @@ def test_twin_send_drives_the_robot_there_and_reads_back(robot_client, sim):
     assert "plc" in transfer["timings_ms"]
     state = robot_client.get("/api/robot/state").json()
     assert state["last_delivered"]["transfer_id"] == transfer["id"]
+    assert robot_client.get("/api/health").json()["plc"]["last_state"] == "IDLE"  # released after the read
     assert robot_client.get(f"/api/transfers/{transfer['id']}").json()["plc"]["delivered"] is True
 
 
@@ -208,7 +209,8 @@ def test_plc_restart_mid_move_is_503_and_recorded_in_health():
             r = c.post("/api/robot/send", json=joints_body(q), headers=AUTH)
             assert_error(r, 503, "PlcError", "state changed underneath")
             assert r.json()["error"]["details"]["kind"] == "state_changed"
-            assert "state changed underneath" in c.get("/api/health").json()["plc"]["last_error"]
+            health = c.get("/api/health").json()["plc"]
+            assert "state changed underneath" in health["last_error"] and health["last_state"] is None
     finally:
         sim.stop()
         for s in restarted:

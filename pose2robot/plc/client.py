@@ -422,7 +422,8 @@ class PlcClient:
             raise MotionCancelled(self.address, acked or 0)
 
     def _wait_step(self, acked: int | None) -> Feedback:
-        self._keepalive()
+        """One poll while waiting for arrival: read, check, then re-write the heartbeat (in that order, so a
+        newer command from another PC, e.g. a stop, is seen before our older frame could overwrite it)."""
         fb = self._read()
         self._raise_fault(fb)
         if fb.ack_seq != acked:
@@ -431,6 +432,7 @@ class PlcClient:
             raise self._error(Kind.HOLDING, f"{self.where} is holding: its watchdog saw a stale PC heartbeat", fb)
         if fb.state == PlcState.IDLE:
             raise self._state_changed(fb, "it holds without a target (state IDLE: a watchdog hold discarded it)")
+        self._keepalive()
         return fb
 
     def stop(self, timeout_s: float = 0.5) -> Feedback:

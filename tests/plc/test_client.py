@@ -382,3 +382,34 @@ def test_move_survives_a_dropped_connection_to_the_same_plc():
         assert result.state == PlcState.AT_TARGET and result.reconnects >= 1 and sim.logic.fault_code == 0
         seqs = [c.cmd_seq for c in sim.logic.accepted]
         assert all(b - a in (1, 2) for a, b in zip(seqs, seqs[1:], strict=False))  # never back, never far
+
+
+def test_a_stop_from_another_pc_wins_over_a_running_move():
+    """Found while pinning item 1: the mover's heartbeat re-write of its older cmd_seq was taken as a new
+    command after another PC's STOP, and the robot moved on (1 of 30 runs before the fix; the race needs
+    the re-write to fall right after the stop, so this test does not catch it every time). Now the
+    window refuses that frame and the mover reads before it re-writes: the stop holds, the move ends."""
+    with PlcEmulator(port=0, speed_scale=0.2) as sim, PlcClient("127.0.0.1", sim.port) as mover:
+        q = np.zeros(14)
+        q[YumiJoint.J1_L] = np.deg2rad(20)  # one command (within the step limit): 20° at 36°/s, 0.56 s
+        answer: dict[str, BaseException] = {}
+
+        def move() -> None:
+            try:
+                mover.move_to(q)
+            except PlcError as exc:
+                answer["error"] = exc
+
+        thread = threading.Thread(target=move)
+        thread.start()
+        assert wait_until(lambda: sim.q_actual_rad()[0] > np.deg2rad(3), timeout_s=10.0)
+        with PlcClient("127.0.0.1", sim.port) as other:
+            other.stop()
+        thread.join(timeout=10.0)
+        assert not thread.is_alive()
+        e = answer["error"]
+        assert isinstance(e, PlcError) and e.kind in (PlcErrorKind.STATE_CHANGED, PlcErrorKind.FAULTED)
+        held = sim.q_actual_rad()[0]
+        time.sleep(0.2)
+        assert sim.q_actual_rad()[0] == held < np.deg2rad(19)  # the robot holds where the stop caught it
+        assert sim.logic.accepted[-1].bits == CommandBits.STOP  # no later command re-latched the target

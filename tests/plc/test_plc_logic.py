@@ -247,3 +247,16 @@ def test_seq_window_wraps_mod_2_16(last, seq, accepted):
 @pytest.mark.parametrize("scale, word", [(1.0, 1000), (0.25, 250), (0.001, 1)])
 def test_speed_override_is_published(scale, word):
     assert Rig(speed_scale=scale).run([0] * 32).speed_override == word
+
+
+def test_an_older_frame_re_written_after_another_pcs_stop_does_not_resume():
+    """The mover's heartbeat re-write (its cmd_seq, a new heartbeat) after another PC's STOP used to be
+    handled as a new command: the target was latched again and the robot moved on."""
+    rig = Rig()
+    target = q_with(J1_L=25)
+    rig.run(frame(target, 1), 0.02, heartbeat_from=1)
+    fb = rig.run(frame(target, 2, CommandBits.STOP), DT, heartbeat_from=50)  # another PC: STOP, seq 2
+    stopped = fb.q_actual_rad.copy()
+    fb = rig.run(frame(target, 1, hb=99), 0.2)  # the mover re-writes its frame (seq 1) with a new heartbeat
+    assert fb.ack_seq == 2 and (fb.state, fb.fault_code) == (PlcState.FAULTED, FaultCode.STALE_SEQ)
+    np.testing.assert_array_equal(fb.q_actual_rad, stopped)

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from pose2robot.mapping.retarget import robot_pose_accuracy
 from pose2robot.plc.emulator import PlcEmulator
 from pose2robot.plc.registers import CommandBits, FaultCode
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
@@ -76,7 +77,12 @@ def test_twin_send_drives_the_robot_there_and_reads_back(robot_client, sim):
     np.testing.assert_allclose(list(plc["actual"].values()), target, atol=1.5e-3)
     np.testing.assert_allclose(sim.q_actual_rad(), target, atol=1.5e-3)
     actual_acc = transfer["accuracy"]["type_ii_robot_actual"]
-    assert actual_acc["mean"] == pytest.approx(transfer["accuracy"]["type_ii"]["mean"], abs=0.5)
+    stored = robot_client.app.state.service.session.get(transfer["id"])
+    q_actual = np.array(list(plc["actual"].values()))
+    assert actual_acc["mean"] == pytest.approx(robot_pose_accuracy(stored.mapping, q_actual).to_json()["mean"])
+    # AT_TARGET allows 1e-3 rad per axis: at the corners of that box this pose's accuracy moves by up to
+    # 1.03 % (300 sampled corners), so 0.5 % (the old bound) failed now and then under load (99.46 %)
+    assert actual_acc["mean"] == pytest.approx(transfer["accuracy"]["type_ii"]["mean"], abs=1.5)
     assert "plc" in transfer["timings_ms"]
     state = robot_client.get("/api/robot/state").json()
     assert state["last_delivered"]["transfer_id"] == transfer["id"]

@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from pose2robot.errors import PlcError
+from pose2robot.errors import PlcError, PlcErrorKind
 from pose2robot.motion.online import OnlineLimiter
 
 
@@ -24,7 +24,9 @@ def play_reference(client, q_ref: np.ndarray, dt_s: float, arrive_tol_rad: float
         client.send_targets(limiter.step(q_ref[0]))
         time.sleep(dt_s)
         if time.monotonic() > deadline:
-            raise PlcError("could not bring the robot to the trajectory start within 30 s")
+            raise PlcError(
+                PlcErrorKind.TIMEOUT, client.address, "could not bring the robot to the trajectory start within 30 s"
+            )
     for _ in range(50):  # settle at the start
         if np.max(np.abs(client.read_feedback().q_actual_rad - q_ref[0])) <= arrive_tol_rad:
             break

@@ -22,9 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.errors import InvalidInput
 from pose2robot.mapping.accuracy import Accuracy, accuracy
 from pose2robot.mapping.retarget import chest_arms, mirror_skeleton
+from pose2robot.twins.axis_limits import check_axis_limits, describe_violations
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import MIRROR_OF, HumanJoint
 from pose2robot.twins.human.model import TwinPose
@@ -153,28 +154,19 @@ class RobotProfile(ABC):
 
     def limit_violations(self, q_rad: np.ndarray, tol_rad: float = 0.0) -> list[str]:
         """Describe every joint that is non-finite or outside its limits (empty if none)."""
-        q = np.asarray(q_rad, dtype=float)
-        n = len(self.joint_names)
-        if q.shape != (n,):
-            return [f"expected {n} {self.name} joint values in order {list(self.joint_names)}, got shape {q.shape}"]
-        if np.all(q >= self.lower_rad - tol_rad) and np.all(q <= self.upper_rad + tol_rad):
-            return []
-        out = []
-        for name, v, lo, hi in zip(self.joint_names, q, self.lower_rad, self.upper_rad, strict=True):
-            if not np.isfinite(v):
-                out.append(f"{name} is {v} (must be a finite number of radians)")
-            elif v < lo - tol_rad or v > hi + tol_rad:
-                out.append(
-                    f"{name} = {v:.6f} rad ({np.degrees(v):.2f}°) is outside [{lo:.6f}, {hi:.6f}] rad "
-                    f"([{np.degrees(lo):.1f}°, {np.degrees(hi):.1f}°])"
-                )
-        return out
+        return describe_violations(self.joint_names, q_rad, self.lower_rad, self.upper_rad, tol_rad, self.name)
 
-    def check_limits(self, q_rad: np.ndarray) -> np.ndarray:
-        """The joint vector as floats, or :class:`JointLimitError` naming every joint out of its limits."""
-        problems = self.limit_violations(q_rad)
-        if problems:
-            raise JointLimitError(f"{self.name} joint limits violated: " + "; ".join(problems))
+    def check_limits(self, q_rad: np.ndarray, context: str = "") -> np.ndarray:
+        """The joint vector as floats, or :class:`JointLimitError` (with fields) naming every joint out of its
+        limits (:class:`InvalidInput` for a wrong shape or a non-finite value)."""
+        check_axis_limits(
+            self.joint_names,
+            q_rad,
+            self.lower_rad,
+            self.upper_rad,
+            0.0,
+            context or f"{self.name} joint limits violated",
+        )
         return np.asarray(q_rad, dtype=float)
 
     def pose_accuracy(self, result: RobotMapping, q_actual_rad: np.ndarray) -> Accuracy:
@@ -183,9 +175,7 @@ class RobotProfile(ABC):
 
     def _result(self, twin_pose: TwinPose, q: np.ndarray, saturated: list[str]) -> RobotMapping:
         """Finish a mapping: limit check (a wrong command must never leave), arms, accuracy type II."""
-        problems = self.limit_violations(q)
-        if problems:  # unreachable by construction
-            raise JointLimitError(f"{self.name} mapping produced out-of-limit targets: " + "; ".join(problems))
+        self.check_limits(q, f"{self.name} mapping produced out-of-limit targets")  # unreachable by construction
         human = chest_arms(twin_pose)
         robot_arms = self.arm_bones(q)
         q.setflags(write=False)

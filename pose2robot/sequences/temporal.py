@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.errors import InvalidInput
 from pose2robot.mapping.retarget import MappingConfig, map_skeleton
 from pose2robot.sequences.one_euro import OneEuroConfig, OneEuroFilter
-from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, limit_violations
+from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, check_joint_limits
 
 #: (p (15, 3) m, q_seed (14,) rad or None) -> q (14,) rad, within ABB's limits.
 FrameMapping = Callable[[np.ndarray, np.ndarray | None], np.ndarray]
@@ -100,10 +100,7 @@ class SequenceMapper:
                 return None
             return StepResult(self._q.copy(), self._q.copy(), self._q.copy(), False)
         q_map = np.asarray(self.mapping(p, self._q_seed if self.config.warm_start else None), dtype=float)
-        if limit_violations(q_map):
-            raise JointLimitError(
-                "the frame mapping returned out-of-limit joints: " + "; ".join(limit_violations(q_map))
-            )
+        check_joint_limits(q_map, 0.0, "the frame mapping returned out-of-limit joints")
         self._q_seed = q_map
         q_f = q_map if self._filter is None else np.clip(self._filter(q_map, dt_s), LOWER_RAD, UPPER_RAD)
         limited = False

@@ -24,6 +24,7 @@ class _Open(BaseModel):
 class ErrorDetail(BaseModel):
     type: str = Field(description="what went wrong, e.g. InvalidImage, NoPersonDetected, PlcError")
     message: str = Field(description="what was wrong and what would be valid")
+    details: dict[str, Any] | None = Field(None, description="the error's fields, for errors that carry them")
 
 
 class ErrorOut(BaseModel):
@@ -133,7 +134,7 @@ class RobotSend(BaseModel):
 
 class RobotStateOut(_Open):
     actual: dict[str, float] = Field(description="actual joint positions by URDF name, rad")
-    status: list[str] = Field(description="status bits set: READY, IN_MOTION, AT_TARGET, FAULT, WATCHDOG")
+    state: str = Field(description="the PLC's state, one of STARTING, IDLE, IN_MOTION, AT_TARGET, HOLDING, FAULTED")
     fault: dict[str, Any] | None
     plc: str
 

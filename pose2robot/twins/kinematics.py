@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, JointLimitError
+from pose2robot.errors import InvalidInput
+from pose2robot.twins.axis_limits import check_axis_limits, describe_violations
 from pose2robot.twins.urdf import UrdfJoint, UrdfRobot, parse_urdf
 
 _MOVING = ("revolute", "continuous", "prismatic")
@@ -169,24 +170,13 @@ class KinematicTree:
 
     def limit_violations(self, q: np.ndarray, tol_rad: float = 0.0) -> list[str]:
         """Describe every actuated joint that is non-finite or outside its sorted limits (empty if none)."""
-        qv = self.vector(q)
-        if np.all(qv >= self.lower_rad - tol_rad) and np.all(qv <= self.upper_rad + tol_rad):
-            return []
-        problems = []
-        for name, v, lo, hi in zip(self.joint_names, qv, self.lower_rad, self.upper_rad, strict=True):
-            if not np.isfinite(v):
-                problems.append(f"{name} is {v} (must be a finite number of radians)")
-            elif v < lo - tol_rad or v > hi + tol_rad:
-                problems.append(
-                    f"{name} = {v:.6f} rad ({np.degrees(v):.2f}°) is outside [{lo:.6f}, {hi:.6f}] rad "
-                    f"([{np.degrees(lo):.1f}°, {np.degrees(hi):.1f}°])"
-                )
-        return problems
+        return describe_violations(self.joint_names, self.vector(q), self.lower_rad, self.upper_rad, tol_rad)
 
     def check_limits(self, q: np.ndarray, what: str = "robot") -> None:
-        problems = self.limit_violations(q)
-        if problems:
-            raise JointLimitError(f"{what} joint limits violated: " + "; ".join(problems))
+        """Raise :class:`InvalidInput` / :class:`JointLimitError` (with fields) for a vector out of limits."""
+        check_axis_limits(
+            self.joint_names, self.vector(q), self.lower_rad, self.upper_rad, 0.0, f"{what} joint limits violated"
+        )
 
 
 def _limits(j: UrdfJoint) -> tuple[float, float, float]:

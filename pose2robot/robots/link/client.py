@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from pose2robot.errors import JointLimitError, Pose2RobotError
+from pose2robot.errors import Pose2RobotError
 from pose2robot.robots.base import RobotProfile
 from pose2robot.robots.link.protocol import MAX_LINE, VERSION, Message, decode, encode
 
@@ -106,9 +106,7 @@ class RobotLinkClient:
     def send_targets(self, q_rad: Any) -> LinkResult:
         """Check, send and get acknowledged one joint target vector (the profile's order, rad)."""
         q = np.asarray(q_rad, dtype=float) if np.ndim(q_rad) else np.full(1, np.nan)
-        problems = self.profile.limit_violations(q)
-        if problems:  # nothing is sent
-            raise JointLimitError(f"{self.profile.name} target refused before sending: " + "; ".join(problems))
+        self.profile.check_limits(q, f"{self.profile.name} target refused before sending")  # nothing is sent
         reconnects = 0
         while True:
             seq = self._next_seq()

@@ -15,6 +15,10 @@ from enum import IntEnum
 
 import numpy as np
 
+from pose2robot.errors import LimitViolation
+from pose2robot.twins import axis_limits
+from pose2robot.twins.axis_limits import check_axis_limits, describe_violations
+
 
 class YumiJoint(IntEnum):
     J1_L = 0
@@ -82,20 +86,16 @@ def arm_slice(side: str) -> slice:
 
 def limit_violations(q_rad: np.ndarray, tol_rad: float = 0.0) -> list[str]:
     """Describe every joint of a (14,) vector that is non-finite or outside ABB's range (empty if none)."""
-    q = np.asarray(q_rad, dtype=float)
-    if q.shape != (14,):
-        return [f"expected 14 joint values in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}"]
-    if np.all(q >= LOWER_RAD - tol_rad) and np.all(q <= UPPER_RAD + tol_rad):  # fast path (NaN fails it)
-        return []
-    problems = []
-    for j in YumiJoint:
-        v = q[j]
-        lo, hi = LOWER_RAD[j], UPPER_RAD[j]
-        if not np.isfinite(v):
-            problems.append(f"{j.urdf_name} is {v} (must be a finite number of radians)")
-        elif v < lo - tol_rad or v > hi + tol_rad:
-            problems.append(
-                f"{j.urdf_name} = {v:.6f} rad ({np.rad2deg(v):.2f}°) is outside "
-                f"[{lo:.6f}, {hi:.6f}] rad ([{np.rad2deg(lo):.1f}°, {np.rad2deg(hi):.1f}°])"
-            )
-    return problems
+    return describe_violations(URDF_JOINT_NAMES, q_rad, LOWER_RAD, UPPER_RAD, tol_rad)
+
+
+def range_violations(q_rad: np.ndarray, tol_rad: float = 0.0) -> list[LimitViolation]:
+    """Every finite joint of a (14,) vector outside ABB's range, as fields (non-finite values are skipped)."""
+    return axis_limits.range_violations(URDF_JOINT_NAMES, q_rad, LOWER_RAD, UPPER_RAD, tol_rad)
+
+
+def check_joint_limits(q_rad: np.ndarray, tol_rad: float, context: str) -> None:
+    """Raise for a (14,) vector a robot must not receive: InvalidInput if a value is non-finite or the
+    shape is wrong, JointLimitError (fields of the first joint, every violation listed) if outside ABB's
+    range. ``context`` starts the message, e.g. "refusing to send joint targets"."""
+    check_axis_limits(URDF_JOINT_NAMES, q_rad, LOWER_RAD, UPPER_RAD, tol_rad, context)

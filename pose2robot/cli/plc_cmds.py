@@ -123,10 +123,20 @@ def load_joints(path: Path) -> np.ndarray:
         raise InvalidInput(
             f"{path}: missing joints {missing}, unknown joints {extra}; valid names: {list(URDF_JOINT_NAMES)}"
         )
-    bad = [n for n in URDF_JOINT_NAMES if isinstance(joints[n], bool) or not isinstance(joints[n], int | float)]
+    bad = [n for n in URDF_JOINT_NAMES if not _is_finite_number(joints[n])]
     if bad:
-        raise InvalidInput(f"{path}: joint values must be numbers (radians), not for {bad}")
+        raise InvalidInput(f"{path}: joint values must be finite numbers (radians), not for {bad}")
     return np.array([float(joints[n]) for n in URDF_JOINT_NAMES])
+
+
+def _is_finite_number(v: object) -> bool:
+    """A JSON number that a float holds (not a bool, not NaN/inf, not an integer beyond the float range)."""
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        return False
+    try:
+        return math.isfinite(float(v))
+    except OverflowError:
+        return False
 
 
 def _plc_client(args: argparse.Namespace) -> PlcClient:

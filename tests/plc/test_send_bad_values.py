@@ -8,23 +8,7 @@ from bad_values import BAD_JOINT, BAD_JOINT_VALUES, joints_document
 
 from pose2robot.cli.main import main
 
-CASES = [
-    pytest.param(
-        token,
-        id=name,
-        marks=[
-            pytest.mark.xfail(
-                strict=True,
-                raises=OverflowError,
-                reason="cli/plc_cmds.load_joints: float() of an integer beyond the float range raises "
-                "OverflowError (a traceback); owned by the PLC CLI work, reported",
-            )
-        ]
-        if name == "huge integer"
-        else [],
-    )
-    for name, token in BAD_JOINT_VALUES.items()
-]
+CASES = [pytest.param(token, id=name) for name, token in BAD_JOINT_VALUES.items()]
 
 
 @pytest.mark.parametrize("token", CASES)

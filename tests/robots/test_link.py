@@ -54,11 +54,15 @@ def test_out_of_limit_refused_and_nothing_sent(link) -> None:
     profile, sim, client = link
     bad = np.array(profile.home_rad)
     bad[3] = profile.upper_rad[3] + 0.01
-    for q in (bad, np.full(len(profile.joint_names), np.nan), np.zeros(3)):
-        before = client.sent_lines
-        with pytest.raises(JointLimitError, match="refused before sending"):
+    before = client.sent_lines
+    with pytest.raises(JointLimitError, match="refused before sending") as err:
+        client.send_targets(bad)
+    assert (err.value.joint, err.value.value) == (profile.joint_names[3], bad[3])
+    assert (err.value.lower, err.value.upper) == (profile.lower_rad[3], profile.upper_rad[3])
+    for q in (np.full(len(profile.joint_names), np.nan), np.zeros(3)):  # not a joint vector at all
+        with pytest.raises(InvalidInput, match="refused before sending"):
             client.send_targets(q)
-        assert client.sent_lines == before
+    assert client.sent_lines == before
     assert sim.accepted_sets == 0 and sim.refused_sets == 0  # the robot PC never saw them
 
 

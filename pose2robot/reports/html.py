@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 from typing import Any
 
 _CSS = """
@@ -91,7 +90,3 @@ def joint_error_table(errors: dict[str, Any]) -> str:
     means = ("mpjpe_mm", "mean_segment_direction_deg", "mean_joint_angle_deg")
     rows.append(["MPJPE / mean"] + [fmt(errors[k][q], 1) for k in kinds for q in means])
     return table(header, rows, [""] * len(names) + ["mean"])
-
-
-def json_block(doc: Any) -> str:
-    return f"<pre>{html.escape(json.dumps(doc, indent=1, allow_nan=False))}</pre>"

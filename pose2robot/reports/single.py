@@ -26,7 +26,6 @@ from pose2robot.reports import html as H
 from pose2robot.reports.figures import curves_figure, input_picture, twins_picture
 from pose2robot.reports.metrics import Evaluation, evaluate
 from pose2robot.viewer.build import build_scene
-from pose2robot.viewer.meshcat_view import static_html
 
 REPORT_VERSION = 1
 
@@ -79,6 +78,8 @@ def build_report(
         kp = None if transfer.estimate is None else transfer.estimate.keypoints_2d_px
         files["input.png"] = timed("input_picture", input_picture, rgb, kp, 800)
     if scene_html:
+        from pose2robot.viewer.meshcat_view import static_html  # meshcat and zmq load only for this file
+
         files["scene.html"] = timed("scene_html", static_html, scene).encode("utf-8")
     doc: dict[str, Any] = {
         "pose2robot_report": REPORT_VERSION,

@@ -4,7 +4,7 @@ Nothing here knows meshcat, a browser or matplotlib; adapters lower a :class:`Sc
 (``meshcat_view.py`` to meshcat commands and a static HTML page, ``render.py`` to an RGB picture).
 
 World frame: the YuMi twin's ``yumi_body`` frame moved onto a table (x forward = where robot and person
-face, y to the robot's left, z up; metres); see ``layout.py``. Every node has a unique slash path
+face, y to the robot's left, z up; metres), placed by ``build.Layout``. Every node has a unique slash path
 (``"human/left_forearm"``) that adapters use as its name.
 
 * :class:`MeshNode` — triangles ``vertices`` (V, 3) in the node's own frame, ``faces`` (F, 3) int, placed

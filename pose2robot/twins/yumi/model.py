@@ -22,6 +22,7 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidInput, JointLimitError
@@ -231,13 +232,13 @@ class YumiModel:
         Q = _as_angles(Q, (-1, N_ARM), f"{side} arm joint batch Q")
         return _arm_frames_batch(chain, Q)
 
-    def arm_frames(self, side: str, q7) -> np.ndarray:
+    def arm_frames(self, side: str, q7: ArrayLike) -> np.ndarray:
         """(8, 4, 4) T_yumi_body_frame of one arm's 7 joint frames then its flange (gripper base)."""
         chain = self._chain(side)
         q = _as_angles(q7, (N_ARM,), f"{side} arm joint vector q7")
         return _arm_frames(chain, q)
 
-    def fk(self, q14) -> dict[str, np.ndarray]:
+    def fk(self, q14: ArrayLike) -> dict[str, np.ndarray]:
         """T_yumi_body_link (4, 4) of every link in the URDF, for a (14,) canonical joint vector."""
         q = _as_angles(q14, (14,), "joint vector q14")
         poses = {ROOT_LINK: np.eye(4)}

@@ -11,10 +11,12 @@ from __future__ import annotations
 
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pose2robot.mapping.accuracy import Accuracy
 from pose2robot.mapping.retarget import (
@@ -24,23 +26,35 @@ from pose2robot.mapping.retarget import (
     map_twin,
     robot_pose_accuracy,
 )
-from pose2robot.skeleton import Skeleton
 from pose2robot.twins.human.model import TwinPose
+from pose2robot.twins.human.skeleton import Skeleton
+
+if TYPE_CHECKING:  # annotations only: importing them would load torch (vision) or pymodbus (plc)
+    from pose2robot.plc.client import SendResult
+    from pose2robot.vision.estimator import Estimator
+    from pose2robot.vision.result import PoseEstimate
+
+
+class Mover(Protocol):
+    """What :func:`deliver` drives: ``plc.client.PlcClient`` or the service's ``RobotLink``."""
+
+    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> SendResult: ...
 
 
 @dataclass(frozen=True, eq=False)
 class Transfer:
-    """One transfer. ``source``: "image", "skeleton" or "twin". ``estimate``: the vision result (image
-    transfers). ``delivery``: the PLC's acknowledged read-back (plc.client.SendResult) once delivered;
-    ``robot_accuracy``: type II of the read-back pose against the human twin."""
+    """One transfer. ``source``: "image", "skeleton" or "twin". ``skeleton``: the skeleton it was mapped
+    from (image and skeleton transfers; None for a hand-set twin). ``estimate``: the vision result (image
+    transfers; its ``skeleton`` is ``skeleton``). ``delivery``: the PLC's acknowledged read-back once
+    delivered; ``robot_accuracy``: type II of the read-back pose against the human twin."""
 
     id: str
     source: str
     mapping: MappingResult
     timings_ms: dict[str, float]
-    estimate: Any = None
-    skeleton_m: np.ndarray | None = None
-    delivery: Any = None
+    estimate: PoseEstimate | None = None
+    skeleton: Skeleton | None = None
+    delivery: SendResult | None = None
     robot_accuracy: Accuracy | None = None
     created_s: float = field(default_factory=time.time)
 
@@ -48,8 +62,8 @@ class Transfer:
         out: dict[str, Any] = {"id": self.id, "source": self.source}
         if self.estimate is not None:
             out["skeleton"] = self.estimate.to_json()
-        elif self.skeleton_m is not None:
-            out["skeleton"] = Skeleton(self.skeleton_m).to_json()
+        elif self.skeleton is not None:
+            out["skeleton"] = self.skeleton.to_json()
         out.update(self.mapping.to_json())
         out["timings_ms"] = {k: round(v, 3) for k, v in self.timings_ms.items()}
         if self.delivery is not None:
@@ -64,32 +78,34 @@ def _ms(t0: float) -> float:
 
 
 class Pipeline:
-    """``Pipeline(estimator)``: ``estimator`` is any object with ``estimate(rgb) -> PoseEstimate``
-    (vision.estimator.PoseEstimator, the MediaPipe backend) or None for skeleton/twin-only use."""
+    """``Pipeline(estimator)``: ``estimator`` is a ``vision.estimator.Estimator`` (our PoseNet backend,
+    the MediaPipe backend) or None for skeleton/twin-only use."""
 
-    def __init__(self, estimator: Any = None, config: MappingConfig | None = None) -> None:
+    def __init__(self, estimator: Estimator | None = None, config: MappingConfig | None = None) -> None:
         self.estimator = estimator
         self.config = config or MappingConfig()
 
-    def from_image(self, rgb: np.ndarray, config: MappingConfig | None = None, box: Any = None) -> Transfer:
+    def from_image(
+        self, rgb: np.ndarray, config: MappingConfig | None = None, box: Sequence[float] | None = None
+    ) -> Transfer:
         """``box``: the person's extent (x0, y0, x1, y1) in pixels when known (skips person finding)."""
         if self.estimator is None:
             raise RuntimeError("this Pipeline was built without an estimator; pass one to use images")
         t0 = time.perf_counter()
         estimate = self.estimator.estimate(rgb) if box is None else self.estimator.estimate(rgb, box=box)
         t_est = _ms(t0)
-        transfer = self.from_skeleton(estimate.joints_body_m, config)
+        transfer = self.from_skeleton(estimate.skeleton, config)
         timings = {"estimate": t_est, **transfer.timings_ms}
         timings["total"] = t_est + transfer.timings_ms["total"]
         return replace(transfer, source="image", estimate=estimate, timings_ms=timings)
 
-    def from_skeleton(self, p_m: np.ndarray, config: MappingConfig | None = None) -> Transfer:
+    def from_skeleton(self, skeleton: Skeleton | ArrayLike, config: MappingConfig | None = None) -> Transfer:
+        """A (15, 3) array is validated here; a :class:`Skeleton` was validated where it was made."""
         t0 = time.perf_counter()
-        mapping = map_skeleton(p_m, config or self.config)
+        skeleton = Skeleton.of(skeleton)
+        mapping = map_skeleton(skeleton, config or self.config)
         t_map = _ms(t0)
-        return Transfer(
-            _new_id(), "skeleton", mapping, {"map": t_map, "total": t_map}, skeleton_m=np.asarray(p_m, dtype=float)
-        )
+        return Transfer(_new_id(), "skeleton", mapping, {"map": t_map, "total": t_map}, skeleton=skeleton)
 
     def from_twin(self, pose: TwinPose, config: MappingConfig | None = None) -> Transfer:
         t0 = time.perf_counter()
@@ -98,8 +114,9 @@ class Pipeline:
         return Transfer(_new_id(), "twin", mapping, {"map": t_map, "total": t_map})
 
 
-def deliver(transfer: Transfer, plc: Any, timeout_s: float | None = None, wait: bool = False) -> Transfer:
-    """Send a transfer's targets through a connected ``plc.client.PlcClient``.
+def deliver(transfer: Transfer, plc: Mover, timeout_s: float | None = None, wait: bool = False) -> Transfer:
+    """Send a transfer's targets through a connected ``plc.client.PlcClient`` (or anything with its
+    ``move_to``).
 
     Uses ``move_to``: a target within the PLC's step limit of the actual pose is one acknowledged command;
     a farther one is streamed as step-limited intermediate targets first. ``wait=False`` returns once the

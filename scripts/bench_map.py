@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from pose2robot.mapping.accuracy import accuracy
-from pose2robot.mapping.retarget import MappingConfig, map_skeleton, map_twin, mirror_skeleton
-from pose2robot.skeleton import read_skeleton_file
+from pose2robot.mapping.retarget import MappingConfig, map_skeleton, map_twin
 from pose2robot.twins.human.correction import correct_twin
+from pose2robot.twins.human.skeleton import mirror_skeleton, read_skeleton_file
 
 log = logging.getLogger("bench_map")
 DEFAULT_SKELETONS = Path(__file__).resolve().parents[1] / "tests" / "data" / "mocap_skeletons_cmu.jsonl"

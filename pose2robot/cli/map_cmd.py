@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from pose2robot.mapping.retarget import MappingConfig, MappingResult, map_skeleton
-from pose2robot.skeleton import read_skeleton_file
+from pose2robot.twins.human.skeleton import read_skeleton_file
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -33,7 +33,7 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
 def load_transfers(args: argparse.Namespace, config: MappingConfig) -> list[tuple[Any, np.ndarray | None, dict]]:
     """[(transfer, rgb or None, source facts)] of IMAGE (one) or --skeleton FILE (one per skeleton)."""
     from pose2robot.pipeline import Pipeline
-    from pose2robot.skeleton import read_skeleton_file
+    from pose2robot.twins.human.skeleton import read_skeleton_file
 
     if (args.image is None) == (args.skeleton is None):
         raise InvalidInput("give exactly one input: an IMAGE or --skeleton FILE")

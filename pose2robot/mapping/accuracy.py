@@ -32,13 +32,13 @@ from typing import Any
 import numpy as np
 
 from pose2robot.mapping.bezier import SPLIT_BERNSTEIN, equidistant_control_points
+from pose2robot.twins.human.joints import SIDES
 from pose2robot.vecmath import clip1, norm3
 
 DEFAULT_D = 30.0
 DEFAULT_ARM_LENGTH_CM = 60.0
 #: Canonical split of the arm length (Drillis & Contini: upper arm 0.186 H, forearm 0.146 H).
 UPPER_ARM_FRACTION = 0.186 / (0.186 + 0.146)
-SIDES = ("left", "right")
 
 
 @dataclass(frozen=True)

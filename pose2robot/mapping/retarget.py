@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
@@ -44,14 +45,12 @@ from pose2robot.mapping.accuracy import (
 )
 from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry
 from pose2robot.twins.human.correction import correct_twin
-from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
+from pose2robot.twins.human.joints import ARM_JOINTS, SIDES, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
+from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice, limit_violations
 from pose2robot.twins.yumi.model import YumiModel
 from pose2robot.vecmath import norm3
-
-SIDES = ("left", "right")
-_MIRROR_INDEX = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
 
 
 @dataclass(frozen=True)
@@ -95,12 +94,6 @@ class MappingResult:
         }
 
 
-def mirror_skeleton(p: np.ndarray) -> np.ndarray:
-    """Reflect a (15, 3) skeleton (x -> -x of its frame) and swap left/right joint labels."""
-    reflected = np.asarray(p, dtype=float) * np.array([-1.0, 1.0, 1.0])
-    return reflected[_MIRROR_INDEX]
-
-
 def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
     """Each arm's shoulder, elbow, wrist (3, 3) in the twin's chest frame (origin at the neck)."""
     chest = twin.g[HumanJoint.NECK]
@@ -109,14 +102,15 @@ def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
 
 
 def map_skeleton(
-    p: np.ndarray,
+    skeleton: Skeleton | ArrayLike,
     config: MappingConfig = MappingConfig(),
     twin: HumanTwin | None = None,
     model: YumiModel | None = None,
 ) -> MappingResult:
-    """Map one skeleton (15, 3) to YuMi joint targets; see the module docstring."""
-    p = np.asarray(p, dtype=float)
-    twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p, twin)
+    """Map one skeleton to YuMi joint targets; see the module docstring. A (15, 3) array is validated
+    here (``Skeleton.of``); a :class:`Skeleton` was validated where it was made."""
+    skeleton = Skeleton.of(skeleton)
+    twin_pose = correct_twin(skeleton.mirrored() if config.mirror else skeleton, twin)
     return map_twin(twin_pose, config, model)
 
 

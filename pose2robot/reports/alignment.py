@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import validate_positions
 
 _CHILD = np.array([j for j, parent in enumerate(PARENT_INDEX) if parent >= 0])
 _PARENT = np.array([PARENT_INDEX[j] for j in _CHILD])

@@ -27,7 +27,7 @@ from pose2robot.reports import html as H
 from pose2robot.reports.figures import input_picture, twins_picture
 from pose2robot.reports.metrics import evaluate
 from pose2robot.reports.single import build_report, write_report
-from pose2robot.skeleton import read_skeleton_file
+from pose2robot.twins.human.skeleton import read_skeleton_file
 from pose2robot.viewer.build import build_scene
 from pose2robot.vision.image_io import read_image
 

@@ -22,9 +22,9 @@ from PIL import Image
 
 from pose2robot.mapping.accuracy import canonical_arm
 from pose2robot.mapping.bezier import SPLIT_BERNSTEIN, equidistant_control_points, evaluate
-from pose2robot.mapping.retarget import SIDES, mirror_skeleton
 from pose2robot.reports.metrics import Evaluation, skeleton_chest_arms
-from pose2robot.twins.human.joints import PARENT_INDEX
+from pose2robot.twins.human.joints import PARENT_INDEX, SIDES
+from pose2robot.twins.human.skeleton import mirror_skeleton
 from pose2robot.viewer.render import render_scene
 from pose2robot.viewer.scene import Scene
 

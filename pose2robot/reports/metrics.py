@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from pose2robot.mapping.accuracy import Accuracy, accuracy
-from pose2robot.mapping.retarget import SIDES, MappingConfig, mirror_skeleton
+from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.reports.alignment import align_to_twin
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.correction import correct_twin
-from pose2robot.twins.human.joints import ARM_JOINTS, JOINT_NAMES, PARENT_INDEX, HumanJoint
+from pose2robot.twins.human.joints import ARM_JOINTS, JOINT_NAMES, PARENT_INDEX, SIDES, HumanJoint
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import mirror_skeleton, validate_positions
 
 J = HumanJoint
 #: Joints with one parent segment and exactly one child segment: (joint, child).
@@ -172,8 +172,8 @@ def evaluate(
     skeleton = None
     if transfer.estimate is not None:
         skeleton = np.asarray(transfer.estimate.joints_body_m)
-    elif transfer.skeleton_m is not None:
-        skeleton = np.asarray(transfer.skeleton_m)
+    elif transfer.skeleton is not None:
+        skeleton = np.asarray(transfer.skeleton)
     return Evaluation(
         transfer,
         config,

@@ -35,13 +35,14 @@ import numpy as np
 from pose2robot.errors import InvalidInput
 from pose2robot.sequences.bvh import END_SITE_SUFFIX, BvhSkeleton, bvh_world_pose, load_bvh
 from pose2robot.twins.human.joints import ARM_JOINTS, PARENT, HumanJoint
+from pose2robot.twins.human.skeleton import UNIT_TO_M
+from pose2robot.vecmath import unit
 
 log = logging.getLogger(__name__)
 J = HumanJoint
 
 HEAD_TOP_PER_TORSO = 0.182 / 0.288
 TYPICAL_LEG_M = 0.85
-UNITS_M = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
 _DIRECT = (
     J.NECK,
     J.LEFT_SHOULDER,
@@ -179,10 +180,6 @@ def rotation_to_z_up(up_axis: int, up_sign: float) -> np.ndarray:
     return flip @ perm
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-12)
-
-
 def _head_top(
     skeleton: BvhSkeleton,
     rig: RigMap,
@@ -199,9 +196,9 @@ def _head_top(
     )
     if rig.head_end_site_is_top and end is not None and np.linalg.norm(skeleton.offsets[end]) > 0:
         return pos[:, end]
-    u_head = _unit(np.einsum("fab,b->fa", rot[:, head], _unit(skeleton.offsets[head])))
+    u_head = unit(np.einsum("fab,b->fa", rot[:, head], unit(skeleton.offsets[head])))
     torso = shoulder_mid - pelvis
-    above_shoulders = np.einsum("fa,fa->f", pos[:, head] - shoulder_mid, _unit(torso))
+    above_shoulders = np.einsum("fa,fa->f", pos[:, head] - shoulder_mid, unit(torso))
     d = HEAD_TOP_PER_TORSO * np.median(np.linalg.norm(torso, axis=1)) - np.median(above_shoulders)
     return pos[:, head] + max(d, 0.0) * u_head
 
@@ -211,10 +208,10 @@ def _unit_scale(p15: np.ndarray) -> float:
         np.linalg.norm(p15[:, J.LEFT_KNEE] - p15[:, J.LEFT_HIP], axis=1)
         + np.linalg.norm(p15[:, J.LEFT_ANKLE] - p15[:, J.LEFT_KNEE], axis=1)
     )
-    name, scale = min(UNITS_M.items(), key=lambda kv: abs(np.log(leg * kv[1] / TYPICAL_LEG_M)))
+    name, scale = min(UNIT_TO_M.items(), key=lambda kv: abs(np.log(leg * kv[1] / TYPICAL_LEG_M)))
     if abs(np.log(leg * scale / TYPICAL_LEG_M)) > np.log(1.6):
         raise InvalidInput(
-            f"leg length {leg:.4g} (file units) fits no unit of {sorted(UNITS_M)} (expected about {TYPICAL_LEG_M} m)"
+            f"leg length {leg:.4g} (file units) fits no unit of {sorted(UNIT_TO_M)} (expected about {TYPICAL_LEG_M} m)"
         )
     log.debug("BVH unit %s (leg %.4g file units)", name, leg)
     return scale
@@ -226,7 +223,7 @@ def is_tpose(positions_m: np.ndarray, tol_deg: float = 20.0) -> np.ndarray:
     ok = np.ones(len(p), dtype=bool)
     dirs = []
     for s, e, w in ARM_JOINTS.values():
-        upper, fore = _unit(p[:, e] - p[:, s]), _unit(p[:, w] - p[:, e])
+        upper, fore = unit(p[:, e] - p[:, s]), unit(p[:, w] - p[:, e])
         straight = np.einsum("fa,fa->f", upper, fore) > np.cos(np.radians(tol_deg))
         horizontal = np.abs(upper[:, 2]) < np.sin(np.radians(tol_deg))
         ok &= straight & horizontal

@@ -15,7 +15,7 @@ from pose2robot.service.core import Service
 from pose2robot.service.errors import ServiceError
 from pose2robot.service.schemas import ErrorOut, TransferOut
 from pose2robot.service.views import transfer_json
-from pose2robot.skeleton import parse_skeleton_json
+from pose2robot.twins.human.skeleton import parse_skeleton_json
 from pose2robot.vision.geometry import parse_box
 
 router = APIRouter(prefix="/api", tags=["transfers"])
@@ -102,11 +102,11 @@ async def map_skeleton_json(
     send: SendAsked,
     mirror: Annotated[bool | None, Query(description="operator faces the robot")] = None,
 ) -> dict[str, Any]:
-    """The skeleton format of ``pose2robot map --skeleton`` (15 named joints, ``units`` m/cm/mm); the same
+    """The skeleton format of ``pose2robot map --skeleton`` (15 named joints, ``units`` m/cm/mm/inch); the same
     validation and the same numbers as the CLI and ``mapping.retarget.map_skeleton``."""
-    p_m = parse_skeleton_json(skeleton, "skeleton")
+    parsed = parse_skeleton_json(skeleton, "skeleton")
     service = service_of(request)
-    transfer = await run_in_threadpool(service.from_skeleton, p_m, mirror)
+    transfer = await run_in_threadpool(service.from_skeleton, parsed, mirror)
     return transfer_json(await send_if_asked(service, transfer, send))
 
 

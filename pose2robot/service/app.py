@@ -18,7 +18,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI, Request
 from fastapi.responses import FileResponse
@@ -33,6 +33,9 @@ from pose2robot.service.errors import BodySizeLimit, install_error_handlers
 from pose2robot.service.robot import RobotLink
 from pose2robot.service.schemas import HealthOut
 from pose2robot.service.views import slider_ranges_deg
+
+if TYPE_CHECKING:
+    from pose2robot.vision.estimator import Estimator
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(str(resources.files("pose2robot.service") / "static"))
@@ -51,11 +54,11 @@ def _fastapi(**kwargs: Any) -> FastAPI:
 
 def create_app(
     config: ServiceConfig | None = None,
-    estimator: Any = None,
+    estimator: Estimator | None = None,
     estimator_error: str | None = None,
     robot: RobotLink | None = None,
 ) -> FastAPI:
-    """The application. ``estimator``: anything with ``estimate(rgb) -> PoseEstimate`` (None: uploads
+    """The application. ``estimator``: a ``vision.estimator.Estimator`` (None: uploads
     answer 503 with ``estimator_error``). The caller owns the estimator's lifecycle (close it)."""
     config = config or ServiceConfig()
     service = Service(config, estimator, estimator_error, robot)

@@ -12,9 +12,7 @@ import logging
 import threading
 import time
 from dataclasses import replace
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.pipeline import Pipeline, Transfer, deliver
@@ -23,19 +21,23 @@ from pose2robot.service.errors import unavailable
 from pose2robot.service.robot import RobotLink
 from pose2robot.service.session import Session
 from pose2robot.twins.human.model import TwinPose
+from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.vision.image_io import decode_image
+
+if TYPE_CHECKING:
+    from pose2robot.vision.estimator import Estimator
 
 log = logging.getLogger(__name__)
 
 
 class Service:
-    """``estimator``: any object with ``estimate(rgb)`` (or None: image uploads answer 503 with
+    """``estimator``: a ``vision.estimator.Estimator`` (or None: image uploads answer 503 with
     ``estimator_error``); ``robot``: a RobotLink (default: one for ``config.plc``, None without a PLC)."""
 
     def __init__(
         self,
         config: ServiceConfig,
-        estimator: Any = None,
+        estimator: Estimator | None = None,
         estimator_error: str | None = None,
         robot: RobotLink | None = None,
     ) -> None:
@@ -73,9 +75,9 @@ class Service:
         self.session.keep_image(transfer.id, rgb)
         return transfer
 
-    def from_skeleton(self, p_m: np.ndarray, mirror: bool | None = None) -> Transfer:
+    def from_skeleton(self, skeleton: Skeleton, mirror: bool | None = None) -> Transfer:
         config = replace(self.pipeline.config, mirror=self.config.mirror if mirror is None else mirror)
-        transfer = self.pipeline.from_skeleton(p_m, config)
+        transfer = self.pipeline.from_skeleton(skeleton, config)
         self.session.add(transfer, config.mirror)
         return transfer
 

@@ -22,22 +22,25 @@ Node paths: ``robot/table``, ``robot/<link>``, ``human/<part>``, ``skeleton/{bon
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
 
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.bezier import arm_samples, equidistant_control_points, evaluate
-from pose2robot.mapping.retarget import SIDES, mirror_skeleton
 from pose2robot.reports.alignment import align_to_twin
 from pose2robot.twins.human.anthropometry import DEFAULT_STATURE_M, RATIOS
-from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, HumanJoint
+from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, SIDES, HumanJoint
 from pose2robot.twins.human.meshes import load_part_meshes, part_specs
 from pose2robot.twins.human.model import TwinPose
+from pose2robot.twins.human.skeleton import Skeleton, mirror_skeleton
 from pose2robot.twins.yumi.model import YumiModel
 from pose2robot.viewer.robot_visuals import default_visuals, load_visual_mesh
 from pose2robot.viewer.scene import RGB, CameraView, LineNode, MeshNode, Node, PointsNode, Scene
+
+if TYPE_CHECKING:
+    from pose2robot.pipeline import Transfer
 
 J = HumanJoint
 CURVE_POINTS = 49
@@ -165,18 +168,11 @@ def curve_nodes(owner: str, arms_world: dict[str, np.ndarray], rgb: RGB) -> list
     return nodes
 
 
-def input_skeleton(transfer: Any) -> np.ndarray | None:
-    """The (15, 3) skeleton a transfer was mapped from (estimate or given), None for hand-set twins."""
-    if transfer.estimate is not None:
-        return np.asarray(transfer.estimate.joints_body_m)
-    return None if transfer.skeleton_m is None else np.asarray(transfer.skeleton_m)
-
-
 def build_scene(
-    transfer: Any,
+    transfer: Transfer,
     layout: Layout = Layout(),
     mirror: bool = False,
-    ground_truth_m: np.ndarray | None = None,
+    ground_truth_m: Skeleton | np.ndarray | None = None,
     model: YumiModel | None = None,
 ) -> Scene:
     """The scene of one ``pipeline.Transfer`` (module docstring). ``mirror``: the transfer was mapped
@@ -188,12 +184,12 @@ def build_scene(
     nodes += human
     T_world_body = layout.T_world_human_body(pose)
     for name, p, rgb in (
-        ("skeleton", input_skeleton(transfer), layout.skeleton_rgb),
+        ("skeleton", transfer.skeleton, layout.skeleton_rgb),
         ("ground_truth", ground_truth_m, layout.ground_truth_rgb),
     ):
         if p is not None:
-            p = mirror_skeleton(p) if mirror else np.asarray(p, dtype=float)
-            nodes += skeleton_nodes(name, _apply(T_world_body, align_to_twin(p, pose.twin)), rgb)
+            p_shown = mirror_skeleton(p) if mirror else np.asarray(p, dtype=float)
+            nodes += skeleton_nodes(name, _apply(T_world_body, align_to_twin(p_shown, pose.twin)), rgb)
     human_arms = {s: _apply(T_world_input, pose.p_m[list(ARM_JOINTS[s])]) for s in SIDES}
     robot_arms = {s: _apply(layout.T_world_robot(), mapping.robot_arms_body[s]) for s in SIDES}
     nodes += curve_nodes("human", human_arms, layout.human_curve_rgb)

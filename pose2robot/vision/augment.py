@@ -20,12 +20,12 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from pose2robot.twins.human.joints import MIRROR_OF, HumanJoint
+from pose2robot.twins.human.joints import MIRROR_INDEX
 from pose2robot.vision.cache import ImageBank
 from pose2robot.vision.geometry import apply_affine, crop_transform, person_box, to_normalised, warp
 
 #: Joint permutation of a mirrored image: label j of the flipped crop is label SWAP[j] of the original.
-SWAP = np.array([MIRROR_OF[j] for j in HumanJoint])
+SWAP = MIRROR_INDEX
 
 
 @dataclass(frozen=True)

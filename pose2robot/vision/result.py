@@ -1,7 +1,7 @@
 """The vision stage's output: one person's 3D skeleton (body frame) and 2D keypoints, and its JSON form.
 
-The JSON is the skeleton format of :mod:`pose2robot.skeleton` (``pose2robot map --skeleton`` reads it
-unchanged; the extra keys are ignored there)::
+The JSON is the skeleton format of :mod:`pose2robot.twins.human.skeleton` (``pose2robot map --skeleton``
+reads it unchanged; the extra keys are ignored there)::
 
     {"joints": {name: [x, y, z]}, "units": "m", "keypoints_2d": {name: [u, v]},
      "confidence": {name: c}, "person_score": p, "backend": "ours"}
@@ -9,20 +9,21 @@ unchanged; the extra keys are ignored there)::
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.joints import JOINT_NAMES
+from pose2robot.twins.human.skeleton import Skeleton
 
 
 @dataclass(frozen=True, eq=False)
 class PoseEstimate:
     """``joints_body_m`` (15, 3): body frame (origin pelvis, x forward, y left, z up), nominal-stature m.
     ``keypoints_2d_px`` (15, 2): (u, v) in input-image pixels. ``confidence`` (15,) in [0, 1].
-    ``person_score`` in [0, 1]. ``joints_camera_m`` (15, 3): the same joints root-relative in camera axes."""
+    ``person_score`` in [0, 1]. ``joints_camera_m`` (15, 3): the same joints root-relative in camera axes.
+    ``skeleton``: ``joints_body_m`` as the validated :class:`Skeleton` the later stages take."""
 
     joints_body_m: np.ndarray
     keypoints_2d_px: np.ndarray
@@ -30,6 +31,7 @@ class PoseEstimate:
     person_score: float
     joints_camera_m: np.ndarray
     backend: str = "ours"
+    skeleton: Skeleton = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         shapes = {"joints_body_m": (15, 3), "keypoints_2d_px": (15, 2), "confidence": (15,),
@@ -40,7 +42,7 @@ class PoseEstimate:
                 raise ValueError(f"PoseEstimate.{name} must be finite with shape {shape}, got {value.shape}")
             value.setflags(write=False)
             object.__setattr__(self, name, value)
-        validate_positions(self.joints_body_m)
+        object.__setattr__(self, "skeleton", Skeleton(self.joints_body_m))
 
     def to_json(self) -> dict[str, Any]:
         def named(a: np.ndarray) -> dict[str, Any]:

@@ -12,9 +12,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pose2robot.mapping.ik import aim_arm, arm_geometry
-from pose2robot.skeleton import read_skeleton_file
 from pose2robot.twins.human.joints import JOINT_NAMES, PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import read_skeleton_file
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, arm_slice
 
 J = HumanJoint

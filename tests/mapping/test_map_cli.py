@@ -23,9 +23,9 @@ import pytest
 
 from pose2robot.cli.main import main
 from pose2robot.mapping.retarget import MappingConfig, map_skeleton
-from pose2robot.skeleton import read_skeleton_file
 from pose2robot.twins.human.joints import JOINT_NAMES
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import read_skeleton_file
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
 REPO = Path(__file__).resolve().parents[2]
@@ -107,7 +107,9 @@ BAD_CASES = [
     Case("two_coordinates", _text(_with(neck=[0.0, 0.5])), r"neck must be a list of 3 numbers"),
     Case("nested_coordinates", _text(_with(neck=[[0.0, 0.0, 0.5]])), r"neck must be a list of 3 numbers"),
     Case("strings", _text(_with(left_wrist=["0.1", "0.2", "0.3"])), r"left_wrist must be a list of 3 numbers"),
-    Case("units_furlong", _text({**GOOD, "units": "furlong"}), r"'furlong'; valid units are \['cm', 'm', 'mm'\]"),
+    Case(
+        "units_furlong", _text({**GOOD, "units": "furlong"}), r"'furlong'; valid units are \['cm', 'inch', 'm', 'mm'\]"
+    ),
     Case("empty_file", "", r"is empty"),
     Case("whitespace_only", "  \n\t\n   \n", r"is empty"),
     Case("not_json", "this is not json {", r"not valid JSON"),

@@ -18,9 +18,9 @@ import pytest
 
 from pose2robot.errors import InvalidSkeleton
 from pose2robot.mapping.retarget import MappingConfig, chest_arms, map_skeleton
-from pose2robot.skeleton import read_skeleton_file
-from pose2robot.twins.human.joints import JOINT_NAMES
+from pose2robot.twins.human.joints import JOINT_NAMES, SIDES
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import read_skeleton_file
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, URDF_JOINT_NAMES, arm_slice
 from pose2robot.twins.yumi.model import YumiModel
 
@@ -38,7 +38,6 @@ from .samples import (
 
 INVARIANCE_TOL_RAD = 1e-6
 KINDS = {"person": person_like, "wild": wild}
-SIDES = ("left", "right")
 
 
 def _poses(seed: int, kind: str, n: int, reachable: bool = True, ties: bool = False) -> list[np.ndarray]:

@@ -10,8 +10,8 @@ from PIL import Image
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import NoPersonDetected
-from pose2robot.skeleton import Skeleton
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin
+from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.vision.result import PoseEstimate
 
 

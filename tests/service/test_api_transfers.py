@@ -185,7 +185,7 @@ def test_same_pose_through_api_cli_and_python_gives_identical_joints(client, tmp
         assert cli_main(["map", "--skeleton", str(path), "--json"] + (["--mirror"] if mirror else [])) == 0
         cli = json.loads(capsys.readouterr().out)
         from pose2robot.mapping.retarget import MappingConfig
-        from pose2robot.skeleton import parse_skeleton_json
+        from pose2robot.twins.human.skeleton import parse_skeleton_json
 
         python = map_skeleton(parse_skeleton_json(skeleton), MappingConfig(mirror=mirror)).robot_joints()
         assert api.json()["robot"]["joints"] == cli["robot"]["joints"] == python  # bit-identical floats

@@ -7,10 +7,10 @@ import pytest
 import yourdfpy
 
 from pose2robot.mapping.bezier import arm_samples
-from pose2robot.mapping.retarget import SIDES, MappingConfig
+from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.pipeline import Pipeline
 from pose2robot.resources import asset_path
-from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, HumanJoint
+from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, SIDES, HumanJoint
 from pose2robot.twins.human.meshes import part_specs, pose_meshes
 from pose2robot.twins.yumi.model import YumiModel
 from pose2robot.viewer.build import CURVE_POINTS, Layout, build_scene

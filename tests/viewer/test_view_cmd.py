@@ -14,7 +14,7 @@ import urllib.request
 import pytest
 
 from pose2robot.cli.main import main
-from pose2robot.skeleton import Skeleton
+from pose2robot.twins.human.skeleton import Skeleton
 
 from .conftest import random_skeleton
 

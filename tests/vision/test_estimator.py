@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from pose2robot.errors import InvalidImage, InvalidInput, NoPersonDetected, Pose2RobotError
-from pose2robot.skeleton import parse_skeleton_json
 from pose2robot.twins.human.joints import JOINT_NAMES
+from pose2robot.twins.human.skeleton import parse_skeleton_json
 from pose2robot.vision.estimator import PoseEstimator, make_estimator
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.joints import HumanJoint as J
+from pose2robot.twins.human.skeleton import validate_positions
 from pose2robot.vision.metrics import mpjpe, pa_mpjpe, pck, pck_hits, procrustes_align
 from pose2robot.vision.skeleton3d import (
     NOMINAL_STATURE_CHAIN_M,

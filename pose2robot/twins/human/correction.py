@@ -21,12 +21,13 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin, TwinPose
-from pose2robot.twins.human.theorem import frame_from_line_and_plane, line_rotation
-from pose2robot.vecmath import cross3, norm3
+from pose2robot.twins.human.skeleton import Skeleton
+from pose2robot.twins.human.theorem import line_rotation, plane_line_rotation
+from pose2robot.vecmath import cross3, norm3, unit
 
 J = HumanJoint
 _Y = np.array([0.0, 1.0, 0.0])
@@ -52,24 +53,21 @@ _PARENTS = np.array(PARENT_INDEX[1:])
 HYPEREXTENSION_DEG = 10.0
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / norm3(v)
+def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) -> TwinPose:
+    """Twin pose whose segments point along the target skeleton's segments (``TwinPose``).
 
-
-def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPose:
-    """Twin pose whose segments point along the target skeleton's segments (15, 3 -> ``TwinPose``).
-
-    The result is expressed in the target's frame with the twin's pelvis on the target's pelvis.
-    Raises ``InvalidSkeleton`` for malformed or degenerate targets.
+    The result is expressed in the target's frame with the twin's pelvis on the target's pelvis. A
+    :class:`Skeleton` is used as it is (validated where it was made); a (15, 3) array is validated here
+    and raises ``InvalidSkeleton`` when malformed or degenerate.
     """
-    target_p = np.asarray(target_p, dtype=float)
-    validate_positions(target_p)
+    target_p = Skeleton.of(target).p_m
     twin = twin or HumanTwin.default()
     p_root = target_p[J.PELVIS].copy()
     # only directions matter: work on a centred, unit-size copy so that any finite scale is safe
     centred = target_p - target_p.mean(axis=0)
     target_p = centred / np.max(np.abs(centred))
-    o_hat, rest_frames = _rest_constants(twin)
+    o_hat = np.zeros((N_JOINTS, 3))  # unit rest offsets (the twin's segment directions at rest)
+    o_hat[1:] = unit(twin.offsets_m[1:])
     d = np.zeros((N_JOINTS, 3))
     seg = target_p[1:] - target_p[_PARENTS]
     d[1:] = seg / np.linalg.norm(seg, axis=1, keepdims=True)
@@ -78,7 +76,8 @@ def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPos
     shoulder_line = target_p[J.LEFT_SHOULDER] - target_p[J.RIGHT_SHOULDER]
     g = np.empty((N_JOINTS, 3, 3))
     r_local = np.empty((N_JOINTS, 3, 3))
-    g[J.PELVIS] = _frame_or_line(rest_frames[J.PELVIS], _Y, hip_line, d[J.NECK])
+    # pelvis: rest plane of the hip line (y) and the spine (z) onto the target's
+    g[J.PELVIS] = _plane_line_or_line(_Y, _Z, hip_line, d[J.NECK])
     r_local[J.PELVIS] = g[J.PELVIS]
     for j in range(1, N_JOINTS):
         parent = PARENT_INDEX[j]
@@ -86,54 +85,41 @@ def correct_twin(target_p: np.ndarray, twin: HumanTwin | None = None) -> TwinPos
         def g_min(j: int = j, parent: int = parent) -> np.ndarray:
             return line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
 
-        if j == J.NECK:
-            g[j] = _frame_or_line(rest_frames[j], o_hat[j], d[j], shoulder_line, fallback=g_min)
+        if j == J.NECK:  # spine: rest plane of the spine and the shoulder line (y)
+            g[j] = _plane_line_or_line(o_hat[j], _Y, d[j], shoulder_line, fallback=g_min)
         elif j in HINGE_AXIS:
-            g[j] = _hinge_frame(rest_frames[j], HINGE_AXIS[j], d[j], d[_HINGE_CHILD[j]], g_min)
+            g[j] = _hinge_frame(o_hat[j], HINGE_AXIS[j], d[j], d[_HINGE_CHILD[j]], g_min)
         else:
             g[j] = g_min()
         r_local[j] = g[parent].T @ g[j]
     return TwinPose(twin, r_local, p_root)
 
 
-def _rest_constants(twin: HumanTwin) -> tuple[np.ndarray, dict[int, np.ndarray]]:
-    """Unit rest offsets (15, 3) and the rest planes' frames used by the theorem, cached on the twin."""
-    cached = twin.__dict__.get("_correction_rest")
-    if cached is None:
-        o_hat = np.zeros((N_JOINTS, 3))
-        o_hat[1:] = twin.offsets_m[1:] / np.linalg.norm(twin.offsets_m[1:], axis=1, keepdims=True)
-        frames = {J.PELVIS: frame_from_line_and_plane(_Y, _Z), J.NECK: frame_from_line_and_plane(o_hat[J.NECK], _Y)}
-        for j, hinge in HINGE_AXIS.items():  # rest plane: line o_hat, normal = hinge
-            frames[j] = frame_from_line_and_plane(o_hat[j], cross3(hinge, o_hat[j]))
-        cached = (o_hat, frames)
-        object.__setattr__(twin, "_correction_rest", cached)
-    return cached
-
-
-def _frame_or_line(
-    rest_frame: np.ndarray,
+def _plane_line_or_line(
     line_from: np.ndarray,
+    in_plane_from: np.ndarray,
     line_to: np.ndarray,
     in_plane_to: np.ndarray,
     fallback: Callable[[], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """Plane/line rotation from a rest plane (its frame, ``theorem.frame_from_line_and_plane``) onto the
-    target plane; the line rotation alone (or ``fallback()``) when the target plane is degenerate."""
-    line_to = _unit(line_to)
+    """The theorem (``theorem.plane_line_rotation``) from the rest plane (line, a second direction in it)
+    onto the target plane; the line rotation alone (or ``fallback()``) when the target plane is
+    degenerate (its two directions parallel)."""
+    line_to = unit(line_to)
     if norm3(cross3(line_to, in_plane_to)) < _STRAIGHT * norm3(in_plane_to):
         return fallback() if fallback is not None else line_rotation(line_from, line_to)
-    return frame_from_line_and_plane(line_to, in_plane_to) @ rest_frame.T
+    return plane_line_rotation(line_from, in_plane_from, line_to, in_plane_to)
 
 
 def _hinge_frame(
-    rest_frame: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray, g_min: Callable[[], np.ndarray]
+    o_hat: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray, g_min: Callable[[], np.ndarray]
 ) -> np.ndarray:
     """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane.
 
     ``normal = d_seg × d_child`` puts the bend on the flexion side (elbow: forearm forward, knee: shank
     backward). A bend of at most ``HYPEREXTENSION_DEG`` may also be a hyperextension: there the
-    orientation with less twist relative to the parent (``g_min()``) is used. ``rest_frame`` is the rest
-    plane's frame (line = segment, normal = hinge axis).
+    orientation with less twist relative to the parent (``g_min()``) is used. The theorem turns the rest
+    plane (line = the segment's rest direction ``o_hat``, normal = hinge axis) onto the limb's plane.
     """
     normal = cross3(d_seg, d_child)
     sin_bend = norm3(normal)
@@ -143,4 +129,4 @@ def _hinge_frame(
     bend = np.arctan2(sin_bend, float(d_seg @ d_child))
     if bend <= np.radians(HYPEREXTENSION_DEG) and normal @ (g_min() @ hinge) < 0:
         normal = -normal
-    return frame_from_line_and_plane(d_seg, cross3(normal, d_seg)) @ rest_frame.T
+    return plane_line_rotation(o_hat, cross3(hinge, o_hat), d_seg, cross3(normal, d_seg))

@@ -11,6 +11,9 @@ The tree is rooted at the pelvis. Every non-root joint ``j`` closes exactly one 
 from __future__ import annotations
 
 from enum import IntEnum
+from typing import Literal
+
+import numpy as np
 
 
 class HumanJoint(IntEnum):
@@ -79,8 +82,12 @@ SEGMENT_OF: dict[HumanJoint, str] = {
     J.RIGHT_ANKLE: "right_shank",
 }
 
+#: A side of a body, its own left or right (the person's for the human twin, the robot's for its arms).
+Side = Literal["left", "right"]
+SIDES: tuple[Side, Side] = ("left", "right")
+
 #: The three joints of each arm, proximal to distal.
-ARM_JOINTS: dict[str, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
+ARM_JOINTS: dict[Side, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
     "left": (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST),
     "right": (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_WRIST),
 }
@@ -89,3 +96,7 @@ ARM_JOINTS: dict[str, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
 MIRROR_OF: dict[HumanJoint, HumanJoint] = {
     j: HumanJoint[j.name.replace("LEFT", "TMP").replace("RIGHT", "LEFT").replace("TMP", "RIGHT")] for j in HumanJoint
 }
+#: The same as an index array: row ``j`` of a mirrored (15, ...) array is row ``MIRROR_INDEX[j]`` of the
+#: original (``twins.human.skeleton.mirror_skeleton``, the flipped crops of ``vision.augment``).
+MIRROR_INDEX: np.ndarray = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
+MIRROR_INDEX.setflags(write=False)

@@ -19,19 +19,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from pose2robot.vecmath import cross3, norm3
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = norm3(v)
-    if not 0.0 < n < np.inf:
-        raise ValueError(f"cannot normalise the vector {v} (length {n})")
-    return v / n
+from pose2robot.vecmath import cross3, norm3, unit
 
 
 def _any_perpendicular(a: np.ndarray) -> np.ndarray:
     trial = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    return _unit(cross3(a, trial))
+    return unit(cross3(a, trial))
 
 
 def rodrigues(axis: np.ndarray, theta: float) -> np.ndarray:
@@ -50,8 +43,8 @@ def line_rotation(a: np.ndarray, b: np.ndarray, axis_if_opposite: np.ndarray | N
     Exactly opposite directions (``|a × b|`` below 1e-15) turn by π about ``axis_if_opposite`` (projected
     perpendicular to ``a``) or, if none is given, about any axis perpendicular to ``a``.
     """
-    a = _unit(np.asarray(a, float))
-    b = _unit(np.asarray(b, float))
+    a = unit(np.asarray(a, float))
+    b = unit(np.asarray(b, float))
     v = cross3(a, b)
     c = float(a @ b)
     if c >= 0.0:
@@ -102,6 +95,6 @@ def plane_line_rotation_two_step(
 
 def frame_from_line_and_plane(line: np.ndarray, in_plane: np.ndarray) -> np.ndarray:
     """Right-handed frame (columns) whose first axis is ``line`` and second lies in the plane."""
-    e1 = _unit(np.asarray(line, float))
-    e3 = _unit(cross3(e1, in_plane))
+    e1 = unit(np.asarray(line, float))
+    e3 = unit(cross3(e1, in_plane))
     return np.array((e1, cross3(e3, e1), e3)).T

@@ -15,6 +15,8 @@ from enum import IntEnum
 
 import numpy as np
 
+from pose2robot.twins.human.joints import SIDES
+
 
 class YumiJoint(IntEnum):
     J1_L = 0
@@ -46,7 +48,8 @@ class YumiJoint(IntEnum):
         return "left" if self.name.endswith("_L") else "right"
 
 
-ARM_SIDES = ("left", "right")
+#: The robot's own left and right arm: the sides of a body, named as the person's (``twins.human.joints``).
+ARM_SIDES = SIDES
 #: ABB axis number of each of the 7 chain positions of one arm.
 CHAIN_ABB_AXES = (1, 2, 7, 3, 4, 5, 6)
 #: URDF joint names in canonical (= PLC register) order.

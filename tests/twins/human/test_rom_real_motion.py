@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pose2robot.skeleton import read_skeleton_file
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import HumanJoint
 from pose2robot.twins.human.limits import RANGE_OF_MOTION, rom_violations
+from pose2robot.twins.human.skeleton import read_skeleton_file
 
 J = HumanJoint
 CMU = Path(__file__).resolve().parents[2] / "data" / "mocap_skeletons_cmu.jsonl"

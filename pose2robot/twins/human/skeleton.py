@@ -1,11 +1,13 @@
-"""The 15-joint skeleton as data: validation and JSON I/O.
+"""The 15-joint skeleton as a typed value: validation, mirroring and JSON I/O.
 
 A skeleton is a (15, 3) array of joint positions in ``HumanJoint`` order, in any rigid frame and at any
-uniform scale (the twin keeps its own segment lengths). JSON form::
+uniform scale (the twin keeps its own segment lengths). It is validated once, where it enters (JSON, an
+estimator's result, a caller's array: :meth:`Skeleton.of`), and travels inward as a :class:`Skeleton`, so
+the stages behind that boundary never check it again. JSON form::
 
     {"joints": {"pelvis": [x, y, z], "neck": [...], ...15 names...}, "units": "m"}
 
-``units`` is one of ``m``, ``cm``, ``mm`` (default ``m``); positions are converted to metres.
+``units`` is one of :data:`UNIT_TO_M` (default ``m``); positions are converted to metres.
 """
 
 from __future__ import annotations
@@ -18,20 +20,28 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike, DTypeLike
 
 from pose2robot.errors import InvalidSkeleton
-from pose2robot.twins.human.joints import JOINT_NAMES, PARENT, HumanJoint
+from pose2robot.twins.human.joints import JOINT_NAMES, MIRROR_INDEX, PARENT, HumanJoint
 
-UNIT_TO_M = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+#: Length units a skeleton (JSON ``units``, a BVH file's unit guess in ``sequences.mocap``) may be in.
+UNIT_TO_M: dict[str, float] = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
 #: Two joints closer than this fraction of the skeleton's size count as coincident.
 COINCIDENT_FRACTION = 1e-3
 _CHILDREN = np.array([j for j, parent in PARENT.items() if parent is not None])
 _PARENTS = np.array([parent for parent in PARENT.values() if parent is not None])
+#: Reflection x -> -x of a skeleton's own frame (with the left/right swap, ``mirror_skeleton``).
+_REFLECT_X = np.array([-1.0, 1.0, 1.0])
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Skeleton:
-    """Joint positions ``p_m`` (15, 3), metres, ``HumanJoint`` order, frame given by the producer."""
+    """Joint positions ``p_m`` (15, 3, read-only), metres, ``HumanJoint`` order, frame given by the producer.
+
+    Constructing one validates it (``InvalidSkeleton`` otherwise, see :func:`validate_positions`); it is
+    array-like (``np.asarray(skeleton)`` is ``p_m``) so numpy code reads it directly.
+    """
 
     p_m: np.ndarray
 
@@ -41,15 +51,35 @@ class Skeleton:
         p.setflags(write=False)
         object.__setattr__(self, "p_m", p)
 
-    def __getitem__(self, joint: HumanJoint) -> np.ndarray:
+    @classmethod
+    def of(cls, p: Skeleton | ArrayLike) -> Skeleton:
+        """``p`` itself if it is a Skeleton (already valid), else a validated Skeleton of the array."""
+        return p if isinstance(p, Skeleton) else cls(np.asarray(p, dtype=float))
+
+    def __getitem__(self, joint: HumanJoint | int) -> np.ndarray:
         return self.p_m[joint]
+
+    def __array__(self, dtype: DTypeLike = None, copy: bool | None = None) -> np.ndarray:
+        if copy:
+            return np.array(self.p_m, dtype=dtype)
+        return self.p_m if dtype is None else self.p_m.astype(dtype, copy=False)
+
+    def mirrored(self) -> Skeleton:
+        """The mirror image (:func:`mirror_skeleton`)."""
+        return Skeleton(mirror_skeleton(self.p_m))
 
     def to_json(self) -> dict[str, Any]:
         return {"joints": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)}, "units": "m"}
 
-    @classmethod
-    def from_json(cls, obj: Any, where: str = "skeleton") -> Skeleton:
-        return cls(parse_skeleton_json(obj, where))
+
+def mirror_skeleton(p: ArrayLike) -> np.ndarray:
+    """Reflect (..., 15, 3) skeleton positions (x -> -x of their frame) and swap left/right joint labels.
+
+    The person's left arm becomes the mirror image's right arm: an operator facing the robot
+    (``MappingConfig(mirror=True)``) drives it like a mirror.
+    """
+    reflected = np.asarray(p, dtype=float) * _REFLECT_X
+    return reflected[..., MIRROR_INDEX, :]
 
 
 #: Joint pairs that define the torso frames and so must not coincide (besides every segment).
@@ -87,8 +117,8 @@ def validate_positions(p: np.ndarray) -> None:
         )
 
 
-def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
-    """(15, 3) metres from a decoded JSON object; every problem becomes an ``InvalidSkeleton``."""
+def parse_skeleton_json(obj: Any, where: str = "skeleton") -> Skeleton:
+    """The skeleton (metres) of a decoded JSON object; every problem becomes an ``InvalidSkeleton``."""
     if not isinstance(obj, Mapping):
         raise InvalidSkeleton(
             f'{where}: expected a JSON object {{"joints": {{name: [x, y, z]}}, "units": "m"}}, got {type(obj).__name__}'
@@ -131,16 +161,14 @@ def parse_skeleton_json(obj: Any, where: str = "skeleton") -> np.ndarray:
             )
         rows.append(v)
     del unknown_keys  # other top-level keys (e.g. "confidence" from `estimate`) are allowed and ignored
-    p = np.asarray(rows, dtype=float) * UNIT_TO_M[units]
     try:
-        validate_positions(p)
+        return Skeleton(np.asarray(rows, dtype=float) * UNIT_TO_M[units])
     except InvalidSkeleton as exc:
         raise InvalidSkeleton(f"{where}: {exc}") from None
-    return p
 
 
-def read_skeleton_file(path: str | Path) -> Iterator[tuple[str, np.ndarray]]:
-    """Yield ``(label, p_m)`` for each skeleton in a JSON file or a JSON-lines file (one object per line).
+def read_skeleton_file(path: str | Path) -> Iterator[tuple[str, Skeleton]]:
+    """Yield ``(label, skeleton)`` for each skeleton in a JSON file or a JSON-lines file (one object per line).
 
     The whole file is validated before anything is yielded, so a bad line never leaves partial output.
     """

@@ -31,7 +31,7 @@ from pose2robot.twins.human.skeleton import Skeleton
 
 if TYPE_CHECKING:  # annotations only: importing them would load torch (vision) or pymodbus (plc)
     from pose2robot.plc.client import SendResult
-    from pose2robot.vision.estimator import Estimator
+    from pose2robot.vision.backend import Estimator
     from pose2robot.vision.result import PoseEstimate
 
 

@@ -35,7 +35,7 @@ from pose2robot.service.schemas import HealthOut
 from pose2robot.service.views import slider_ranges_deg
 
 if TYPE_CHECKING:
-    from pose2robot.vision.estimator import Estimator
+    from pose2robot.vision.backend import Estimator
 
 log = logging.getLogger(__name__)
 STATIC_DIR = Path(str(resources.files("pose2robot.service") / "static"))

@@ -25,7 +25,7 @@ from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.vision.image_io import decode_image
 
 if TYPE_CHECKING:
-    from pose2robot.vision.estimator import Estimator
+    from pose2robot.vision.backend import Estimator
 
 log = logging.getLogger(__name__)
 

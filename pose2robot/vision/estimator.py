@@ -33,13 +33,13 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
 from pose2robot.vision.augment import SWAP
+from pose2robot.vision.backend import CROP_SCALE, _Lifecycle
 from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,
@@ -50,44 +50,13 @@ from pose2robot.vision.geometry import (
     person_box,
     warp_downscale,
 )
-from pose2robot.vision.image_io import check_rgb, read_image
+from pose2robot.vision.image_io import check_rgb
 from pose2robot.vision.result import PoseEstimate
 from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunner, posenet_from_state, read_weights
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
-CROP_SCALE = 1.5
 WEIGHTS_FILE = "posenet.pt"
-
-
-class Estimator(Protocol):
-    """What every backend offers (ours, MediaPipe)."""
-
-    name: str
-
-    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate: ...
-
-    def close(self) -> None: ...
-
-
-class _Lifecycle:
-    """Context-manager boilerplate shared by the backends."""
-
-    def __enter__(self):  # noqa: ANN204
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:  # pragma: no cover - overridden
-        raise NotImplementedError
-
-    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:  # pragma: no cover
-        raise NotImplementedError
-
-    def estimate_file(self, path: str | Path, box: Sequence[float] | None = None) -> PoseEstimate:
-        """Decode ``path`` (InvalidImage on bad files) and estimate."""
-        return self.estimate(read_image(path), box)
 
 
 class PoseEstimator(_Lifecycle):

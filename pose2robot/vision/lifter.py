@@ -247,7 +247,7 @@ def _initial_model(cfg: LifterTrainConfig) -> Lifter:
     """A fresh Lifter(cfg.model), or the one of ``cfg.init`` (its own width; Pose2RobotError if unreadable)."""
     if cfg.init is None:
         return Lifter(cfg.model)
-    from pose2robot.vision.runtime import read_weights
+    from pose2robot.vision.weights_io import read_weights
 
     state = read_weights(cfg.init)
     state = state.get("lifter", state)  # a shipped weights file carries the lifter as a part

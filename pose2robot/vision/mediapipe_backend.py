@@ -19,7 +19,7 @@ import numpy as np
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.estimator import CROP_SCALE, _Lifecycle
+from pose2robot.vision.backend import CROP_SCALE, _Lifecycle
 from pose2robot.vision.geometry import given_box
 from pose2robot.vision.image_io import check_rgb
 from pose2robot.vision.result import PoseEstimate

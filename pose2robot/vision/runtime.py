@@ -25,6 +25,7 @@ import torch
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.lifter import load_lifter, normalise_2d
 from pose2robot.vision.model import PoseNet, PoseNetConfig
+from pose2robot.vision.weights_io import read_weights
 
 log = logging.getLogger(__name__)
 #: Parts a shipped weights file may carry besides ``model`` (module docstring).
@@ -40,14 +41,6 @@ class CropPrediction:
     joints_3d: np.ndarray
     confidence: np.ndarray
     person: np.ndarray
-
-
-def read_weights(path: Path | str) -> dict:
-    """The ``torch.save`` dict of a weights file or training checkpoint (Pose2RobotError when unreadable)."""
-    try:
-        return torch.load(Path(path), map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError, EOFError, ValueError) as exc:
-        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
 
 
 def posenet_from_state(state: dict, where: str = "weights") -> PoseNet:

@@ -183,7 +183,7 @@ def test_crop_scale_comes_from_the_weights_unless_given(tmp_path: Path) -> None:
     import torch
 
     from pose2robot.resources import asset_path
-    from pose2robot.vision.estimator import CROP_SCALE
+    from pose2robot.vision.backend import CROP_SCALE
     from pose2robot.vision.runtime import export_weights
 
     state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)

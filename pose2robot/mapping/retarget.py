@@ -122,7 +122,7 @@ def map_twin(
     human = chest_arms(twin_pose)
     q = np.zeros(14)
     saturated: list[str] = []
-    robot_arms = {}
+    robot_arms: dict[str, np.ndarray] = {}
     for side in SIDES:
         geom = arm_geometry(side)
         sl = arm_slice(side)

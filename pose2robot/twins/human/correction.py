@@ -35,13 +35,13 @@ _Z = np.array([0.0, 0.0, 1.0])
 
 #: Hinge axis (segment frame) of the segment after each limb's proximal segment: a positive rotation
 #: about it is elbow flexion (forearm forward) or knee flexion (shank backward).
-HINGE_AXIS = {
+HINGE_AXIS: dict[int, np.ndarray] = {
     J.LEFT_ELBOW: -_Y,
     J.RIGHT_ELBOW: -_Y,  # upper arm segments; child = wrist (forearm)
     J.LEFT_KNEE: _Y,
     J.RIGHT_KNEE: _Y,  # thigh segments; child = ankle (shank)
 }
-_HINGE_CHILD = {
+_HINGE_CHILD: dict[int, HumanJoint] = {
     J.LEFT_ELBOW: J.LEFT_WRIST,
     J.RIGHT_ELBOW: J.RIGHT_WRIST,
     J.LEFT_KNEE: J.LEFT_ANKLE,

@@ -11,7 +11,6 @@ The tree is rooted at the pelvis. Every non-root joint ``j`` closes exactly one 
 from __future__ import annotations
 
 from enum import IntEnum
-from typing import Literal
 
 import numpy as np
 
@@ -62,7 +61,7 @@ PARENT: dict[HumanJoint, HumanJoint | None] = {
     J.RIGHT_ANKLE: J.RIGHT_KNEE,
 }
 #: (15,) parent index per joint, -1 for the root; joints are ordered so that parents come first.
-PARENT_INDEX: tuple[int, ...] = tuple(-1 if PARENT[j] is None else int(PARENT[j]) for j in HumanJoint)
+PARENT_INDEX: tuple[int, ...] = tuple(-1 if (p := PARENT[j]) is None else int(p) for j in HumanJoint)
 
 #: Segment name of the segment that ends at each non-root joint.
 SEGMENT_OF: dict[HumanJoint, str] = {
@@ -82,12 +81,11 @@ SEGMENT_OF: dict[HumanJoint, str] = {
     J.RIGHT_ANKLE: "right_shank",
 }
 
-#: A side of a body, its own left or right (the person's for the human twin, the robot's for its arms).
-Side = Literal["left", "right"]
-SIDES: tuple[Side, Side] = ("left", "right")
+#: The sides of a body, its own left then right (the person's for the human twin, the robot's for its arms).
+SIDES: tuple[str, str] = ("left", "right")
 
 #: The three joints of each arm, proximal to distal.
-ARM_JOINTS: dict[Side, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
+ARM_JOINTS: dict[str, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
     "left": (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST),
     "right": (J.RIGHT_SHOULDER, J.RIGHT_ELBOW, J.RIGHT_WRIST),
 }

@@ -59,7 +59,7 @@ class Skeleton:
     def __getitem__(self, joint: HumanJoint | int) -> np.ndarray:
         return self.p_m[joint]
 
-    def __array__(self, dtype: DTypeLike = None, copy: bool | None = None) -> np.ndarray:
+    def __array__(self, dtype: DTypeLike | None = None, copy: bool | None = None) -> np.ndarray:
         if copy:
             return np.array(self.p_m, dtype=dtype)
         return self.p_m if dtype is None else self.p_m.astype(dtype, copy=False)

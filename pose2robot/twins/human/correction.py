@@ -19,14 +19,16 @@ segment lengths. The rotations are resolved with the theorem (``theorem.py``):
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pose2robot.twins.human.anthropometry import Anthropometry
 from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin, TwinPose
 from pose2robot.twins.human.skeleton import Skeleton
-from pose2robot.twins.human.theorem import line_rotation, plane_line_rotation
+from pose2robot.twins.human.theorem import frame_from_line_and_plane, line_rotation, plane_line_rotation_from_frame
 from pose2robot.vecmath import cross3, norm3, unit
 
 J = HumanJoint
@@ -66,8 +68,7 @@ def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) ->
     # only directions matter: work on a centred, unit-size copy so that any finite scale is safe
     centred = target_p - target_p.mean(axis=0)
     target_p = centred / np.max(np.abs(centred))
-    o_hat = np.zeros((N_JOINTS, 3))  # unit rest offsets (the twin's segment directions at rest)
-    o_hat[1:] = unit(twin.offsets_m[1:])
+    o_hat, rest_frames = _rest_planes(twin.anthropometry)
     d = np.zeros((N_JOINTS, 3))
     seg = target_p[1:] - target_p[_PARENTS]
     d[1:] = seg / np.linalg.norm(seg, axis=1, keepdims=True)
@@ -76,8 +77,7 @@ def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) ->
     shoulder_line = target_p[J.LEFT_SHOULDER] - target_p[J.RIGHT_SHOULDER]
     g = np.empty((N_JOINTS, 3, 3))
     r_local = np.empty((N_JOINTS, 3, 3))
-    # pelvis: rest plane of the hip line (y) and the spine (z) onto the target's
-    g[J.PELVIS] = _plane_line_or_line(_Y, _Z, hip_line, d[J.NECK])
+    g[J.PELVIS] = _plane_line_or_line(rest_frames[J.PELVIS], _Y, hip_line, d[J.NECK])
     r_local[J.PELVIS] = g[J.PELVIS]
     for j in range(1, N_JOINTS):
         parent = PARENT_INDEX[j]
@@ -85,41 +85,62 @@ def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) ->
         def g_min(j: int = j, parent: int = parent) -> np.ndarray:
             return line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
 
-        if j == J.NECK:  # spine: rest plane of the spine and the shoulder line (y)
-            g[j] = _plane_line_or_line(o_hat[j], _Y, d[j], shoulder_line, fallback=g_min)
+        if j == J.NECK:
+            g[j] = _plane_line_or_line(rest_frames[j], o_hat[j], d[j], shoulder_line, fallback=g_min)
         elif j in HINGE_AXIS:
-            g[j] = _hinge_frame(o_hat[j], HINGE_AXIS[j], d[j], d[_HINGE_CHILD[j]], g_min)
+            g[j] = _hinge_frame(rest_frames[j], d[j], d[_HINGE_CHILD[j]], g_min, HINGE_AXIS[j])
         else:
             g[j] = g_min()
         r_local[j] = g[parent].T @ g[j]
     return TwinPose(twin, r_local, p_root)
 
 
+@lru_cache(maxsize=8)
+def _rest_planes(anthropometry: Anthropometry) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+    """Unit rest offsets (15, 3) of the twin of ``anthropometry`` (which alone fixes its rest pose) and the
+    frames (``theorem.frame_from_line_and_plane``) of the rest planes the theorem starts from: pelvis =
+    hip line (y) and spine (z); spine = spine and shoulder line (y); upper arm / thigh = the segment and
+    the plane normal to its hinge axis. Read-only; computed once per twin size."""
+    offsets = HumanTwin(anthropometry).offsets_m
+    o_hat = np.zeros((N_JOINTS, 3))
+    o_hat[1:] = unit(offsets[1:])
+    frames = {J.PELVIS: frame_from_line_and_plane(_Y, _Z), J.NECK: frame_from_line_and_plane(o_hat[J.NECK], _Y)}
+    for j, hinge in HINGE_AXIS.items():
+        frames[j] = frame_from_line_and_plane(o_hat[j], cross3(hinge, o_hat[j]))
+    for a in (o_hat, *frames.values()):
+        a.setflags(write=False)
+    return o_hat, {int(j): f for j, f in frames.items()}
+
+
 def _plane_line_or_line(
+    rest_frame: np.ndarray,
     line_from: np.ndarray,
-    in_plane_from: np.ndarray,
     line_to: np.ndarray,
     in_plane_to: np.ndarray,
     fallback: Callable[[], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """The theorem (``theorem.plane_line_rotation``) from the rest plane (line, a second direction in it)
-    onto the target plane; the line rotation alone (or ``fallback()``) when the target plane is
+    """The theorem (``theorem.plane_line_rotation_from_frame``) from a rest plane (its frame) onto the
+    target plane; the line rotation of ``line_from`` alone (or ``fallback()``) when the target plane is
     degenerate (its two directions parallel)."""
     line_to = unit(line_to)
     if norm3(cross3(line_to, in_plane_to)) < _STRAIGHT * norm3(in_plane_to):
         return fallback() if fallback is not None else line_rotation(line_from, line_to)
-    return plane_line_rotation(line_from, in_plane_from, line_to, in_plane_to)
+    return plane_line_rotation_from_frame(rest_frame, line_to, in_plane_to)
 
 
 def _hinge_frame(
-    o_hat: np.ndarray, hinge: np.ndarray, d_seg: np.ndarray, d_child: np.ndarray, g_min: Callable[[], np.ndarray]
+    rest_frame: np.ndarray,
+    d_seg: np.ndarray,
+    d_child: np.ndarray,
+    g_min: Callable[[], np.ndarray],
+    hinge: np.ndarray,
 ) -> np.ndarray:
     """Frame of a proximal limb segment whose hinge axis is normal to the limb's plane.
 
     ``normal = d_seg × d_child`` puts the bend on the flexion side (elbow: forearm forward, knee: shank
     backward). A bend of at most ``HYPEREXTENSION_DEG`` may also be a hyperextension: there the
     orientation with less twist relative to the parent (``g_min()``) is used. The theorem turns the rest
-    plane (line = the segment's rest direction ``o_hat``, normal = hinge axis) onto the limb's plane.
+    plane (``rest_frame``: line = the segment at rest, normal = hinge axis) onto the limb's plane.
     """
     normal = cross3(d_seg, d_child)
     sin_bend = norm3(normal)
@@ -129,4 +150,4 @@ def _hinge_frame(
     bend = np.arctan2(sin_bend, float(d_seg @ d_child))
     if bend <= np.radians(HYPEREXTENSION_DEG) and normal @ (g_min() @ hinge) < 0:
         normal = -normal
-    return plane_line_rotation(o_hat, cross3(hinge, o_hat), d_seg, cross3(normal, d_seg))
+    return plane_line_rotation_from_frame(rest_frame, d_seg, cross3(normal, d_seg))

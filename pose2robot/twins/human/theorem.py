@@ -79,7 +79,13 @@ def plane_line_rotation(
     that closed form is what is computed (:func:`plane_line_rotation_two_step` is the literal two-step
     construction, kept for the tests that show both agree).
     """
-    return frame_from_line_and_plane(line_to, in_plane_to) @ frame_from_line_and_plane(line_from, in_plane_from).T
+    return plane_line_rotation_from_frame(frame_from_line_and_plane(line_from, in_plane_from), line_to, in_plane_to)
+
+
+def plane_line_rotation_from_frame(frame_from: np.ndarray, line_to: np.ndarray, in_plane_to: np.ndarray) -> np.ndarray:
+    """:func:`plane_line_rotation` with the source plane given by its frame ``F_from``
+    (:func:`frame_from_line_and_plane`), e.g. computed once for a rest pose: ``F_to @ F_from.T``."""
+    return frame_from_line_and_plane(line_to, in_plane_to) @ frame_from.T
 
 
 def plane_line_rotation_two_step(

@@ -37,10 +37,10 @@ from typing import Any
 import numpy as np
 
 from pose2robot.mapping.accuracy import DEFAULT_ARM_LENGTH_CM, DEFAULT_D, Accuracy, accuracy
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.frames import align_to_twin, chest_frame, to_body_frame
 from pose2robot.twins.human.joints import ARM_JOINTS, JOINT_NAMES, PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import validate_positions
 
 J = HumanJoint
 #: Joints with one parent segment and exactly one child segment: (joint, child).

@@ -22,7 +22,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from pose2robot.vision.estimator import Estimator, PoseEstimator
+from pose2robot.vision.backend import Estimator
+from pose2robot.vision.estimator import PoseEstimator
 from pose2robot.vision.evaluate import estimate_keypoints, pck02_lsp
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import load_lspet, split_indices

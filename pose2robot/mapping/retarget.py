@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.accuracy import (
@@ -43,8 +44,9 @@ from pose2robot.mapping.accuracy import (
 )
 from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry, pointing_axes
 from pose2robot.twins.human.correction import correct_twin
-from pose2robot.twins.human.joints import ARM_JOINTS, MIRROR_OF, HumanJoint
+from pose2robot.twins.human.joints import ARM_JOINTS, SIDES, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
+from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.twins.yumi.joints import (
     LOWER_RAD,
     UPPER_RAD,
@@ -55,9 +57,6 @@ from pose2robot.twins.yumi.joints import (
 )
 from pose2robot.twins.yumi.model import YumiModel
 from pose2robot.vecmath import norm3
-
-SIDES = ("left", "right")
-_MIRROR_INDEX = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
 
 
 @dataclass(frozen=True)
@@ -101,12 +100,6 @@ class MappingResult:
         }
 
 
-def mirror_skeleton(p: np.ndarray) -> np.ndarray:
-    """Reflect a (15, 3) skeleton (x -> -x of its frame) and swap left/right joint labels."""
-    reflected = np.asarray(p, dtype=float) * np.array([-1.0, 1.0, 1.0])
-    return reflected[_MIRROR_INDEX]
-
-
 def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
     """Each arm's shoulder, elbow, wrist (3, 3) in the twin's chest frame (origin at the neck)."""
     chest = twin.g[HumanJoint.NECK]
@@ -115,17 +108,18 @@ def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
 
 
 def map_skeleton(
-    p: np.ndarray,
+    skeleton: Skeleton | ArrayLike,
     config: MappingConfig = MappingConfig(),
     twin: HumanTwin | None = None,
     model: YumiModel | None = None,
     q_seed_rad: np.ndarray | None = None,
 ) -> MappingResult:
-    """Map one skeleton (15, 3) to YuMi joint targets; see the module docstring. ``q_seed_rad`` (14,): the
+    """Map one skeleton to YuMi joint targets; see the module docstring. A (15, 3) array is validated
+    here (``Skeleton.of``); a :class:`Skeleton` was validated where it was made. ``q_seed_rad`` (14,): the
     previous frame's joints when mapping a sequence (stays on its solution branch, see ``_choose``); the
     function keeps no state, the caller (``sequences/``) owns the seed."""
-    p = np.asarray(p, dtype=float)
-    twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p, twin)
+    skeleton = Skeleton.of(skeleton)
+    twin_pose = correct_twin(skeleton.mirrored() if config.mirror else skeleton, twin)
     return map_twin(twin_pose, config, model, q_seed_rad)
 
 
@@ -141,7 +135,7 @@ def map_twin(
     human = chest_arms(twin_pose)
     q = np.zeros(14)
     saturated: list[str] = []
-    robot_arms = {}
+    robot_arms: dict[str, np.ndarray] = {}
     for side in SIDES:
         geom = arm_geometry(side)
         sl = arm_slice(side)

@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 
 from pose2robot.mapping.accuracy import Accuracy
-from pose2robot.mapping.retarget import MappingConfig, mirror_skeleton
+from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.metrics import JointErrors, joint_errors_twin, type_i
-from pose2robot.skeleton import validate_positions
+from pose2robot.twins.human.skeleton import mirror_skeleton, validate_positions
 
 DEFAULT_CONFIG = MappingConfig()
 
@@ -81,8 +81,8 @@ def evaluate(
     skeleton = None
     if transfer.estimate is not None:
         skeleton = np.asarray(transfer.estimate.joints_body_m)
-    elif transfer.skeleton_m is not None:
-        skeleton = np.asarray(transfer.skeleton_m)
+    elif transfer.skeleton is not None:
+        skeleton = np.asarray(transfer.skeleton)
     return Evaluation(
         transfer,
         config,

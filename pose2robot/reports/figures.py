@@ -25,10 +25,10 @@ from PIL import Image
 
 from pose2robot.mapping.accuracy import canonical_arm
 from pose2robot.mapping.bezier import SPLIT_BERNSTEIN, equidistant_control_points, evaluate
-from pose2robot.mapping.retarget import SIDES, mirror_skeleton
 from pose2robot.metrics import skeleton_chest_arms
 from pose2robot.reports.evaluation import Evaluation
-from pose2robot.twins.human.joints import PARENT_INDEX
+from pose2robot.twins.human.joints import PARENT_INDEX, SIDES
+from pose2robot.twins.human.skeleton import mirror_skeleton
 from pose2robot.viewer.render import render_scene
 from pose2robot.viewer.scene import CameraView, LineNode, MeshNode, PointsNode, Scene
 from pose2robot.vision.synth.camera import look_at

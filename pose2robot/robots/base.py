@@ -24,33 +24,14 @@ import numpy as np
 
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.accuracy import Accuracy, accuracy
-from pose2robot.mapping.retarget import chest_arms, mirror_skeleton
+from pose2robot.mapping.retarget import chest_arms
 from pose2robot.twins.axis_limits import check_axis_limits, describe_violations
 from pose2robot.twins.human.correction import correct_twin
-from pose2robot.twins.human.joints import MIRROR_OF, HumanJoint
-from pose2robot.twins.human.model import TwinPose
+from pose2robot.twins.human.model import TwinPose, mirror_twin
+from pose2robot.twins.human.skeleton import mirror_skeleton
 
 if TYPE_CHECKING:
     from pose2robot.robots.link.client import RobotLinkClient
-
-SIDES = ("left", "right")
-_MIRROR_INDEX = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
-#: Reflection through the twin's sagittal plane (body frame y -> -y) and through the outer frame's x.
-_M_BODY = np.diag([1.0, -1.0, 1.0])
-_M_OUTER = np.diag([-1.0, 1.0, 1.0])
-
-
-def mirror_twin(pose: TwinPose) -> TwinPose:
-    """The mirror image of a twin pose, left and right swapped (what ``mirror_skeleton`` does to a skeleton).
-
-    With reflections ``M_b`` (body frame, y -> -y) and ``M_o`` (outer frame, x -> -x, as
-    ``mirror_skeleton``): local rotations ``R'[mirror(j)] = M_b R[j] M_b`` for every non-root joint, the
-    root ``R'[root] = M_o R[root] M_b`` and ``p'_root = M_o p_root``. Needs a left/right symmetric twin.
-    """
-    r = pose.r_local[_MIRROR_INDEX]
-    r_new = _M_BODY @ r @ _M_BODY
-    r_new[0] = _M_OUTER @ pose.r_local[0] @ _M_BODY
-    return TwinPose(pose.twin, r_new, _M_OUTER @ pose.p_root_m)
 
 
 @dataclass(frozen=True, eq=False)

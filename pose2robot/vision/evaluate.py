@@ -45,7 +45,8 @@ from tqdm import tqdm
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.metrics import mpjpe_body_frame, mpjpe_root, pa_mpjpe, pck, pck_hits, skeleton_chest_arms, type_i
 from pose2robot.twins.human.joints import JOINT_NAMES, HumanJoint
-from pose2robot.vision.estimator import Estimator, make_estimator
+from pose2robot.vision.backend import Estimator
+from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices

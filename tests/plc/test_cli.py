@@ -77,7 +77,7 @@ def test_send_robot_object_text(tmp_path, sim_port):
     [
         ("not json", "not valid JSON"),
         (json.dumps({"joints": {"yumi_joint_1_l": 0.0}}), "missing joints"),
-        (json.dumps({"joints": dict.fromkeys(URDF_JOINT_NAMES, "x")}), "must be numbers"),
+        (json.dumps({"joints": dict.fromkeys(URDF_JOINT_NAMES, "x")}), "must be finite numbers"),
         (
             json.dumps({"joints": dict.fromkeys(URDF_JOINT_NAMES, 0.0) | {"yumi_joint_5_r": 3.0}}),
             "yumi_joint_5_r",

@@ -13,13 +13,13 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidInput
-from pose2robot.mapping.retarget import MappingConfig, map_skeleton, mirror_skeleton
+from pose2robot.mapping.retarget import MappingConfig, map_skeleton
 from pose2robot.robots import ROBOTS, get_profile
 from pose2robot.robots.base import mirror_twin
-from pose2robot.skeleton import read_skeleton_file
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.model import HumanTwin, TwinPose
+from pose2robot.twins.human.skeleton import mirror_skeleton, read_skeleton_file
 
 EXAMPLE = str(Path(__file__).resolve().parents[2] / "examples" / "skeleton_wave.json")
 

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from pose2robot.errors import InvalidImage, InvalidInput, NoPersonDetected, Pose2RobotError
-from pose2robot.skeleton import parse_skeleton_json
 from pose2robot.twins.human.joints import JOINT_NAMES
+from pose2robot.twins.human.skeleton import parse_skeleton_json
 from pose2robot.vision.estimator import PoseEstimator, make_estimator
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -185,7 +185,7 @@ def test_crop_scale_comes_from_the_weights_unless_given(tmp_path: Path) -> None:
     import torch
 
     from pose2robot.resources import asset_path
-    from pose2robot.vision.estimator import CROP_SCALE
+    from pose2robot.vision.backend import CROP_SCALE
     from pose2robot.vision.runtime import export_weights
 
     state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.frames import body_frame
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import validate_positions
 from pose2robot.vision.skeleton3d import NOMINAL_STATURE_CHAIN_M, camera_to_body, normalise_root_relative, stature_chain
 
 REST = HumanTwin.default().rest_positions_m

@@ -27,8 +27,7 @@ from typing import Any
 import numpy as np
 
 from pose2robot.errors import Pose2RobotError
-from pose2robot.robots.base import RobotProfile
-from pose2robot.robots.link.protocol import MAX_LINE, VERSION, Message, decode, encode
+from pose2robot.robots.link.protocol import MAX_LINE, VERSION, LinkedRobot, Message, decode, encode
 
 
 class RobotLinkError(Pose2RobotError):
@@ -52,7 +51,7 @@ class RobotLinkClient:
 
     def __init__(
         self,
-        profile: RobotProfile,
+        profile: LinkedRobot,
         host: str,
         port: int,
         *,

@@ -24,8 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pose2robot.errors import InvalidInput
-from pose2robot.robots.base import RobotProfile
-from pose2robot.robots.link.protocol import MAX_LINE, VERSION, decode, encode
+from pose2robot.robots.link.protocol import MAX_LINE, VERSION, LinkedRobot, decode, encode
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +41,7 @@ class Injection:
 class RobotEmulator:
     def __init__(
         self,
-        profile: RobotProfile,
+        profile: LinkedRobot,
         host: str = "127.0.0.1",
         port: int = 0,
         *,

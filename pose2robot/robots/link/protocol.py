@@ -24,6 +24,7 @@ exact). A SET outside the limits is refused whole (``ERR <seq> LIMIT ...``) and 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -33,6 +34,22 @@ VERSION = 1
 MAX_LINE = 8192
 REQUESTS = ("HELLO", "SET", "GET", "PING", "STOP", "RESET")
 ANSWERS = ("READY", "ACK", "STATE", "PONG", "ERR")
+
+
+class LinkedRobot(Protocol):
+    """What the link's client and emulator need of a robot profile (``robots.base.RobotProfile`` is one):
+    its name, joint order, home pose, limits and the limit check that runs before anything is sent."""
+
+    name: str
+    joint_names: tuple[str, ...]
+    home_rad: np.ndarray
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    velocity_rad_s: np.ndarray
+
+    def check_limits(self, q_rad: np.ndarray, context: str = "") -> np.ndarray: ...
+
+    def limit_violations(self, q_rad: np.ndarray, tol_rad: float = 0.0) -> list[str]: ...
 
 
 @dataclass(frozen=True, eq=False)

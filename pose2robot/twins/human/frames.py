@@ -34,9 +34,9 @@ from __future__ import annotations
 import numpy as np
 
 from pose2robot.errors import InvalidSkeleton
-from pose2robot.skeleton import validate_positions
 from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import HumanTwin
+from pose2robot.twins.human.skeleton import validate_positions
 
 J = HumanJoint
 #: Relative size below which a torso line counts as zero, or two torso lines as parallel.

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+import numpy as np
+
 
 class HumanJoint(IntEnum):
     PELVIS = 0
@@ -59,7 +61,7 @@ PARENT: dict[HumanJoint, HumanJoint | None] = {
     J.RIGHT_ANKLE: J.RIGHT_KNEE,
 }
 #: (15,) parent index per joint, -1 for the root; joints are ordered so that parents come first.
-PARENT_INDEX: tuple[int, ...] = tuple(-1 if PARENT[j] is None else int(PARENT[j]) for j in HumanJoint)
+PARENT_INDEX: tuple[int, ...] = tuple(-1 if (p := PARENT[j]) is None else int(p) for j in HumanJoint)
 
 #: Segment name of the segment that ends at each non-root joint.
 SEGMENT_OF: dict[HumanJoint, str] = {
@@ -79,6 +81,9 @@ SEGMENT_OF: dict[HumanJoint, str] = {
     J.RIGHT_ANKLE: "right_shank",
 }
 
+#: The sides of a body, its own left then right (the person's for the human twin, the robot's for its arms).
+SIDES: tuple[str, str] = ("left", "right")
+
 #: The three joints of each arm, proximal to distal.
 ARM_JOINTS: dict[str, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
     "left": (J.LEFT_SHOULDER, J.LEFT_ELBOW, J.LEFT_WRIST),
@@ -89,3 +94,7 @@ ARM_JOINTS: dict[str, tuple[HumanJoint, HumanJoint, HumanJoint]] = {
 MIRROR_OF: dict[HumanJoint, HumanJoint] = {
     j: HumanJoint[j.name.replace("LEFT", "TMP").replace("RIGHT", "LEFT").replace("TMP", "RIGHT")] for j in HumanJoint
 }
+#: The same as an index array: row ``j`` of a mirrored (15, ...) array is row ``MIRROR_INDEX[j]`` of the
+#: original (``twins.human.skeleton.mirror_skeleton``, the flipped crops of ``vision.augment``).
+MIRROR_INDEX: np.ndarray = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
+MIRROR_INDEX.setflags(write=False)

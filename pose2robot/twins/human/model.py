@@ -22,7 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pose2robot.twins.human.anthropometry import Anthropometry
-from pose2robot.twins.human.joints import JOINT_NAMES, PARENT_INDEX
+from pose2robot.twins.human.joints import JOINT_NAMES, MIRROR_INDEX, PARENT_INDEX
 from pose2robot.twins.human.limits import rom_violations
 
 N_JOINTS = len(JOINT_NAMES)
@@ -118,3 +118,21 @@ class TwinPose:
             "range_of_motion_ok": not violations,
             "range_of_motion_violations": violations,
         }
+
+
+#: Reflection through the twin's sagittal plane (body frame y -> -y) and through the outer frame's x.
+_M_BODY = np.diag([1.0, -1.0, 1.0])
+_M_OUTER = np.diag([-1.0, 1.0, 1.0])
+
+
+def mirror_twin(pose: TwinPose) -> TwinPose:
+    """The mirror image of a twin pose, left and right swapped (what ``mirror_skeleton`` does to a skeleton).
+
+    With reflections ``M_b`` (body frame, y -> -y) and ``M_o`` (outer frame, x -> -x, as
+    ``mirror_skeleton``): local rotations ``R'[mirror(j)] = M_b R[j] M_b`` for every non-root joint, the
+    root ``R'[root] = M_o R[root] M_b`` and ``p'_root = M_o p_root``. Needs a left/right symmetric twin.
+    """
+    r = pose.r_local[MIRROR_INDEX]
+    r_new = _M_BODY @ r @ _M_BODY
+    r_new[0] = _M_OUTER @ pose.r_local[0] @ _M_BODY
+    return TwinPose(pose.twin, r_new, _M_OUTER @ pose.p_root_m)

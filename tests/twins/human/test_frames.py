@@ -10,7 +10,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import InvalidSkeleton
-from pose2robot.skeleton import read_skeleton_file
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.frames import (
     align_to_twin,
@@ -22,6 +21,7 @@ from pose2robot.twins.human.frames import (
 )
 from pose2robot.twins.human.joints import HumanJoint
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin
+from pose2robot.twins.human.skeleton import read_skeleton_file
 
 J = HumanJoint
 CMU = Path(__file__).resolve().parents[2] / "data" / "mocap_skeletons_cmu.jsonl"

@@ -117,7 +117,8 @@ _SAMPLE_WEIGHTS = _canonical_sample_weights()
 
 def normalised_samples(arm: np.ndarray, arm_length_cm: float = DEFAULT_ARM_LENGTH_CM) -> np.ndarray:
     """(7, 3) Bezier sample points (cm) of an arm (3, 3) brought to the canonical arm (Eq. 19)."""
-    return _SAMPLE_WEIGHTS @ canonical_arm(arm, arm_length_cm)
+    samples: np.ndarray = _SAMPLE_WEIGHTS @ canonical_arm(arm, arm_length_cm)
+    return samples
 
 
 def arm_accuracy(

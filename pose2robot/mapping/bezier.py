@@ -40,15 +40,18 @@ def equidistant_control_points(polyline: np.ndarray, n: int = N_POINTS) -> np.nd
     s = np.linspace(0.0, cum[-1], n)
     idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
     t = (s - cum[idx]) / np.where(seg_len[idx] > 0, seg_len[idx], 1.0)
-    return polyline[idx] + t[:, None] * seg[idx]
+    points: np.ndarray = polyline[idx] + t[:, None] * seg[idx]
+    return points
 
 
 def evaluate(control_points: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Points C(u) (len(u), 3) of the Bezier curve with the given control points."""
-    return bernstein_matrix(u, len(control_points) - 1) @ control_points
+    points: np.ndarray = bernstein_matrix(u, len(control_points) - 1) @ control_points
+    return points
 
 
 def arm_samples(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray) -> np.ndarray:
     """(7, 3) sample points C(k/6) of an arm's Bezier curve (Eq. 19 with equidistant control points)."""
     cp = equidistant_control_points(np.stack([shoulder, elbow, wrist]))
-    return SPLIT_BERNSTEIN @ cp
+    samples: np.ndarray = SPLIT_BERNSTEIN @ cp
+    return samples

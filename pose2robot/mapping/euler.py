@@ -47,7 +47,8 @@ def matrix_from_euler(angles: tuple[float, float, float] | np.ndarray, order: st
     """``R = R_order[0](a) R_order[1](b) R_order[2](c)`` (intrinsic)."""
     i, j, k, _ = _order(order)
     a, b, c = (float(v) for v in angles)
-    return axis_rotation(i, a) @ axis_rotation(j, b) @ axis_rotation(k, c)
+    R: np.ndarray = axis_rotation(i, a) @ axis_rotation(j, b) @ axis_rotation(k, c)
+    return R
 
 
 def euler_from_matrix(R: np.ndarray, order: str = "ZYX") -> tuple[float, float, float]:

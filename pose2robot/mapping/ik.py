@@ -54,6 +54,10 @@ def _cross(a: _Vec, b: _Vec) -> _Vec:
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
+def _vec(v: np.ndarray) -> _Vec:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
 def _sp1(w: _Vec, p: _Vec, q: _Vec) -> float:
     wp, wq = _dot(w, p), _dot(w, q)
     pp = (p[0] - w[0] * wp, p[1] - w[1] * wp, p[2] - w[2] * wp)
@@ -70,18 +74,22 @@ def subproblem2(w1: np.ndarray, w2: np.ndarray, p: np.ndarray, q: np.ndarray) ->
     ``α w1 + β w2 ± γ (w1 × w2)``; then each angle is subproblem 1 (``_sp1``). When no exact solution exists the
     closest one (γ² clipped at 0) is returned.
     """
-    w1, w2, p, q = (tuple(map(float, v)) for v in (w1, w2, p, q))
-    c12 = _dot(w1, w2)
+    w1v, w2v, pv, qv = _vec(w1), _vec(w2), _vec(p), _vec(q)
+    c12 = _dot(w1v, w2v)
     denom = c12 * c12 - 1.0
-    alpha = (c12 * _dot(w2, p) - _dot(w1, q)) / denom
-    beta = (c12 * _dot(w1, q) - _dot(w2, p)) / denom
-    n = _cross(w1, w2)
-    gamma2 = (_dot(p, p) - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / _dot(n, n)
+    alpha = (c12 * _dot(w2v, pv) - _dot(w1v, qv)) / denom
+    beta = (c12 * _dot(w1v, qv) - _dot(w2v, pv)) / denom
+    n = _cross(w1v, w2v)
+    gamma2 = (_dot(pv, pv) - alpha * alpha - beta * beta - 2.0 * alpha * beta * c12) / _dot(n, n)
     gammas = (0.0,) if gamma2 <= 1e-14 else (math.sqrt(gamma2), -math.sqrt(gamma2))
     out = []
     for g in gammas:
-        c = tuple(alpha * w1[i] + beta * w2[i] + g * n[i] for i in range(3))
-        out.append((_sp1(w1, c, q), _sp1(w2, p, c)))
+        c = (
+            alpha * w1v[0] + beta * w2v[0] + g * n[0],
+            alpha * w1v[1] + beta * w2v[1] + g * n[1],
+            alpha * w1v[2] + beta * w2v[2] + g * n[2],
+        )
+        out.append((_sp1(w1v, c, qv), _sp1(w2v, pv, c)))
     return out
 
 
@@ -180,7 +188,8 @@ def pointing_axes(geom: ArmGeometry, q4: np.ndarray) -> tuple[np.ndarray, np.nda
 
 def _skew(w: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Columns w_i x v for the columns of w (3, n): -[v]x @ w (np.cross costs more on tiny arrays)."""
-    return np.array([[0.0, v[2], -v[1]], [-v[2], 0.0, v[0]], [v[1], -v[0], 0.0]]) @ w
+    columns: np.ndarray = np.array([[0.0, v[2], -v[1]], [-v[2], 0.0, v[0]], [v[1], -v[0], 0.0]]) @ w
+    return columns
 
 
 def _wrap(q: np.ndarray) -> np.ndarray:

@@ -83,7 +83,8 @@ def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) ->
         parent = PARENT_INDEX[j]
 
         def g_min(j: int = j, parent: int = parent) -> np.ndarray:
-            return line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
+            g_j: np.ndarray = line_rotation(g[parent] @ o_hat[j], d[j]) @ g[parent]
+            return g_j
 
         if j == J.NECK:
             g[j] = _plane_line_or_line(rest_frames[j], o_hat[j], d[j], shoulder_line, fallback=g_min)
@@ -104,7 +105,10 @@ def _rest_planes(anthropometry: Anthropometry) -> tuple[np.ndarray, dict[int, np
     offsets = HumanTwin(anthropometry).offsets_m
     o_hat = np.zeros((N_JOINTS, 3))
     o_hat[1:] = unit(offsets[1:])
-    frames = {J.PELVIS: frame_from_line_and_plane(_Y, _Z), J.NECK: frame_from_line_and_plane(o_hat[J.NECK], _Y)}
+    frames: dict[int, np.ndarray] = {
+        J.PELVIS: frame_from_line_and_plane(_Y, _Z),
+        J.NECK: frame_from_line_and_plane(o_hat[J.NECK], _Y),
+    }
     for j, hinge in HINGE_AXIS.items():
         frames[j] = frame_from_line_and_plane(o_hat[j], cross3(hinge, o_hat[j]))
     for a in (o_hat, *frames.values()):

@@ -43,13 +43,15 @@ def rotation_from_spec(name: str, spec: Any) -> np.ndarray:
     if v.shape != (size,) or not np.all(np.isfinite(v)):
         raise InvalidInput(f"joint {name}: {key} must be {size} finite numbers, got {value!r}")
     if key == "euler_deg":
-        return Rotation.from_euler(EULER_SEQ, v, degrees=True).as_matrix()
+        R: np.ndarray = Rotation.from_euler(EULER_SEQ, v, degrees=True).as_matrix()
+        return R
     n = np.linalg.norm(v)
     if abs(n - 1.0) > 1e-3:
         raise InvalidInput(
             f"joint {name}: quaternion {value!r} must be a unit quaternion [w, x, y, z] (its norm is {n:.4f})"
         )
-    return Rotation.from_quat(np.r_[v[1:], v[0]] / n).as_matrix()
+    R = Rotation.from_quat(np.r_[v[1:], v[0]] / n).as_matrix()
+    return R
 
 
 def euler_deg(pose: TwinPose) -> dict[str, list[float]]:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cache
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -39,14 +40,14 @@ def part_specs() -> tuple[PartSpec, ...]:
     for side in ("left", "right"):
         s = side.upper()
         parts += [
-            PartSpec(f"{side}_clavicle", J[f"{s}_SHOULDER"]),
-            PartSpec(f"{side}_upper_arm", J[f"{s}_ELBOW"]),
-            PartSpec(f"{side}_forearm", J[f"{s}_WRIST"]),
-            PartSpec(f"{side}_hand", J[f"{s}_WRIST"]),
-            PartSpec(f"{side}_pelvis", J[f"{s}_HIP"]),
-            PartSpec(f"{side}_thigh", J[f"{s}_KNEE"]),
-            PartSpec(f"{side}_shank", J[f"{s}_ANKLE"]),
-            PartSpec(f"{side}_foot", J[f"{s}_ANKLE"]),
+            PartSpec(f"{side}_clavicle", HumanJoint[f"{s}_SHOULDER"]),
+            PartSpec(f"{side}_upper_arm", HumanJoint[f"{s}_ELBOW"]),
+            PartSpec(f"{side}_forearm", HumanJoint[f"{s}_WRIST"]),
+            PartSpec(f"{side}_hand", HumanJoint[f"{s}_WRIST"]),
+            PartSpec(f"{side}_pelvis", HumanJoint[f"{s}_HIP"]),
+            PartSpec(f"{side}_thigh", HumanJoint[f"{s}_KNEE"]),
+            PartSpec(f"{side}_shank", HumanJoint[f"{s}_ANKLE"]),
+            PartSpec(f"{side}_foot", HumanJoint[f"{s}_ANKLE"]),
         ]
     return tuple(parts)
 
@@ -64,7 +65,7 @@ def _limb(start: np.ndarray, end: np.ndarray, radius: float, sections: int = 10)
 
 
 def _ellipsoid(center: np.ndarray, radii: tuple[float, float, float], subdivisions: int = 2) -> trimesh.Trimesh:
-    sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
+    sphere: trimesh.Trimesh = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
     sphere.apply_scale(radii)
     sphere.apply_translation(center)
     return sphere
@@ -75,19 +76,18 @@ def build_part_meshes(stature_m: float = DEFAULT_STATURE_M) -> dict[str, trimesh
     h = stature_m
     rest = HumanTwin().rest_positions_m * (h / DEFAULT_STATURE_M)
     spine = rest[J.NECK] - rest[J.PELVIS]
-    meshes = {
-        "torso": _ellipsoid(spine * 0.47, (0.065 * h, 0.105 * h, 0.5 * np.linalg.norm(spine) * 0.97)),
-        "head": trimesh.util.concatenate(
-            [
-                _limb(np.zeros(3), np.array([0.0, 0.0, 0.04 * h]), 0.032 * h, 8),
-                _ellipsoid(np.array([0.01 * h, 0.0, 0.088 * h]), (0.057 * h, 0.05 * h, 0.064 * h)),
-            ]
-        ),
+    head = [
+        _limb(np.zeros(3), np.array([0.0, 0.0, 0.04 * h]), 0.032 * h, 8),
+        _ellipsoid(np.array([0.01 * h, 0.0, 0.088 * h]), (0.057 * h, 0.05 * h, 0.064 * h)),
+    ]
+    meshes: dict[str, trimesh.Trimesh] = {
+        "torso": _ellipsoid(spine * 0.47, (0.065 * h, 0.105 * h, 0.5 * float(np.linalg.norm(spine)) * 0.97)),
+        "head": cast(trimesh.Trimesh, trimesh.util.concatenate(head)),  # a Trimesh of Trimeshes (typed Geometry)
     }
     for side in ("left", "right"):
         s = side.upper()
-        shoulder, elbow, wrist = (rest[J[f"{s}_{n}"]] for n in ("SHOULDER", "ELBOW", "WRIST"))
-        hip, knee, ankle = (rest[J[f"{s}_{n}"]] for n in ("HIP", "KNEE", "ANKLE"))
+        shoulder, elbow, wrist = (rest[HumanJoint[f"{s}_{n}"]] for n in ("SHOULDER", "ELBOW", "WRIST"))
+        hip, knee, ankle = (rest[HumanJoint[f"{s}_{n}"]] for n in ("HIP", "KNEE", "ANKLE"))
         neck, pelvis = rest[J.NECK], rest[J.PELVIS]
         down = np.array([0.0, 0.0, -1.0])
         hand_len = 0.108 * h
@@ -113,10 +113,9 @@ def build_part_meshes(stature_m: float = DEFAULT_STATURE_M) -> dict[str, trimesh
 @cache
 def load_part_meshes() -> dict[str, trimesh.Trimesh]:
     """The shipped meshes (models/human_twin/meshes/<part>.stl), default stature."""
-    out = {}
+    out: dict[str, trimesh.Trimesh] = {}
     for spec in part_specs():
-        mesh = trimesh.load(asset_path("models", "human_twin", "meshes", f"{spec.name}.stl"), force="mesh")
-        out[spec.name] = mesh
+        out[spec.name] = trimesh.load_mesh(asset_path("models", "human_twin", "meshes", f"{spec.name}.stl"))
     return out
 
 
@@ -143,4 +142,4 @@ def posed_segment_meshes(twin: HumanTwin, positions_m: np.ndarray) -> list[tuple
 
 def posed_mesh(pose: TwinPose) -> trimesh.Trimesh:
     """One mesh of the whole posed twin (for export: ``posed_mesh(pose).export("twin.glb")``)."""
-    return trimesh.util.concatenate([m for _, m in pose_meshes(pose)])
+    return cast(trimesh.Trimesh, trimesh.util.concatenate([m for _, m in pose_meshes(pose)]))

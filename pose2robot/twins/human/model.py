@@ -55,7 +55,8 @@ class HumanTwin:
     @property
     def segment_lengths_m(self) -> np.ndarray:
         """(15,) length of the segment ending at each joint (0 for the root)."""
-        return np.linalg.norm(self.offsets_m, axis=1)
+        lengths: np.ndarray = np.linalg.norm(self.offsets_m, axis=1)
+        return lengths
 
     def forward_kinematics(
         self, r_local: np.ndarray, p_root_m: np.ndarray | None = None
@@ -103,7 +104,8 @@ class TwinPose:
 
     def positions_in_body_frame(self) -> np.ndarray:
         """(15, 3) joint positions in the twin's own pelvis frame (origin pelvis)."""
-        return (self.p_m - self.p_m[0]) @ self.g[0]
+        p_body: np.ndarray = (self.p_m - self.p_m[0]) @ self.g[0]
+        return p_body
 
     def to_json(self) -> dict[str, Any]:
         """Quaternions and positions per joint, plus the range-of-motion check of the pose (an estimated

@@ -57,7 +57,8 @@ class Skeleton:
         return p if isinstance(p, Skeleton) else cls(np.asarray(p, dtype=float))
 
     def __getitem__(self, joint: HumanJoint | int) -> np.ndarray:
-        return self.p_m[joint]
+        p_joint: np.ndarray = self.p_m[joint]
+        return p_joint
 
     def __array__(self, dtype: DTypeLike | None = None, copy: bool | None = None) -> np.ndarray:
         if copy:
@@ -79,7 +80,8 @@ def mirror_skeleton(p: ArrayLike) -> np.ndarray:
     (``MappingConfig(mirror=True)``) drives it like a mirror.
     """
     reflected = np.asarray(p, dtype=float) * _REFLECT_X
-    return reflected[..., MIRROR_INDEX, :]
+    mirrored: np.ndarray = reflected[..., MIRROR_INDEX, :]
+    return mirrored
 
 
 #: Joint pairs that define the torso frames and so must not coincide (besides every segment).

@@ -31,7 +31,8 @@ def rodrigues(axis: np.ndarray, theta: float) -> np.ndarray:
     """3x3 rotation by ``theta`` (rad) about the unit ``axis`` (corrected Eqs. 16–17)."""
     kx, ky, kz = axis
     k = np.array([[0.0, -kz, ky], [kz, 0.0, -kx], [-ky, kx, 0.0]])
-    return np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+    R: np.ndarray = np.eye(3) + np.sin(theta) * k + (1.0 - np.cos(theta)) * (k @ k)
+    return R
 
 
 def line_rotation(a: np.ndarray, b: np.ndarray, axis_if_opposite: np.ndarray | None = None) -> np.ndarray:
@@ -50,7 +51,8 @@ def line_rotation(a: np.ndarray, b: np.ndarray, axis_if_opposite: np.ndarray | N
     if c >= 0.0:
         vx, vy, vz = v
         k = np.array(((0.0, -vz, vy), (vz, 0.0, -vx), (-vy, vx, 0.0)))
-        return c * np.eye(3) + k + np.outer(v, v) / (1.0 + c)
+        R: np.ndarray = c * np.eye(3) + k + np.outer(v, v) / (1.0 + c)
+        return R
     s = norm3(v)
     if s > 1e-15:
         return rodrigues(v / s, float(np.arctan2(s, c)))
@@ -85,7 +87,8 @@ def plane_line_rotation(
 def plane_line_rotation_from_frame(frame_from: np.ndarray, line_to: np.ndarray, in_plane_to: np.ndarray) -> np.ndarray:
     """:func:`plane_line_rotation` with the source plane given by its frame ``F_from``
     (:func:`frame_from_line_and_plane`), e.g. computed once for a rest pose: ``F_to @ F_from.T``."""
-    return frame_from_line_and_plane(line_to, in_plane_to) @ frame_from.T
+    R: np.ndarray = frame_from_line_and_plane(line_to, in_plane_to) @ frame_from.T
+    return R
 
 
 def plane_line_rotation_two_step(
@@ -96,7 +99,8 @@ def plane_line_rotation_two_step(
     n_to = cross3(line_to, in_plane_to)
     r_plane = line_rotation(n_from, n_to)
     r_line = line_rotation(r_plane @ np.asarray(line_from, float), line_to, axis_if_opposite=n_to)
-    return r_line @ r_plane
+    R: np.ndarray = r_line @ r_plane
+    return R
 
 
 def frame_from_line_and_plane(line: np.ndarray, in_plane: np.ndarray) -> np.ndarray:

@@ -9,7 +9,10 @@ Collision meshes are the convex hull of each part (one hull per primitive, conca
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 import trimesh
 
 from pose2robot.twins.yumi.urdf_build import ChainJoint
@@ -23,7 +26,7 @@ FINGER_BOX_M = (0.018, 0.010, 0.030)
 _SECTIONS = 16
 
 
-def _rpy_matrix(rpy) -> np.ndarray:
+def _rpy_matrix(rpy: tuple[float, float, float]) -> np.ndarray:
     r, p, y = rpy
     cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
     return np.array(
@@ -39,7 +42,9 @@ def _capsule(p0: np.ndarray, p1: np.ndarray, radius: float) -> trimesh.Trimesh:
     d = np.asarray(p1, float) - np.asarray(p0, float)
     length = float(np.linalg.norm(d))
     if length < 1e-6:
-        return trimesh.creation.icosphere(subdivisions=2, radius=radius).apply_translation(p0)
+        sphere: trimesh.Trimesh = trimesh.creation.icosphere(subdivisions=2, radius=radius)
+        sphere.apply_translation(p0)
+        return sphere
     T = trimesh.geometry.align_vectors([0, 0, 1], d / length)
     T[:3, 3] = (np.asarray(p0) + np.asarray(p1)) / 2
     return trimesh.creation.capsule(height=length, radius=radius, count=[_SECTIONS, _SECTIONS], transform=T)
@@ -48,11 +53,15 @@ def _capsule(p0: np.ndarray, p1: np.ndarray, radius: float) -> trimesh.Trimesh:
 def _cylinder(center: np.ndarray, axis: np.ndarray, radius: float, length: float) -> trimesh.Trimesh:
     a = np.asarray(axis, float) / np.linalg.norm(axis)
     seg = np.stack([center - a * length / 2, center + a * length / 2])
-    return trimesh.creation.cylinder(radius=radius, segment=seg, sections=_SECTIONS)
+    cylinder: trimesh.Trimesh = trimesh.creation.cylinder(radius=radius, segment=seg, sections=_SECTIONS)
+    return cylinder
 
 
-def _box(extents, center) -> trimesh.Trimesh:
-    return trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix(center))
+def _box(extents: npt.ArrayLike, center: npt.ArrayLike) -> trimesh.Trimesh:
+    box: trimesh.Trimesh = trimesh.creation.box(
+        extents=extents, transform=trimesh.transformations.translation_matrix(center)
+    )
+    return box
 
 
 def arm_link_parts(next_joint: ChainJoint, radius: float) -> list[trimesh.Trimesh]:
@@ -83,11 +92,11 @@ def finger_parts() -> list[trimesh.Trimesh]:
 
 
 def visual_mesh(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
-    return trimesh.util.concatenate(parts)
+    return cast(trimesh.Trimesh, trimesh.util.concatenate(parts))
 
 
 def collision_mesh(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
-    return trimesh.util.concatenate([p.convex_hull for p in parts])
+    return cast(trimesh.Trimesh, trimesh.util.concatenate([p.convex_hull for p in parts]))
 
 
 def link_parts(chain: list[ChainJoint]) -> dict[str, list[trimesh.Trimesh]]:

@@ -129,7 +129,7 @@ class _ArmChain:
         )
 
 
-def _as_angles(q, shape: tuple[int, ...], what: str) -> np.ndarray:
+def _as_angles(q: ArrayLike, shape: tuple[int, ...], what: str) -> np.ndarray:
     try:
         arr = np.asarray(q, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -192,7 +192,7 @@ class YumiModel:
         return _default_model()
 
     # ---- forward kinematics -------------------------------------------------------------------------
-    def arm_frames_batch(self, side: str, Q) -> np.ndarray:
+    def arm_frames_batch(self, side: str, Q: ArrayLike) -> np.ndarray:
         """(N, 8, 4, 4) T_yumi_body_frame for the 7 joint (child link) frames and the flange, per row of
         ``Q`` (N, 7), chain order 1, 2, 7, 3, 4, 5, 6."""
         chain = self._chain(side)
@@ -217,24 +217,25 @@ class YumiModel:
             poses[child] = poses[parent] @ T
         return poses
 
-    def joint_positions(self, q14) -> np.ndarray:
+    def joint_positions(self, q14: ArrayLike) -> np.ndarray:
         """(14, 3) position (m, yumi_body) of each joint frame origin, a point on that joint's axis."""
         return self._joint_frames(q14)[:, :3, 3]
 
-    def joint_axes(self, q14) -> np.ndarray:
+    def joint_axes(self, q14: ArrayLike) -> np.ndarray:
         """(14, 3) unit joint axes in yumi_body."""
         frames = self._joint_frames(q14)
         axes = np.stack([j.axis for j in self.joints])
-        return np.einsum("nij,nj->ni", frames[:, :3, :3], axes)
+        axes_body: np.ndarray = np.einsum("nij,nj->ni", frames[:, :3, :3], axes)
+        return axes_body
 
-    def check_limits(self, q14, tol_rad: float = 0.0) -> None:
+    def check_limits(self, q14: ArrayLike, tol_rad: float = 0.0) -> None:
         """Raise :class:`JointLimitError` naming every joint outside ABB's range (fields: the first one), or
         InvalidInput if a value is non-finite."""
         q = _as_angles(q14, (14,), "joint vector q14")
         check_joint_limits(q, tol_rad, "YuMi joint limits violated")
 
     # ---- helpers ----------------------------------------------------------------------------------------
-    def _joint_frames(self, q14) -> np.ndarray:
+    def _joint_frames(self, q14: ArrayLike) -> np.ndarray:
         q = _as_angles(q14, (14,), "joint vector q14")
         return np.concatenate([_arm_frames(self._chains[s], q[arm_slice(s)])[:N_ARM] for s in ARM_SIDES])
 

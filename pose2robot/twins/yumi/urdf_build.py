@@ -17,8 +17,10 @@ from __future__ import annotations
 import json
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from pose2robot.errors import InvalidInput
 from pose2robot.twins.yumi.joints import (
@@ -57,16 +59,22 @@ def _snap(v: float) -> float:
     return exact if abs(v - exact) < _SNAP_TOL else float(v)
 
 
-def _chain_joint(d: dict) -> ChainJoint:
+def _vec3(values: Iterable[Any]) -> tuple[float, float, float]:
+    """Three floats; raises ValueError for another count (read as a malformed entry)."""
+    x, y, z = (float(v) for v in values)
+    return x, y, z
+
+
+def _chain_joint(d: dict[str, Any]) -> ChainJoint:
     try:
         return ChainJoint(
             name=d["name"],
             type=d["type"],
             parent=d["parent"],
             child=d["child"],
-            xyz=tuple(float(v) for v in d["origin_xyz"]),
-            rpy=tuple(_snap(float(v)) for v in d["origin_rpy"]),
-            axis=tuple(float(v) for v in d["axis"]) if "axis" in d else None,
+            xyz=_vec3(d["origin_xyz"]),
+            rpy=_vec3(_snap(float(v)) for v in d["origin_rpy"]),
+            axis=_vec3(d["axis"]) if "axis" in d else None,
         )
     except (KeyError, TypeError, ValueError) as exc:
         raise InvalidInput(f"reference joint entry {d.get('name', d)!r} is malformed: {exc!r}") from exc
@@ -98,7 +106,7 @@ def read_reference_chain(chain_json: Path) -> dict[str, list[ChainJoint]]:
     return chains
 
 
-def _fmt(values) -> str:
+def _fmt(values: Iterable[float]) -> str:
     return " ".join(repr(float(v)) for v in values)
 
 
@@ -125,6 +133,8 @@ def _joint(robot: ET.Element, cj: ChainJoint) -> None:
     ET.SubElement(joint, "child", link=cj.child)
     ET.SubElement(joint, "origin", xyz=_fmt(cj.xyz), rpy=_fmt(cj.rpy))
     if cj.type == "revolute":
+        if cj.axis is None:
+            raise InvalidInput(f"revolute joint {cj.name} has no axis; give its unit axis (x, y, z)")
         j = URDF_NAME_TO_JOINT[cj.name]
         ET.SubElement(joint, "axis", xyz=_fmt(cj.axis))
         ET.SubElement(

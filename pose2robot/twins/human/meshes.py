@@ -34,6 +34,14 @@ class PartSpec:
     name: str
     carrier: HumanJoint
 
+    @property
+    def anchor(self) -> HumanJoint:
+        """The proximal joint of the carrier's segment (``PARENT[carrier]``), where the part is attached."""
+        anchor = PARENT[self.carrier]
+        if anchor is None:
+            raise ValueError(f"part {self.name}: its carrier {self.carrier.name} is the root and has no segment")
+        return anchor
+
 
 def part_specs() -> tuple[PartSpec, ...]:
     parts = [PartSpec("torso", J.NECK), PartSpec("head", J.HEAD)]
@@ -125,7 +133,7 @@ def pose_meshes(pose: TwinPose, meshes: dict[str, trimesh.Trimesh] | None = None
     scale = pose.twin.anthropometry.stature_m / DEFAULT_STATURE_M
     out = []
     for spec in part_specs():
-        anchor = PARENT[spec.carrier]
+        anchor = spec.anchor
         T = np.eye(4)
         T[:3, :3] = pose.g[spec.carrier] * scale
         T[:3, 3] = pose.p_m[anchor]

@@ -73,7 +73,7 @@ class Sample:
 
 def colour_jitter(rng: np.random.Generator, image: np.ndarray) -> np.ndarray:
     """Brightness, contrast, saturation, occasional grey, blur and sensor noise on a uint8 RGB crop."""
-    img = image.astype(np.float32)
+    img: np.ndarray = image.astype(np.float32)
     if rng.random() < 0.8:
         grey = img.mean(axis=2, keepdims=True)
         sat = 0.0 if rng.random() < 0.1 else rng.uniform(0.6, 1.4)
@@ -152,6 +152,7 @@ def procedural_negative(rng: np.random.Generator, size: int) -> np.ndarray:
     """A person-free image: flat colour, gradient, smooth noise or random shapes, uint8 RGB."""
     kind = rng.integers(4)
     base = rng.uniform(0, 255, 3)
+    img: np.ndarray
     if kind == 0:
         img = np.broadcast_to(base, (size, size, 3)).copy()
     elif kind == 1:

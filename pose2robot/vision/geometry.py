@@ -89,7 +89,7 @@ def parse_box(text: str) -> tuple[float, float, float, float]:
         values = ()
     if len(values) != 4:
         raise InvalidInput(f"a person box is X0,Y0,X1,Y1 in pixels like 100,40,380,620; got {text!r}")
-    return values  # type: ignore[return-value]
+    return values
 
 
 def crop_transform(

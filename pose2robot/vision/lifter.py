@@ -143,8 +143,8 @@ def corrupt(rng: np.random.Generator, kp2: np.ndarray, noise: NoiseConfig | None
     noisy = kp2.copy()
     for left, right in LIMB_PAIRS:
         swap = rng.uniform(size=n) < nc.p_limb_swap
-        lj, rj = list(left), list(right)
-        noisy[np.ix_(swap, lj + rj)] = noisy[np.ix_(swap, rj + lj)]
+        left_right, right_left = np.array(left + right), np.array(right + left)
+        noisy[np.ix_(swap, left_right)] = noisy[np.ix_(swap, right_left)]
     sigma = rng.uniform(0, nc.sigma_max, (n, 1, 1))
     noisy = noisy + rng.normal(0, 1, kp2.shape) * sigma
     jump = rng.uniform(-nc.outlier_max, nc.outlier_max, kp2.shape) * (rng.uniform(size=(n, N_JOINTS, 1)) < nc.p_outlier)
@@ -217,9 +217,9 @@ def train_lifter(cfg: LifterTrainConfig) -> Path:
             if det is not None:
                 d = rng.integers(0, len(det["x_train"]), n_det)
                 x, y = np.concatenate([x, det["x_train"][d]]), np.concatenate([y, det["y_train"][d]])
-            x, y = torch.from_numpy(x), torch.from_numpy(y)
+            x_t, y_t = torch.from_numpy(x), torch.from_numpy(y)
             model.train()
-            loss = (model(x) - y).abs().sum(dim=-1).mean()
+            loss = (model(x_t) - y_t).abs().sum(dim=-1).mean()
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -283,6 +283,8 @@ def detection_pairs(estimator, shards: list[Path], limit: int | None = None) -> 
         if limit is not None and n >= limit:
             break
         bank = load_shards([shard], shard.name)
+        if bank.joints_3d is None:
+            raise Pose2RobotError(f"{shard} has no 3D labels (joints_3d); detection pairs need synthetic renders")
         for img, j3 in zip(bank.images, bank.joints_3d, strict=True):
             if limit is not None and n >= limit:
                 break

@@ -19,7 +19,9 @@ Output is a :class:`PoseNetOutput` of tensors; the numpy-side decoding lives in 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import nn
@@ -48,9 +50,10 @@ class PoseNetConfig:
             raise ValueError(f"expand and every block count must be >= 1, got {self.expand}, {self.blocks}")
 
     @classmethod
-    def from_dict(cls, fields: dict) -> PoseNetConfig:
+    def from_dict(cls, fields: Mapping[str, Any]) -> PoseNetConfig:
         """From the ``model_config`` dict of a checkpoint (lists, as a checkpoint may store them, -> tuples)."""
-        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in dict(fields).items()})
+        values: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in dict(fields).items()}
+        return cls(**values)
 
     @property
     def heatmap_size(self) -> int:

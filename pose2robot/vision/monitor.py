@@ -33,7 +33,8 @@ def _crops(bank: ImageBank, index: np.ndarray, size: int, whole: bool = False) -
     crops, affines = [], []
     for i in index:
         if whole:
-            a = letterbox_transform(*bank.images[i].shape[:2], size)
+            height, width = bank.images[i].shape[:2]
+            a = letterbox_transform(height, width, size)
         else:
             box = person_box(bank.keypoints_px[i], bank.visible[i])
             a = crop_transform(box.centre_px, TIGHT_SCALE * box.size_px, size)
@@ -75,7 +76,7 @@ def quick_validation(
     neg = predict_crops(model, negatives, device)
     correct = np.concatenate([pred["person"] > 0.5, neg["person"] < 0.5])
     mpjpe_mm = float("nan")
-    if synth_val is not None and len(synth_val):
+    if synth_val is not None and len(synth_val) and synth_val.joints_3d is not None:  # NaN: no 3D labels
         idx = np.arange(min(len(synth_val), 1000))
         s_crops, _ = _crops(synth_val, idx, size)
         s_pred = predict_crops(model, s_crops, device)

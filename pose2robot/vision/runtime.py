@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from types import TracebackType
 
 import numpy as np
 import torch
@@ -110,11 +111,13 @@ class _quiet_tracer:
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
         warnings.simplefilter("ignore", DeprecationWarning)  # jit.freeze: still the fastest CPU path here
 
-    def __exit__(self, *exc: object) -> None:
-        self._ctx.__exit__(*exc)
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self._ctx.__exit__(exc_type, exc, tb)
 
 
-def weights_parts(path: Path | str) -> set[str]:
+def weights_parts(path: Path | str) -> frozenset[str]:
     """Which optional parts (``finder``, ``lifter``) the weights file carries."""
     return OPTIONAL_PARTS & set(read_weights(path))
 

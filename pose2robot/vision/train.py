@@ -145,11 +145,12 @@ class _Banks:
             log.info("synthetic: %d train, %d held-out renders", len(self.synth), len(self.synth_val))
 
     def draw_batch(self, rng: np.random.Generator, cfg: TrainConfig) -> list[Sample]:
-        n_synth = 0 if self.synth is None else int(rng.binomial(cfg.batch_size, cfg.synth_fraction))
+        synth = self.synth
+        n_synth = 0 if synth is None else int(rng.binomial(cfg.batch_size, cfg.synth_fraction))
         out = [draw(rng, cfg.augment, self.lspet, self.lspet_train) for _ in range(cfg.batch_size - n_synth)]
-        if n_synth:
-            idx = np.arange(len(self.synth))
-            out += [draw(rng, cfg.augment, self.synth, idx) for _ in range(n_synth)]
+        if synth is not None and n_synth:
+            idx = np.arange(len(synth))
+            out += [draw(rng, cfg.augment, synth, idx) for _ in range(n_synth)]
         return out
 
 
@@ -165,7 +166,8 @@ def train(cfg: TrainConfig) -> Path:
     banks = _Banks(cfg)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    model = PoseNet(cfg.model).to(device).to(memory_format=torch.channels_last)
+    # torch's stubs of Module.to omit memory_format, which it takes at run time (documented)
+    model = PoseNet(cfg.model).to(device).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps_per_epoch = max(1, len(banks.lspet_train) // cfg.batch_size)
     total = cfg.epochs * steps_per_epoch

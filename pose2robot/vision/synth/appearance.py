@@ -180,16 +180,17 @@ def add_occluders(rng: np.random.Generator, image: np.ndarray, n: int, max_frac:
 
 def degrade(rng: np.random.Generator, image: np.ndarray) -> np.ndarray:
     """Camera effects: colour/brightness/contrast jitter, Gaussian blur, sensor noise, JPEG compression."""
-    img = image.astype(np.float32)
+    img: np.ndarray = image.astype(np.float32)
     img = (img - 128) * rng.uniform(0.7, 1.3) + 128 + rng.uniform(-30, 30)
     img *= rng.uniform(0.85, 1.15, 3)
     if rng.uniform() < 0.5:
         img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.3, 1.5))
     if rng.uniform() < 0.6:
         img += rng.normal(0, rng.uniform(1, 10), img.shape)
-    out = np.clip(img, 0, 255).astype(np.uint8)
+    out: np.ndarray = np.clip(img, 0, 255).astype(np.uint8)
     if rng.uniform() < 0.3:
         ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(rng.integers(30, 95))])
-        if ok:
-            out = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+        decoded = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED) if ok else None
+        if decoded is not None:
+            out = decoded
     return out

@@ -216,8 +216,11 @@ def render_sample(
     )
     if not raster.mask.any():
         return None
-    use_real = backgrounds is not None and len(backgrounds) and rng.uniform() < cfg.p_real_background
-    image = (backgrounds.sample(rng) if use_real else procedural_background(rng, size)).astype(np.float32)
+    if backgrounds is not None and len(backgrounds) and rng.uniform() < cfg.p_real_background:
+        use_real, background = True, backgrounds.sample(rng)
+    else:
+        use_real, background = False, procedural_background(rng, size)
+    image = background.astype(np.float32)
     tint = rng.uniform(0.8, 1.2, 3)
     for i, tex in _dress(rng, names, size).items():
         m = raster.part == i

@@ -112,7 +112,10 @@ class MocapPool:
         if split not in SPLITS:
             raise InvalidInput(f"split must be one of {SPLITS}, got {split!r}")
         paths = sorted(p for p in Path(mocap_dir).rglob("*") if p.name.endswith((".bvh", ".bvh.gz")))
-        chunks, takes, take_of, frame_of = [], [], [], []
+        chunks: list[np.ndarray] = []
+        take_of: list[np.ndarray] = []
+        frame_of: list[np.ndarray] = []
+        takes: list[str] = []
         for path in paths:
             take = path.name.removesuffix(".gz").removesuffix(".bvh")
             if take_is_validation(take) != (split == "val"):

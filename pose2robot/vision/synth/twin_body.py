@@ -20,7 +20,6 @@ import numpy as np
 
 from pose2robot.twins.human.anthropometry import DEFAULT_STATURE_M
 from pose2robot.twins.human.correction import correct_twin
-from pose2robot.twins.human.joints import PARENT
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.meshes import load_part_meshes, part_specs
 from pose2robot.twins.human.model import HumanTwin
@@ -33,7 +32,7 @@ def _parts() -> tuple[tuple[str, J, J, np.ndarray, np.ndarray], ...]:
         (
             s.name,
             s.carrier,
-            PARENT[s.carrier],
+            s.anchor,
             np.asarray(meshes[s.name].vertices, dtype=float),
             np.asarray(meshes[s.name].faces),
         )
@@ -43,7 +42,7 @@ def _parts() -> tuple[tuple[str, J, J, np.ndarray, np.ndarray], ...]:
 
 def twin_part_joints() -> dict[str, tuple[J, ...]]:
     """Skeleton joints each twin part touches (hands and feet: only their wrist / ankle)."""
-    out = {}
+    out: dict[str, tuple[J, ...]] = {}
     for name, carrier, anchor, _, _ in _parts():
         out[name] = (carrier,) if name.endswith(("hand", "foot")) else (anchor, carrier)
     return out

@@ -15,6 +15,7 @@ from __future__ import annotations
 import copy
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -61,9 +62,10 @@ _INMOOV_FINGERS = ("thumb", "index", "middle", "ring", "pinky")
 
 
 def _xyz(el: ET.Element | None) -> np.ndarray:
-    if el is None or el.find("origin") is None:
+    origin = el.find("origin") if el is not None else None
+    if origin is None:
         return np.zeros(3)
-    return np.array([float(v) for v in el.find("origin").get("xyz", "0 0 0").split()])  # type: ignore[union-attr]
+    return np.array([float(v) for v in origin.get("xyz", "0 0 0").split()])
 
 
 def inmoov_velocity(joint: str) -> float:
@@ -94,7 +96,7 @@ def link_shapes(robot_el: ET.Element, robot: str) -> dict[str, trimesh.Trimesh]:
             kind, size, centre = BODY_SHAPES[robot][link]
             parts.append(_solid(kind, size, centre))
         if parts:
-            out[link] = trimesh.util.concatenate(parts)  # type: ignore[assignment]  # a Trimesh for Trimesh parts
+            out[link] = cast(trimesh.Trimesh, trimesh.util.concatenate(parts))  # Trimesh parts: a Trimesh
     return out
 
 

@@ -37,7 +37,7 @@ import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 from tqdm import tqdm
@@ -55,6 +55,16 @@ from pose2robot.vision.skeleton3d import normalise_root_relative
 
 log = logging.getLogger(__name__)
 Box = tuple[float, float, float, float]
+
+
+@runtime_checkable
+class _Lifting(Protocol):
+    """An estimator that may carry a 2D -> 3D lifter (ours, ``PoseEstimator``, when its weights ship one)."""
+
+    @property
+    def has_lifter(self) -> bool: ...
+
+    def lift(self, keypoints_px: np.ndarray) -> np.ndarray: ...
 
 
 @dataclass(frozen=True)
@@ -171,8 +181,8 @@ def _synth_eval(est: Estimator, synth_dir: Path, limit: int | None) -> dict[str,
     run = estimate_keypoints(est, _render_images(files, n))
     pck_2d = pck02_lsp(run.keypoints_px, kp2d, vis)
     extra = {}
-    if getattr(est, "has_lifter", False):
-        lifted = np.stack([est.lift(k) for k in kp2d])  # type: ignore[attr-defined]
+    if isinstance(est, _Lifting) and est.has_lifter:
+        lifted = np.stack([est.lift(k) for k in kp2d])
         extra["mpjpe_root_mm_lifter_exact_2d"] = 1000.0 * mpjpe_root(lifted, labels_cam)
     hit = [r for r in run.estimates if r is not None]
     if not hit:

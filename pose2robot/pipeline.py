@@ -1,10 +1,16 @@
-"""The composition root of one transfer: image or skeleton or hand-set twin -> YuMi targets [-> PLC].
+"""The composition root of one transfer: image or skeleton or hand-set twin -> robot targets [-> robot].
 
 Front ends (CLI ``run`` / ``report``, the HTTP service, the viewer) build a :class:`Pipeline` once and call
-it per request; it owns the estimator (heavy: torch) and nothing else. Each call returns a frozen
-:class:`Transfer` with per-stage timings (milliseconds, ``time.perf_counter``). Delivery to a PLC is a
-separate step (:func:`deliver`) so that a transfer can be inspected, reported or edited before the robot
-moves.
+it per request; it owns the estimator (heavy: torch) and the robot profile (``robots/``: YuMi by default,
+InMoov or NAO). Each call returns a frozen :class:`Transfer` with per-stage timings (milliseconds,
+``time.perf_counter``); its ``mapping`` is a :class:`~pose2robot.robots.base.RobotMapping` (YuMi's wraps
+``mapping.retarget.MappingResult``: the same targets, JSON and figures). Delivery to the robot's controller
+(YuMi: the PLC; InMoov, NAO: the robot PC) is a separate step (:func:`deliver`) so that a transfer can be
+inspected, reported or edited before the robot moves.
+
+Mirror (``MappingConfig(mirror=True)``): a skeleton is reflected before the twin is corrected to it, a
+hand-set twin (the person's pose) is reflected (``mirror_twin``) before it is mapped; either way
+``mapping.twin`` is the pose that was mapped.
 """
 
 from __future__ import annotations
@@ -19,42 +25,55 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pose2robot.mapping.accuracy import Accuracy
-from pose2robot.mapping.retarget import (
-    MappingConfig,
-    MappingResult,
-    map_skeleton,
-    map_twin,
-    robot_pose_accuracy,
-)
-from pose2robot.twins.human.model import TwinPose
+from pose2robot.mapping.retarget import MappingConfig, map_skeleton, map_twin
+from pose2robot.robots import get_profile
+from pose2robot.robots.base import RobotMapping, RobotProfile
+from pose2robot.robots.yumi import yumi_mapping
+from pose2robot.twins.human.model import TwinPose, mirror_twin
 from pose2robot.twins.human.skeleton import Skeleton
 
-if TYPE_CHECKING:  # annotations only: importing them would load torch (vision) or pymodbus (plc)
-    from pose2robot.plc.client import SendResult
+if TYPE_CHECKING:  # annotations only: importing them would load torch (vision)
     from pose2robot.vision.backend import Estimator
     from pose2robot.vision.result import PoseEstimate
 
 
-class Mover(Protocol):
-    """What :func:`deliver` drives: ``plc.client.PlcClient`` or the service's ``RobotLink``."""
+class Delivery(Protocol):
+    """A delivered move: ``plc.motion.SendResult`` (YuMi) or ``robots.link.client.LinkMove`` (InMoov, NAO)."""
 
-    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> SendResult: ...
+    @property
+    def cmd_seq(self) -> int: ...
+    @property
+    def q_actual_rad(self) -> np.ndarray: ...
+    @property
+    def round_trip_s(self) -> float: ...
+    @property
+    def state(self) -> Any: ...
+
+    def as_dict(self) -> dict[str, Any]: ...
+
+
+class Mover(Protocol):
+    """What :func:`deliver` drives: ``plc.client.PlcClient``, ``robots.link.client.RobotLinkClient`` or the
+    service's ``RobotLink``."""
+
+    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> Delivery: ...
 
 
 @dataclass(frozen=True, eq=False)
 class Transfer:
     """One transfer. ``source``: "image", "skeleton" or "twin". ``skeleton``: the skeleton it was mapped
     from (image and skeleton transfers; None for a hand-set twin). ``estimate``: the vision result (image
-    transfers; its ``skeleton`` is ``skeleton``). ``delivery``: the PLC's acknowledged read-back once
-    delivered; ``robot_accuracy``: type II of the read-back pose against the human twin."""
+    transfers; its ``skeleton`` is ``skeleton``). ``delivery``: the robot controller's acknowledged
+    read-back once delivered; ``robot_accuracy``: type II of the read-back pose against the human twin.
+    ``mapping.robot``: the robot it was mapped onto."""
 
     id: str
     source: str
-    mapping: MappingResult
+    mapping: RobotMapping
     timings_ms: dict[str, float]
     estimate: PoseEstimate | None = None
     skeleton: Skeleton | None = None
-    delivery: SendResult | None = None
+    delivery: Delivery | None = None
     robot_accuracy: Accuracy | None = None
     created_s: float = field(default_factory=time.time)
 
@@ -78,12 +97,17 @@ def _ms(t0: float) -> float:
 
 
 class Pipeline:
-    """``Pipeline(estimator)``: ``estimator`` is a ``vision.estimator.Estimator`` (our PoseNet backend,
-    the MediaPipe backend) or None for skeleton/twin-only use."""
+    """``Pipeline(estimator, config, robot)``: ``estimator`` is a ``vision.estimator.Estimator`` (our
+    PoseNet backend, the MediaPipe backend) or None for skeleton/twin-only use; ``robot`` one of
+    ``robots.ROBOTS`` (default ``"yumi"``). YuMi is mapped with the whole ``config``
+    (``mapping.retarget``); the other profiles take its ``mirror``."""
 
-    def __init__(self, estimator: Estimator | None = None, config: MappingConfig | None = None) -> None:
+    def __init__(
+        self, estimator: Estimator | None = None, config: MappingConfig | None = None, robot: str = "yumi"
+    ) -> None:
         self.estimator = estimator
         self.config = config or MappingConfig()
+        self.profile: RobotProfile = get_profile(robot)
 
     def from_image(
         self, rgb: np.ndarray, config: MappingConfig | None = None, box: Sequence[float] | None = None
@@ -103,31 +127,41 @@ class Pipeline:
         """A (15, 3) array is validated here; a :class:`Skeleton` was validated where it was made."""
         t0 = time.perf_counter()
         skeleton = Skeleton.of(skeleton)
-        mapping = map_skeleton(skeleton, config or self.config)
+        config = config or self.config
+        if self.profile.name == "yumi":
+            mapping = yumi_mapping(map_skeleton(skeleton, config))
+        else:
+            mapping = self.profile.map_skeleton(skeleton.p_m, config.mirror)
         t_map = _ms(t0)
         return Transfer(_new_id(), "skeleton", mapping, {"map": t_map, "total": t_map}, skeleton=skeleton)
 
     def from_twin(self, pose: TwinPose, config: MappingConfig | None = None) -> Transfer:
+        """A hand-set twin (the person's pose; reflected first when ``config.mirror``)."""
         t0 = time.perf_counter()
-        mapping = map_twin(pose, config or self.config)
+        config = config or self.config
+        mapped = mirror_twin(pose) if config.mirror else pose
+        if self.profile.name == "yumi":
+            mapping = yumi_mapping(map_twin(mapped, config))
+        else:
+            mapping = self.profile.map_twin(mapped)
         t_map = _ms(t0)
         return Transfer(_new_id(), "twin", mapping, {"map": t_map, "total": t_map})
 
 
 def deliver(transfer: Transfer, plc: Mover, timeout_s: float | None = None, wait: bool = False) -> Transfer:
-    """Send a transfer's targets through a connected ``plc.client.PlcClient`` (or anything with its
-    ``move_to``).
+    """Send a transfer's targets through a connected client of its robot (``plc.client.PlcClient`` for
+    YuMi, ``profile.client(...)`` for InMoov / NAO, or anything with their ``move_to``).
 
-    Uses ``move_to``: a target within the PLC's step limit of the actual pose is one acknowledged command;
-    a farther one is streamed as step-limited intermediate targets first. ``wait=False`` returns once the
+    Uses ``move_to``: a target within the step limit of the actual pose is one acknowledged command; a
+    farther one is streamed as step-limited intermediate targets first. ``wait=False`` returns once the
     final target is acknowledged, ``wait=True`` once the robot reports it is at the target. The read-back
-    pose's accuracy type II against the human twin is attached.
+    pose's accuracy type II against the human twin is attached (timing key ``plc``, for every robot).
     """
     t0 = time.perf_counter()
     result = plc.move_to(transfer.mapping.q_rad, timeout_s=timeout_s, wait=wait)
     t_plc = _ms(t0)
     timings = {**transfer.timings_ms, "plc": t_plc, "total": transfer.timings_ms["total"] + t_plc}
-    acc = robot_pose_accuracy(transfer.mapping, result.q_actual_rad)
+    acc = get_profile(transfer.mapping.robot).pose_accuracy(transfer.mapping, result.q_actual_rad)
     return replace(transfer, delivery=result, robot_accuracy=acc, timings_ms=timings)
 
 

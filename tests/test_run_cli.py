@@ -125,3 +125,45 @@ def test_dry_run_with_a_person_box(person_image, capsys) -> None:
     assert np.allclose([got[n] for n in got], boxed.joints_body_m, atol=2e-5)
     rc, _, err = _run(capsys, str(person_image), "--dry-run", "--box", "5,5,1,1")
     assert rc == 2 and "x0 < x1" in err
+
+
+# ---- --robot inmoov | nao: the robot PC's line protocol, against its emulator on loopback -------------------
+
+
+@pytest.mark.parametrize("robot", ["inmoov", "nao"])
+def test_line_robot_delivers_within_limits(robot, person_image, capsys) -> None:
+    from pose2robot.robots import get_profile
+    from pose2robot.robots.link.emulator import RobotEmulator
+
+    profile = get_profile(robot)
+    with RobotEmulator(profile, port=0) as emulator:
+        rc, out, err = _run(
+            capsys, str(person_image), "--robot", robot, "--plc", f"127.0.0.1:{emulator.port}", "--wait", "--json"
+        )
+        assert rc == 0, err
+        result = json.loads(out)
+        assert result["robot"]["name"] == robot and result["robot"]["order"] == list(profile.joint_names)
+        q_target = np.array([result["robot"]["joints"][n] for n in profile.joint_names])
+        assert not profile.limit_violations(q_target)
+        assert emulator.refused_sets == 0 and emulator.accepted_sets >= 1  # every SET was inside the limits
+        delivery = result["plc"]
+        assert delivery["state"] == "AT_TARGET" and delivery["steps"] == emulator.accepted_sets
+        q_actual = np.array([delivery["actual"][n] for n in profile.joint_names])
+        assert np.allclose(q_actual, q_target, atol=1e-3) and np.allclose(emulator.q_actual, q_target, atol=1e-3)
+        # the same targets as the profile's mapping of the estimated skeleton (JSON rounded to 1e-5 m)
+        p = np.array([result["skeleton"]["joints"][n] for n in result["skeleton"]["joints"]])
+        assert np.allclose(q_target, profile.map_skeleton(p).q_rad, atol=1e-3)
+        assert result["accuracy"]["type_ii_robot_actual"]["mean"] == pytest.approx(
+            result["accuracy"]["type_ii"]["mean"], abs=1.0
+        )
+        assert not emulator._armed  # close() released the robot (STOP): its watchdog will not latch a fault
+    rc, out, err = _run(capsys, str(person_image), "--robot", robot, "--dry-run")
+    assert rc == 0 and f"({robot})" in out and "not sent" in out
+
+
+def test_line_robot_unreachable_exits_4(person_image, capsys) -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rc, out, err = _run(capsys, str(person_image), "--robot", "nao", "--robot-address", f"127.0.0.1:{port}")
+    assert rc == 4 and out == "" and "cannot connect" in err and "Traceback" not in err

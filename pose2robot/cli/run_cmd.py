@@ -14,6 +14,7 @@ from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.pipeline import Pipeline, Transfer, deliver
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.registers import PlcState, RegisterMap
+from pose2robot.robots import ROBOTS, get_profile
 from pose2robot.vision.image_io import read_image
 
 
@@ -26,7 +27,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.",
     )
     p.add_argument("image", help="RGB photo (JPEG, PNG, ...)")
-    p.add_argument("--plc", default="127.0.0.1:502", help="HOST:PORT of the PLC (default 127.0.0.1:502)")
+    p.add_argument("--robot", choices=ROBOTS, default="yumi", help="robot profile (default yumi; docs/robots.md)")
+    p.add_argument(
+        "--plc",
+        "--robot-address",
+        dest="plc",
+        default=None,
+        metavar="HOST:PORT",
+        help="the robot's controller: YuMi's PLC, InMoov's / NAO's robot PC (default 127.0.0.1 and the "
+        "robot's port: yumi 502, inmoov 5800, nao 5810, as robot-sim)",
+    )
     p.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm drives right arm)")
     p.add_argument("--wait", action="store_true", help="wait until the robot reports it is at the target")
@@ -47,17 +57,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pose2robot.vision.estimator import make_estimator  # torch is imported only for this command
 
-    host, port = parse_host_port(args.plc)
+    profile = get_profile(args.robot)
+    host, port = parse_host_port(args.plc or f"127.0.0.1:{profile.default_port}")
     rgb = read_image(args.image)
     with make_estimator(args.backend, weights=args.weights) as estimator:
-        transfer = Pipeline(estimator, MappingConfig(mirror=args.mirror)).from_image(rgb, box=args.box)
-    if not args.dry_run:
+        pipeline = Pipeline(estimator, MappingConfig(mirror=args.mirror), robot=args.robot)
+        transfer = pipeline.from_image(rgb, box=args.box)
+    if not args.dry_run and args.robot == "yumi":
         if not args.verbose:
             logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
         with PlcClient(
             host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
         ) as plc:
             transfer = deliver(transfer, plc, wait=args.wait)
+    elif not args.dry_run:  # the robot PC's line protocol: limits checked before sending, step-limited approach
+        with profile.client(host, port, connect_timeout_s=args.connect_timeout) as robot:
+            transfer = deliver(transfer, robot, wait=args.wait)
     if args.json:
         print(json.dumps(transfer.to_json(), allow_nan=False))
     else:
@@ -67,17 +82,20 @@ def run(args: argparse.Namespace) -> int:
 
 def _summary(t: Transfer) -> str:
     acc = t.mapping.accuracy
+    robot = "" if t.mapping.robot == "yumi" else f" ({t.mapping.robot})"
     lines = [
         f"transfer {t.id}: person score {t.estimate.person_score:.2f}",
-        f"  accuracy type II (twin -> robot twin): {acc.mean_pct:.2f} %",
+        f"  accuracy type II (twin -> robot twin{robot}): {acc.mean_pct:.2f} %",
     ]
     if t.delivery is not None:
         d = t.delivery
         lines.append(f"  delivered: cmd_seq {d.cmd_seq} acknowledged; round trip {d.round_trip_s * 1e3:.2f} ms")
-        moving = "" if d.state == PlcState.AT_TARGET else " (robot still moving; --wait reports the arrival pose)"
+        arrived = d.state == PlcState.AT_TARGET if t.mapping.robot == "yumi" else d.state == "AT_TARGET"
+        moving = "" if arrived else " (robot still moving; --wait reports the arrival pose)"
         lines.append(f"  accuracy type II (read-back pose -> twin): {t.robot_accuracy.mean_pct:.2f} %{moving}")
+        width = max(16, *map(len, t.mapping.joint_names))
         for name, qt, qa in zip(t.mapping.robot_joints(), t.mapping.q_rad, d.q_actual_rad, strict=True):
-            lines.append(f"    {name:<16} target {np.degrees(qt):9.3f}°  actual {np.degrees(qa):9.3f}°")
+            lines.append(f"    {name:<{width}} target {np.degrees(qt):9.3f}°  actual {np.degrees(qa):9.3f}°")
     else:
         lines.append("  not sent (--dry-run)")
     lines.append("  timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in t.timings_ms.items()))

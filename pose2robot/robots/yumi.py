@@ -19,7 +19,8 @@ from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, 
 from pose2robot.twins.yumi.model import YumiModel
 
 
-def _wrap(r: retarget.MappingResult) -> RobotMapping:
+def yumi_mapping(r: retarget.MappingResult) -> RobotMapping:
+    """A YuMi mapping result as a :class:`RobotMapping` (the same arrays; ``source`` keeps ``r``)."""
     return RobotMapping(
         robot="yumi",
         joint_names=URDF_JOINT_NAMES,
@@ -48,10 +49,10 @@ class YumiProfile(RobotProfile):
         self.home_rad.setflags(write=False)
 
     def map_twin(self, twin_pose: TwinPose) -> RobotMapping:
-        return _wrap(retarget.map_twin(twin_pose))
+        return yumi_mapping(retarget.map_twin(twin_pose))
 
     def map_skeleton(self, p: np.ndarray, mirror: bool = False) -> RobotMapping:
-        return _wrap(retarget.map_skeleton(p, retarget.MappingConfig(mirror=mirror)))
+        return yumi_mapping(retarget.map_skeleton(p, retarget.MappingConfig(mirror=mirror)))
 
     def fk(self, q_rad: np.ndarray) -> dict[str, np.ndarray]:
         return YumiModel.default().fk(q_rad)

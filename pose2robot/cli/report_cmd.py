@@ -12,6 +12,7 @@ import numpy as np
 
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.retarget import MappingConfig
+from pose2robot.robots import ROBOTS
 
 log = logging.getLogger(__name__)
 
@@ -25,6 +26,7 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="operator faces the robot: the person's left arm drives the robot's right arm",
     )
+    p.add_argument("--robot", choices=ROBOTS, default="yumi", help="robot profile (default yumi; docs/robots.md)")
     p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator (images)")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
@@ -38,7 +40,7 @@ def load_transfers(args: argparse.Namespace, config: MappingConfig) -> list[tupl
     if (args.image is None) == (args.skeleton is None):
         raise InvalidInput("give exactly one input: an IMAGE or --skeleton FILE")
     if args.skeleton is not None:
-        pipeline = Pipeline(None, config)
+        pipeline = Pipeline(None, config, robot=args.robot)
         return [
             (pipeline.from_skeleton(p), None, {"skeleton": where}) for where, p in read_skeleton_file(args.skeleton)
         ]
@@ -47,7 +49,7 @@ def load_transfers(args: argparse.Namespace, config: MappingConfig) -> list[tupl
 
     rgb = read_image(args.image)  # bad files fail before the estimator loads
     with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
-        transfer = Pipeline(est, config).from_image(rgb)
+        transfer = Pipeline(est, config, robot=args.robot).from_image(rgb)
     return [(transfer, rgb, {"image": str(args.image), "backend": args.backend})]
 
 
@@ -88,7 +90,8 @@ def run(args: argparse.Namespace) -> int:
     report = build_report(transfer, config, gt, rgb, source, scene_html=not args.no_scene)
     write_report(report, args.out)
     acc = report.json["accuracy"]
-    line = f"type II {acc['type_ii']['mean']:.2f} %"
+    robot = "" if args.robot == "yumi" else f"{report.json['robot']['label']}: "
+    line = f"{robot}type II {acc['type_ii']['mean']:.2f} %"
     if acc["type_i"] is not None:
         errs = report.json["errors_vs_ground_truth"]
         line = f"type I {acc['type_i']['mean']:.2f} %, " + line
@@ -111,7 +114,14 @@ def _batch(args: argparse.Namespace, config: MappingConfig) -> int:
         )
     list_images(args.batch)  # fail on a bad folder before the estimator loads
     with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
-        doc = run_batch(args.batch, args.out, Pipeline(est, config), config, progress=True, per_image=args.per_image)
+        doc = run_batch(
+            args.batch,
+            args.out,
+            Pipeline(est, config, robot=args.robot),
+            config,
+            progress=True,
+            per_image=args.per_image,
+        )
     s = doc["summary"]
     m = s["means"]
     parts = [

@@ -65,7 +65,7 @@ def curves_figure(ev: Evaluation, dpi: int = 90) -> bytes:
     if ev.ground_truth_m is not None:
         gt = mirror_skeleton(ev.ground_truth_m) if ev.config.mirror else ev.ground_truth_m
         sets["ground truth"] = _arm_curves(skeleton_chest_arms(gt), L)
-    sets["robot"] = _arm_curves(mapping.robot_arms_body, L)  # last: thin and dashed on top
+    sets["robot"] = _arm_curves(mapping.robot_arms, L)  # last: thin and dashed on top
     fig = Figure(figsize=(9, 8.4), dpi=dpi)  # no pyplot: no global state, safe in a server thread
     axes = fig.subplots(2, 2)
     for row, side in enumerate(SIDES):

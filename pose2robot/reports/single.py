@@ -25,6 +25,7 @@ from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.reports import html as H
 from pose2robot.reports.evaluation import Evaluation, evaluate
 from pose2robot.reports.figures import curves_figure, input_picture, twins_picture
+from pose2robot.robots import LABELS
 from pose2robot.viewer.build import build_scene
 
 REPORT_VERSION = 1
@@ -81,9 +82,23 @@ def build_report(
         from pose2robot.viewer.meshcat_view import static_html  # meshcat and zmq load only for this file
 
         files["scene.html"] = timed("scene_html", static_html, scene).encode("utf-8")
+    mapping = transfer.mapping
     doc: dict[str, Any] = {
         "pose2robot_report": REPORT_VERSION,
         "input": {"source": transfer.source, "mirror": config.mirror, **(source or {})},
+        "robot": {
+            "name": mapping.robot,
+            "label": LABELS[mapping.robot],
+            "joints": len(mapping.joint_names),
+            "reachable": mapping.reachable,
+            "direction_errors_deg": dict(
+                zip(
+                    ("left_upper_arm", "left_forearm", "right_upper_arm", "right_forearm"),
+                    map(float, mapping.direction_errors_deg()),
+                    strict=True,
+                )
+            ),
+        },
         **ev.to_json(),
         "transfer": transfer.to_json(),
         "timings_ms": dict(transfer.timings_ms),
@@ -113,11 +128,15 @@ def write_report(report: Report, out_dir: str | Path) -> list[Path]:
     return paths
 
 
-def _arms_phrase(mirror: bool) -> str:
+def _arms_phrase(mirror: bool, robot: str = "YuMi") -> str:
     """How the person's arms were given to the robot (``MappingConfig.mirror``), in words."""
     if mirror:
-        return "mirrored (the person's left arm drives YuMi's right arm: operator facing the robot)"
-    return "not mirrored (the person's left arm drives YuMi's left arm)"
+        return f"mirrored (the person's left arm drives {robot}'s right arm: operator facing the robot)"
+    return f"not mirrored (the person's left arm drives {robot}'s left arm)"
+
+
+def _robot_label(doc: dict[str, Any]) -> str:
+    return str(doc.get("robot", {}).get("label", "YuMi"))
 
 
 def _input_fact(key: str, value: Any) -> str:
@@ -136,7 +155,8 @@ def twins_caption(doc: dict[str, Any]) -> str:
         overlays.append("the ground truth in green")
     with_ = f", with {' and '.join(overlays)}" if overlays else ""
     return (
-        f"human twin (left{with_}) and YuMi twin (right); arm Bezier curves: orange (human), magenta (robot); "
+        f"human twin (left{with_}) and {_robot_label(doc)} twin (right); arm Bezier curves: orange (human), "
+        "magenta (robot); "
         "dots: the 7 sample points each curve is compared at"
     )
 
@@ -145,10 +165,12 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
     """The HTML page of a report document (images embedded)."""
     tr = doc["transfer"]
     inp = doc["input"]
+    label = _robot_label(doc)
     parts = [
         "<p>"
         + " · ".join(f"<b>{H.fmt(k)}</b>: {_input_fact(k, v)}" for k, v in inp.items() if k != "mirror")
-        + f" · <b>arms</b>: {_arms_phrase(bool(inp.get('mirror')))} · <b>transfer</b>: {H.fmt(tr['id'])}</p>"
+        + f" · <b>robot</b>: {H.fmt(label)} ({len(tr['robot']['joints'])} joints)"
+        + f" · <b>arms</b>: {_arms_phrase(bool(inp.get('mirror')), label)} · <b>transfer</b>: {H.fmt(tr['id'])}</p>"
     ]
     pics = []
     if "input.png" in files:
@@ -156,7 +178,7 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
             f"<td>{H.img(files['input.png'], 'input image with estimated 2D keypoints')}<br>"
             "input image, estimated 2D keypoints</td>"
         )
-    pics.append(f"<td>{H.img(files['twins.png'], 'human twin and YuMi twin')}<br>{twins_caption(doc)}</td>")
+    pics.append(f"<td>{H.img(files['twins.png'], f'human twin and {label} twin')}<br>{twins_caption(doc)}</td>")
     parts.append(f"<table><tr>{''.join(pics)}</tr></table>")
     parts.append("<h2>Accuracy</h2>" + H.accuracy_table(doc["accuracy"]))
     acc = doc["accuracy"]
@@ -176,7 +198,7 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
     parts.append("<h2>Arm curves</h2>" + H.img(files["curves.png"], "normalised arm Bezier curves"))
     joints = tr["robot"]["joints"]
     rows = [[H.fmt(n), H.fmt(float(np.degrees(v)), 2)] for n, v in joints.items()]
-    parts.append("<h2>YuMi joint targets</h2>" + H.table(["joint", "deg"], rows))
+    parts.append(f"<h2>{H.fmt(label)} joint targets</h2>" + H.table(["joint", "deg"], rows))
     if tr.get("saturated"):
         parts.append(f"<p>At joint limits (pose not fully reachable): {H.fmt(', '.join(tr['saturated']))}</p>")
     trows = [[H.fmt(k), H.fmt(v, 1)] for k, v in doc["timings_ms"].items()]

@@ -12,8 +12,10 @@ from pose2robot.errors import InvalidInput
 from pose2robot.robots.base import RobotMapping, RobotProfile
 
 ROBOTS = ("yumi", "inmoov", "nao")
+#: How each robot is named in text (reports, the operator page).
+LABELS = {"yumi": "YuMi", "inmoov": "InMoov", "nao": "NAO"}
 
-__all__ = ["ROBOTS", "RobotMapping", "RobotProfile", "get_profile"]
+__all__ = ["LABELS", "ROBOTS", "RobotMapping", "RobotProfile", "get_profile"]
 
 
 @cache

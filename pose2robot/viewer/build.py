@@ -1,8 +1,10 @@
 """Build the viewer's :class:`~pose2robot.viewer.scene.Scene` of one transfer: both twins side by side.
 
-Layout (world frame = the robot's ``yumi_body`` raised onto a table; x forward, y robot's left, z up, m):
+Layout (world frame = the robot's frame placed in the room; x forward, y robot's left, z up, m):
 
-* **YuMi twin** on a table top at ``(0, 0, table_height_m)``, facing +x, posed by ``fk(q_rad)``.
+* **Robot twin** of the transfer's robot (``transfer.mapping.robot``), facing +x, posed by its ``fk(q_rad)``:
+  YuMi's ``yumi_body`` on a table top at ``(0, 0, table_height_m)``; InMoov and NAO standing on the floor
+  (their URDF root raised so that the lowest point of their home pose's meshes is at z = 0, no table).
 * **Human twin** beside it, to the robot's right, pelvis at ``(0, human_y_m, pelvis height)``, facing +x
   too — both face the same way, so with the default (non-mirrored) mapping the person's left arm and the
   robot's left arm are on the same side of the picture and the two arm curves look alike. The twin is
@@ -12,7 +14,7 @@ Layout (world frame = the robot's ``yumi_body`` raised onto a table; x forward, 
   An optional ground-truth skeleton is drawn the same way.
 * **Bezier curves** (Eq. 19): each arm's 6th-degree curve with its 7 sample points ``C(k/6)``, the
   human's on the human twin (its shoulder–elbow–wrist) and the robot's on the robot (its arm bones,
-  ``mapping/ik.arm_bones``).
+  ``RobotMapping.robot_arms`` in the robot's chest-equivalent frame; YuMi ``mapping/ik.arm_bones``).
 
 Node paths: ``robot/table``, ``robot/<link>``, ``human/<part>``, ``skeleton/{bones,joints}``,
 ``ground_truth/{bones,joints}``, ``curves/{human,robot}/{left,right}`` (dense strip) and
@@ -22,6 +24,7 @@ Node paths: ``robot/table``, ``robot/<link>``, ``human/<part>``, ``skeleton/{bon
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -29,6 +32,7 @@ import trimesh
 
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.bezier import arm_samples, equidistant_control_points, evaluate
+from pose2robot.robots import get_profile
 from pose2robot.twins.human.anthropometry import DEFAULT_STATURE_M, RATIOS
 from pose2robot.twins.human.frames import align_to_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, SIDES, HumanJoint
@@ -36,7 +40,7 @@ from pose2robot.twins.human.meshes import load_part_meshes, part_specs
 from pose2robot.twins.human.model import TwinPose
 from pose2robot.twins.human.skeleton import Skeleton, mirror_skeleton
 from pose2robot.twins.yumi.model import YumiModel
-from pose2robot.viewer.robot_visuals import default_visuals, load_visual_mesh
+from pose2robot.viewer.robot_visuals import default_visuals, load_visual_mesh, robot_visuals
 from pose2robot.viewer.scene import RGB, CameraView, LineNode, MeshNode, Node, PointsNode, Scene
 
 if TYPE_CHECKING:
@@ -148,6 +152,53 @@ def robot_nodes(q_rad: np.ndarray, layout: Layout, model: YumiModel | None = Non
     return nodes
 
 
+@cache
+def floor_offset_m(robot: str) -> float:
+    """How far a standing robot's URDF root is raised: minus the lowest mesh vertex z at its home pose."""
+    profile = get_profile(robot)
+    poses = profile.fk(profile.home_rad)
+    lowest = min(
+        float(_apply(poses[v.link] @ v.T_link_visual, load_visual_mesh(v.mesh_path, v.scale).vertices)[:, 2].min())
+        for v in robot_visuals(robot)
+        if v.link in poses
+    )
+    return -lowest
+
+
+def T_world_robot(robot: str, layout: Layout) -> np.ndarray:
+    """The robot's URDF root in the world: YuMi on the table (``Layout.T_world_robot``), others on the floor."""
+    if robot == "yumi":
+        return layout.T_world_robot()
+    T = np.eye(4)
+    T[2, 3] = floor_offset_m(robot)
+    return T
+
+
+def profile_robot_nodes(robot: str, q_rad: np.ndarray, layout: Layout) -> list[Node]:
+    """A standing robot (InMoov, NAO): every URDF link visual at ``T_world_robot @ fk(q)[link] @ T_link_visual``."""
+    poses = get_profile(robot).fk(q_rad)
+    T_world = T_world_robot(robot, layout)
+    nodes: list[Node] = []
+    seen: set[str] = set()
+    for vis in robot_visuals(robot):
+        path = f"robot/{vis.link}" if vis.link not in seen else f"robot/{vis.link}_{len(seen)}"
+        seen.add(vis.link)
+        if vis.link not in poses:
+            raise InvalidInput(f"URDF visual of link {vis.link} has no pose in the {robot} model")
+        mesh = load_visual_mesh(vis.mesh_path, vis.scale)
+        nodes.append(
+            MeshNode(
+                path,
+                mesh.vertices,
+                mesh.faces,
+                T_world @ poses[vis.link] @ vis.T_link_visual,
+                tuple(vis.rgba[:3]),
+                min(vis.rgba[3], layout.robot_opacity),
+            )
+        )
+    return nodes
+
+
 def skeleton_nodes(name: str, p_world: np.ndarray, rgb: RGB) -> list[Node]:
     """Bones as line segments and joints as points of a (15, 3) world-frame skeleton."""
     segs = np.array([[p_world[a], p_world[b]] for a, b in _BONES]).reshape(-1, 3)
@@ -179,7 +230,14 @@ def build_scene(
     with ``MappingConfig(mirror=True)`` (skeletons are then reflected like the mapping input)."""
     mapping = transfer.mapping
     pose = mapping.twin
-    nodes = robot_nodes(mapping.q_rad, layout, model)
+    robot = mapping.robot
+    if robot == "yumi":
+        nodes = robot_nodes(mapping.q_rad, layout, model)
+        T_world_chest = layout.T_world_robot()
+    else:
+        nodes = profile_robot_nodes(robot, mapping.q_rad, layout)
+        profile = get_profile(robot)
+        T_world_chest = T_world_robot(robot, layout) @ profile.fk(mapping.q_rad)[profile.chest_link]
     human, T_world_input = human_nodes(pose, layout)
     nodes += human
     T_world_body = layout.T_world_human_body(pose)
@@ -191,7 +249,7 @@ def build_scene(
             p_shown = mirror_skeleton(p) if mirror else np.asarray(p, dtype=float)
             nodes += skeleton_nodes(name, _apply(T_world_body, align_to_twin(p_shown, pose.twin)), rgb)
     human_arms = {s: _apply(T_world_input, pose.p_m[list(ARM_JOINTS[s])]) for s in SIDES}
-    robot_arms = {s: _apply(layout.T_world_robot(), mapping.robot_arms_body[s]) for s in SIDES}
+    robot_arms = {s: _apply(T_world_chest, mapping.robot_arms[s]) for s in SIDES}
     nodes += curve_nodes("human", human_arms, layout.human_curve_rgb)
     nodes += curve_nodes("robot", robot_arms, layout.robot_curve_rgb)
     target = np.array([0.0, layout.human_y_m / 2.0, 1.0])
@@ -199,6 +257,7 @@ def build_scene(
     acc = mapping.accuracy
     info = {
         "transfer_id": transfer.id,
+        "robot": robot,
         "source": transfer.source,
         "accuracy_type_ii_pct": {"left": acc.left.accuracy_pct, "right": acc.right.accuracy_pct, "mean": acc.mean_pct},
         "saturated": list(mapping.saturated),

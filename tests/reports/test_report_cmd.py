@@ -115,3 +115,28 @@ def test_real_estimator_blank_image_is_no_person(images, files) -> None:
     """Our CNN as a real peer: a flat grey image has no person (exit 3), a corrupt one is exit 2."""
     assert main(["report", str(images["flat"]), "--out", str(files["tmp"] / "r")]) == 3
     assert main(["report", str(images["corrupt"]), "--out", str(files["tmp"] / "r")]) == 2
+
+
+@pytest.mark.parametrize(("robot", "label"), [("inmoov", "InMoov"), ("nao", "NAO")])
+def test_report_names_the_chosen_robot(robot, label, files, capsys) -> None:
+    import numpy as np
+
+    from pose2robot.robots import get_profile
+
+    profile = get_profile(robot)
+    out = files["tmp"] / robot
+    assert main(["report", "--skeleton", str(files["pose"]), "--robot", robot, "--out", str(out), "--no-scene"]) == 0
+    doc = json.loads((out / "report.json").read_text())
+    expected = profile.map_skeleton(twin_pose_skeleton(9))
+    assert doc["robot"]["name"] == robot and doc["robot"]["joints"] == len(profile.joint_names)
+    assert doc["transfer"]["robot"]["order"] == list(profile.joint_names)
+    q = np.array([doc["transfer"]["robot"]["joints"][n] for n in profile.joint_names])
+    assert not profile.limit_violations(q, tol_rad=5e-5)  # report.json rounds to 4 decimals
+    np.testing.assert_allclose(q, expected.q_rad, atol=5e-5)
+    assert doc["accuracy"]["type_ii"]["mean"] == pytest.approx(expected.accuracy.mean_pct, abs=1e-3)
+    got = list(doc["robot"]["direction_errors_deg"].values())
+    np.testing.assert_allclose(got, expected.direction_errors_deg(), atol=1e-3)
+    html = (out / "report.html").read_text()
+    assert f"{label} joint targets" in html and f"<b>robot</b>: {label} ({len(profile.joint_names)} joints)" in html
+    assert f"human twin and {label} twin" in html and "YuMi" not in html
+    assert capsys.readouterr().out.startswith(f"{label}: type II ")

@@ -120,7 +120,7 @@ def test_skeleton_lies_on_twin_and_curves_on_arms(transfer) -> None:
         d_skel = w - s
         cos = d_twin @ d_skel / np.linalg.norm(d_twin) / np.linalg.norm(d_skel)
         assert cos > 0.99  # same pose, the twin's own proportions
-        bones = transfer.mapping.robot_arms_body[side]
+        bones = transfer.mapping.robot_arms[side]
         robot_world = _apply(Layout().T_world_robot(), bones)
         samples = scene.node(f"curves/robot/{side}_samples").points
         np.testing.assert_allclose(samples, arm_samples(*robot_world), atol=1e-12)
@@ -156,3 +156,38 @@ def test_info_carries_type_ii(transfer) -> None:
     info = build_scene(transfer).info
     assert info["accuracy_type_ii_pct"]["mean"] == pytest.approx(transfer.mapping.accuracy.mean_pct)
     assert info["transfer_id"] == transfer.id
+
+
+# ---- InMoov and NAO: the chosen robot's twin beside the human twin ------------------------------------------
+
+
+@pytest.mark.parametrize("robot", ["inmoov", "nao"])
+def test_profile_robot_links_match_yourdfpy_and_stand_on_the_floor(robot) -> None:
+    """Every visual where an independent URDF implementation puts it at the mapped joints; the robot
+    stands on the floor (no table), beside the human twin; its arm curves start at its shoulders."""
+    from pose2robot.robots import get_profile
+    from pose2robot.viewer.build import T_world_robot
+    from pose2robot.viewer.robot_visuals import robot_visuals
+
+    profile = get_profile(robot)
+    transfer = Pipeline(robot=robot).from_skeleton(random_skeleton(3))
+    scene = build_scene(transfer)
+    assert scene.info["robot"] == robot
+    urdf = yourdfpy.URDF.load(str(asset_path("models", robot, f"{robot}.urdf")), load_meshes=False)
+    urdf.update_cfg(dict(zip(profile.joint_names, transfer.mapping.q_rad, strict=True)))
+    T_world = T_world_robot(robot, Layout())
+    visuals = robot_visuals(robot)
+    assert len(scene.under("robot")) == len(visuals) and not any("table" in n.path for n in scene.under("robot"))
+    for vis in visuals:
+        T = urdf.get_transform(frame_to=vis.link, frame_from=urdf.base_link) @ vis.T_link_visual
+        np.testing.assert_allclose(scene.node(f"robot/{vis.link}").T_world_node, T_world @ T, atol=1e-9)
+    lowest = min(float(n.world_vertices()[:, 2].min()) for n in scene.under("robot"))
+    assert T_world[2, 3] > 0.0 and lowest == pytest.approx(0.0, abs=1e-9)  # feet (NAO) / pedestal (InMoov) on the floor
+    robot_y = np.concatenate([n.world_vertices()[:, 1] for n in scene.under("robot")])
+    human_y = np.concatenate([n.world_vertices()[:, 1] for n in scene.under("human")])
+    assert robot_y.min() > human_y.max() - 0.3  # beside the human twin (robot's left of it), barely touching
+    chest = T_world @ profile.fk(transfer.mapping.q_rad)[profile.chest_link]
+    for side in SIDES:
+        bones_world = _apply(chest, transfer.mapping.robot_arms[side])
+        np.testing.assert_allclose(scene.node(f"curves/robot/{side}").points[[0, -1]], bones_world[[0, 2]], atol=1e-12)
+    assert len(scene.under("human")) == 18 and scene.node("skeleton/joints").points.shape == (15, 3)

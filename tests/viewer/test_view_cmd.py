@@ -171,3 +171,18 @@ def test_the_meshcat_server_ends_when_the_viewer_is_killed_hard(two_poses) -> No
         proc.wait(timeout=30)
         assert _wait_until(lambda: not _alive(child), 30), f"meshcat server {child} outlived the viewer"
         assert _refused(url)
+
+
+@pytest.mark.parametrize("robot", ["inmoov", "nao"])
+def test_html_snapshot_of_another_robot(robot, skeleton_file, tmp_path, capsys) -> None:
+    from pose2robot.viewer.robot_visuals import robot_visuals
+
+    out = tmp_path / f"{robot}.html"
+    assert main(["view", "--skeleton", str(skeleton_file), "--robot", robot, "--html", str(out)]) == 0
+    page = out.read_text()
+    assert "MeshCat.Viewer" in page
+    # one command per mesh node (human 18 + the robot's links) plus the curves, skeleton and camera
+    assert page.count('fetch("data:') > 18 + len(robot_visuals(robot))
+    yumi = tmp_path / "yumi.html"
+    assert main(["view", "--skeleton", str(skeleton_file), "--html", str(yumi)]) == 0
+    assert page != yumi.read_text()

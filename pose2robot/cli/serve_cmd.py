@@ -7,6 +7,7 @@ import logging
 
 from pose2robot.cli.plc_cmds import parse_host_port
 from pose2robot.errors import Pose2RobotError
+from pose2robot.robots import ROBOTS
 
 log = logging.getLogger(__name__)
 
@@ -20,7 +21,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1, loopback only)")
     p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
-    p.add_argument("--plc", metavar="HOST:PORT", help="the PLC's Modbus TCP server (no robot if omitted)")
+    p.add_argument(
+        "--robot", choices=ROBOTS, default="yumi", help="the cell's robot, the page's first choice (default yumi)"
+    )
+    p.add_argument(
+        "--plc",
+        "--robot-address",
+        dest="plc",
+        metavar="HOST:PORT",
+        help="the robot's controller: YuMi's PLC (Modbus TCP), InMoov's / NAO's robot PC (line protocol; "
+        "robot-sim listens on 5800 / 5810); no robot if omitted",
+    )
     p.add_argument(
         "--token-file",
         metavar="FILE",
@@ -50,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
         plc=parse_host_port(args.plc) if args.plc else None,
         token=load_token(args.token_file),
         mirror=args.mirror,
+        robot=args.robot,
         max_upload_bytes=int(args.max_upload_mb * 2**20),
     )
     if not config.is_loopback:
@@ -63,9 +75,10 @@ def run(args: argparse.Namespace) -> int:
     estimator, error = _estimator(args)
     try:
         app = create_app(config, estimator=estimator, estimator_error=error)
+        controller = "PLC" if args.robot == "yumi" else f"{args.robot} robot PC"
         print(
             f"pose2robot serve: http://{config.host}:{config.port}/ (API docs at /docs); "
-            f"PLC {args.plc or 'none'}; robot control {'on' if config.token else 'off (no token)'}",
+            f"{controller} {args.plc or 'none'}; robot control {'on' if config.token else 'off (no token)'}",
             flush=True,
         )
         uvicorn.run(app, host=config.host, port=config.port, log_level="info" if args.verbose else "warning")

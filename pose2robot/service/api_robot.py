@@ -1,4 +1,5 @@
-"""Robot: read-back, stop, send, reset. Everything that writes to the PLC needs the robot token."""
+"""Robot: read-back, stop, send, reset of the cell's robot (YuMi's PLC or InMoov's / NAO's robot PC).
+Everything that writes to the robot's controller needs the robot token."""
 
 from __future__ import annotations
 
@@ -9,22 +10,23 @@ from fastapi import APIRouter, Depends, Request
 from starlette.concurrency import run_in_threadpool
 
 from pose2robot.errors import InvalidInput
-from pose2robot.mapping.retarget import robot_pose_accuracy
+from pose2robot.robots import get_profile
 from pose2robot.service.api_transfers import ERRORS, service_of
 from pose2robot.service.auth import require_token
 from pose2robot.service.schemas import RobotSend, RobotStateOut, TransferOut
 from pose2robot.service.views import transfer_json
-from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
 router = APIRouter(prefix="/api/robot", tags=["robot"])
 
 
-def _state_json(service, fb) -> dict[str, Any]:  # noqa: ANN001
+def _state_json(service: Any, fb: Any) -> dict[str, Any]:
+    """``fb``: a ``plc.codec.Feedback`` or a ``robots.link.client.LinkState``."""
     out = fb.as_dict()
     out["plc"] = service.robot.address
+    out["robot"] = service.robot.robot
     last = service.session.latest(delivered=True)
-    if last is not None:  # how well the robot's actual pose matches the last delivered twin
-        acc = robot_pose_accuracy(last.mapping, fb.q_actual_rad)
+    if last is not None and last.mapping.robot == service.robot.robot:  # how well the actual pose matches it
+        acc = get_profile(last.mapping.robot).pose_accuracy(last.mapping, fb.q_actual_rad)
         out["last_delivered"] = {"transfer_id": last.id, "accuracy_type_ii_actual": acc.to_json()}
     return out
 
@@ -64,15 +66,17 @@ async def robot_reset(request: Request) -> dict[str, Any]:
     return _state_json(service, await run_in_threadpool(robot.reset))
 
 
-def _joint_vector(joints: dict[str, float]) -> np.ndarray:
-    missing = [n for n in URDF_JOINT_NAMES if n not in joints]
-    extra = sorted(set(joints) - set(URDF_JOINT_NAMES))
+def _joint_vector(joints: dict[str, float], robot: str) -> np.ndarray:
+    profile = get_profile(robot)
+    names = profile.joint_names
+    missing = [n for n in names if n not in joints]
+    extra = sorted(set(joints) - set(names))
     if missing or extra:
         raise InvalidInput(
-            f"joints: missing {missing}, unknown {extra}; give all 14 YuMi joints by URDF name "
-            f"(rad): {', '.join(URDF_JOINT_NAMES)}"
+            f"joints: missing {missing}, unknown {extra}; give all {len(names)} {robot} joints by URDF name "
+            f"(rad): {', '.join(names)}"
         )
-    return np.array([float(joints[n]) for n in URDF_JOINT_NAMES])
+    return np.array([float(joints[n]) for n in names])
 
 
 @router.post(
@@ -83,14 +87,15 @@ def _joint_vector(joints: dict[str, float]) -> np.ndarray:
     summary="Drive the robot to joints or a stored transfer",
 )
 async def robot_send(request: Request, body: RobotSend) -> dict[str, Any]:
-    """``{"transfer_id": ...}``: drive to a stored transfer's targets, answer the transfer with the
-    read-back. ``{"joints": {urdf_name: rad}}``: drive to these 14 values, answer the read-back. The
-    move is step-limited and waits for arrival; unsafe targets are refused before anything is written."""
+    """``{"transfer_id": ...}``: drive to a stored transfer's targets (mapped onto the cell's robot; 409
+    otherwise), answer the transfer with the read-back. ``{"joints": {urdf_name: rad}}``: drive to these
+    values (every joint of the cell's robot), answer the read-back. The move is step-limited and waits for
+    arrival; unsafe targets are refused before anything is written."""
     service = service_of(request)
     robot = service.require_robot()
     if body.transfer_id is not None:
         transfer = service.session.get(body.transfer_id)
         return transfer_json(await run_in_threadpool(service.deliver, transfer))
-    q = _joint_vector(body.joints or {})
+    q = _joint_vector(body.joints or {}, robot.robot)
     result = await run_in_threadpool(robot.move_to, q)
     return {**result.as_dict(), "units": "rad", "fault": None, "plc": robot.address}

@@ -10,6 +10,7 @@ from starlette.concurrency import run_in_threadpool
 
 from pose2robot.errors import PlcError
 from pose2robot.pipeline import Transfer
+from pose2robot.robots.link.client import RobotLinkError
 from pose2robot.service.auth import send_requested
 from pose2robot.service.core import Service
 from pose2robot.service.errors import ServiceError
@@ -30,16 +31,19 @@ def service_of(request: Request) -> Service:
 
 
 async def send_if_asked(service: Service, transfer: Transfer, send: bool) -> Transfer:
-    """Deliver when ``send``; a PLC failure keeps the computed transfer and says how to retry."""
+    """Deliver when ``send``; a PLC / robot-PC failure keeps the computed transfer and says how to retry."""
     if not send:
         return transfer
+    retry = (
+        f"The transfer {transfer.id} was computed and kept: retry with POST "
+        f'/api/robot/send {{"transfer_id": "{transfer.id}"}}'
+    )
     try:
         return await run_in_threadpool(service.deliver, transfer)
     except PlcError as exc:
-        raise exc.rephrased(
-            f"{exc}. The transfer {transfer.id} was computed and kept: retry with POST "
-            f'/api/robot/send {{"transfer_id": "{transfer.id}"}}'
-        ) from None
+        raise exc.rephrased(f"{exc}. {retry}") from None
+    except RobotLinkError as exc:
+        raise RobotLinkError(f"{exc}. {retry}") from None
 
 
 async def _missing_image(request: Request) -> ServiceError:
@@ -92,7 +96,7 @@ _SKELETON_EXAMPLE = {
     "/map",
     response_model=TransferOut,
     responses=ERRORS,
-    summary="Skeleton JSON -> human twin -> YuMi joints (as `pose2robot map`)",
+    summary="Skeleton JSON -> human twin -> robot joints (as `pose2robot map`)",
 )
 async def map_skeleton_json(
     request: Request,
@@ -101,12 +105,15 @@ async def map_skeleton_json(
     ],
     send: SendAsked,
     mirror: Annotated[bool | None, Query(description="operator faces the robot")] = None,
+    robot: Annotated[
+        str | None, Query(description="yumi, inmoov or nao (default: the robot chosen with PUT /api/robots/selected)")
+    ] = None,
 ) -> dict[str, Any]:
     """The skeleton format of ``pose2robot map --skeleton`` (15 named joints, ``units`` m/cm/mm/inch); the same
-    validation and the same numbers as the CLI and ``mapping.retarget.map_skeleton``."""
+    validation and the same numbers as the CLI (``pose2robot map --robot``) and the robot profile's mapping."""
     parsed = parse_skeleton_json(skeleton, "skeleton")
     service = service_of(request)
-    transfer = await run_in_threadpool(service.from_skeleton, parsed, mirror)
+    transfer = await run_in_threadpool(service.from_skeleton, parsed, mirror, robot)
     return transfer_json(await send_if_asked(service, transfer, send))
 
 

@@ -1,7 +1,8 @@
-"""Semi-automatic mode: read and set the human twin's joints; the YuMi pose follows (paper 001, Fig. 9).
+"""Semi-automatic mode: read and set the human twin's joints; the robot's pose follows (paper 001, Fig. 9).
 
-Every change is validated against the twin's range of motion (nothing is clipped) and mapped onto YuMi;
-``?send=true`` (robot token) also drives the robot there, so a page moving a slider makes the robot follow.
+Every change is validated against the twin's range of motion (nothing is clipped) and mapped onto the
+robot the session chose (YuMi, InMoov or NAO; mirrored when the service mirrors: the twin is the person's);
+``?send=true`` (robot token) also drives the cell's robot there, so a page moving a slider makes it follow.
 """
 
 from __future__ import annotations
@@ -24,16 +25,17 @@ router = APIRouter(prefix="/api/twin", tags=["semi-automatic mode"])
 async def _answer(service: Service, pose: TwinPose, send: bool) -> dict[str, Any]:
     transfer = await run_in_threadpool(service.from_twin, pose)
     transfer = await send_if_asked(service, transfer, send)
+    labels = await run_in_threadpool(slider_labels, service.config.mirror, transfer.mapping.robot)
     return {
         "twin": twin_json(pose),
         "transfer": transfer_json(transfer),
         "slider_ranges_deg": slider_ranges_deg(),
-        "slider_labels": slider_labels(service.config.mirror),
+        "slider_labels": labels,
         "has_recognised": service.session.has_recognised,
     }
 
 
-@router.get("", response_model=TwinOut, responses=ERRORS, summary="The current twin and its YuMi pose")
+@router.get("", response_model=TwinOut, responses=ERRORS, summary="The current twin and its robot pose")
 async def get_twin(request: Request) -> dict[str, Any]:
     """The twin the semi-automatic mode edits (neutral at start, the recognised pose after an upload),
     its Euler angles, slider ranges per joint axis and the YuMi pose it maps to."""

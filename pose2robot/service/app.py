@@ -7,7 +7,8 @@
 
 Endpoints (OpenAPI at ``/docs``, details in docs/service.md): ``/`` the operator page, ``/api/health``,
 ``/api/transfers`` (photo upload), ``/api/map`` (skeleton JSON), ``/api/transfers/{id}[/report]``,
-``/api/twin`` (semi-automatic mode), ``/api/robot/{state,stop,send,reset}``. CPU-bound work runs in the
+``/api/twin`` (semi-automatic mode), ``/api/robot/{state,stop,send,reset}``, ``/api/robots`` (the robot
+the page maps onto: YuMi, InMoov, NAO). CPU-bound work runs in the
 threadpool; the estimator and each PLC operation are used under locks (core.py, robot.py). Token and
 same-origin checks run before any body is read, and every answer carries security headers (guard.py).
 """
@@ -27,7 +28,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from pose2robot import __version__
-from pose2robot.service import api_robot, api_transfers, api_twin, api_viewer
+from pose2robot.service import api_profiles, api_robot, api_transfers, api_twin, api_viewer
 from pose2robot.service.config import ServiceConfig
 from pose2robot.service.core import Service
 from pose2robot.service.errors import BodySizeLimit, install_error_handlers
@@ -68,7 +69,7 @@ def create_app(
     @asynccontextmanager
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         await run_in_threadpool(slider_ranges_deg)  # warm the caches before the first page load
-        await run_in_threadpool(robot_followers, config.mirror)
+        await run_in_threadpool(robot_followers, config.mirror, config.robot)
         yield
 
     app = _fastapi(
@@ -87,6 +88,7 @@ def create_app(
     app.include_router(api_transfers.router)
     app.include_router(api_twin.router)
     app.include_router(api_robot.router)
+    app.include_router(api_profiles.router)
     app.include_router(api_viewer.router)
 
     @app.get("/api/health", response_model=HealthOut, tags=["service"], summary="Liveness and configuration")

@@ -31,6 +31,9 @@ class ServiceConfig:
     ``plc_connect_timeout_s``: how long one request keeps trying to reach the PLC before 503.
     ``plc_ack_timeout_s``: per command; ``max_transfers``: how many transfers are kept for GET/report.
     ``mirror``: map the person's left arm to the robot's right (operator facing the robot).
+    ``robot``: the cell's robot (``robots.ROBOTS``), the one ``plc`` addresses (YuMi: its PLC; InMoov, NAO:
+    the robot PC of the line protocol) and the page's first choice; the page may map onto another robot to
+    compare, but only the cell's robot can be sent to.
     """
 
     host: str = "127.0.0.1"
@@ -42,8 +45,13 @@ class ServiceConfig:
     plc_ack_timeout_s: float = 0.5
     max_transfers: int = 256
     mirror: bool = False
+    robot: str = "yumi"
 
     def __post_init__(self) -> None:
+        from pose2robot.robots import ROBOTS
+
+        if self.robot not in ROBOTS:
+            raise InvalidInput(f"robot must be one of {list(ROBOTS)}, got {self.robot!r}")
         if not 0 <= self.port < 65536:
             raise InvalidInput(f"port must be 0..65535, got {self.port}")
         if self.plc is not None:

@@ -1,9 +1,10 @@
 """The service's object graph and its blocking operations (called from the threadpool, never the loop).
 
-:class:`Service` owns the :class:`~pose2robot.pipeline.Pipeline` (and with it the estimator, used under a
-lock: one inference at a time), the :class:`~pose2robot.service.session.Session` and, when a PLC is
-configured, the :class:`~pose2robot.service.robot.RobotLink`. Routes stay thin: parse, call one method
-here, shape the JSON.
+:class:`Service` owns one :class:`~pose2robot.pipeline.Pipeline` per robot profile (sharing the estimator,
+used under a lock: one inference at a time; ``pipeline`` is the one of the robot the session chose), the
+:class:`~pose2robot.service.session.Session` and, when a robot controller is configured, the
+:class:`~pose2robot.service.robot.RobotLink` of the cell's robot (``ServiceConfig.robot``). Routes stay
+thin: parse, call one method here, shape the JSON.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ from typing import TYPE_CHECKING, Any
 
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.pipeline import Pipeline, Transfer, deliver
+from pose2robot.robots import LABELS, ROBOTS
 from pose2robot.service.config import ServiceConfig
-from pose2robot.service.errors import unavailable
+from pose2robot.service.errors import ServiceError, unavailable
 from pose2robot.service.robot import RobotLink
 from pose2robot.service.session import Session
 from pose2robot.twins.human.model import TwinPose
@@ -43,17 +45,49 @@ class Service:
         robot: RobotLink | None = None,
     ) -> None:
         self.config = config
-        self.pipeline = Pipeline(estimator, MappingConfig(mirror=config.mirror))
+        mapping = MappingConfig(mirror=config.mirror)
+        self.pipelines = {name: Pipeline(estimator, mapping, robot=name) for name in ROBOTS}
         self.estimator_error = estimator_error
         self._estimator_lock = threading.Lock()
-        self.session = Session(config.max_transfers)
+        self.session = Session(config.max_transfers, robot=config.robot)
         if robot is None and config.plc is not None:
             robot = RobotLink(
                 *config.plc,
                 connect_timeout_s=config.plc_connect_timeout_s,
                 ack_timeout_s=config.plc_ack_timeout_s,
+                robot=config.robot,
             )
         self.robot = robot
+
+    @property
+    def pipeline(self) -> Pipeline:
+        """The pipeline of the robot the session chose."""
+        return self.pipelines[self.session.robot]
+
+    def pipeline_for(self, robot: str | None) -> Pipeline:
+        """The pipeline of ``robot`` (None: the chosen robot's)."""
+        if robot is None:
+            return self.pipeline
+        if robot not in self.pipelines:
+            raise ServiceError(400, "InvalidInput", f"unknown robot {robot!r}; valid: {', '.join(ROBOTS)}")
+        return self.pipelines[robot]
+
+    def robots_json(self) -> dict[str, Any]:
+        """The robots the page can choose, the chosen one and the cell's (the one that can be sent to)."""
+        cell = self.robot.robot if self.robot is not None else None
+        return {
+            "robots": [
+                {
+                    "name": name,
+                    "label": LABELS[name],
+                    "joints": list(pipe.profile.joint_names),
+                    "connected": name == cell,
+                }
+                for name, pipe in self.pipelines.items()
+            ],
+            "selected": self.session.robot,
+            "cell": self.config.robot,
+        }
 
     # ---- transfers -------------------------------------------------------------------------------
     def from_image(self, data: bytes, where: str = "image", box: tuple[float, ...] | None = None) -> Transfer:
@@ -78,15 +112,18 @@ class Service:
         self.session.keep_image(transfer.id, rgb)
         return transfer
 
-    def from_skeleton(self, skeleton: Skeleton, mirror: bool | None = None) -> Transfer:
-        config = replace(self.pipeline.config, mirror=self.config.mirror if mirror is None else mirror)
-        transfer = self.pipeline.from_skeleton(skeleton, config)
+    def from_skeleton(self, skeleton: Skeleton, mirror: bool | None = None, robot: str | None = None) -> Transfer:
+        """``robot``: map onto this robot instead of the chosen one (``/api/map?robot=``)."""
+        pipeline = self.pipeline_for(robot)
+        config = replace(pipeline.config, mirror=self.config.mirror if mirror is None else mirror)
+        transfer = pipeline.from_skeleton(skeleton, config)
         self.session.add(transfer, config.mirror)
         return transfer
 
     def from_twin(self, pose: TwinPose) -> Transfer:
+        """The person's twin (sliders) mapped onto the chosen robot; mirrored when the service mirrors."""
         transfer = self.pipeline.from_twin(pose)
-        self.session.add(transfer)
+        self.session.add(transfer, self.config.mirror)
         return transfer
 
     def report(self, transfer_id: str) -> Any:
@@ -117,6 +154,14 @@ class Service:
         """Drive the robot to the transfer's targets (step-limited, waits for arrival); stores and returns
         the transfer with the PLC's read-back and its accuracy attached."""
         robot = self.require_robot()
+        if transfer.mapping.robot != robot.robot:
+            raise ServiceError(
+                409,
+                "RobotMismatch",
+                f"transfer {transfer.id} was mapped onto {LABELS[transfer.mapping.robot]}, but the cell's robot is "
+                f"{LABELS[robot.robot]} (pose2robot serve --robot {robot.robot}); choose {LABELS[robot.robot]} on "
+                "the page (PUT /api/robots/selected) and map the pose again",
+            )
         delivered = deliver(transfer, robot, timeout_s=None, wait=True)
         self.session.add(delivered)
         return delivered
@@ -139,4 +184,5 @@ class Service:
                 "last_state": robot.last_state if robot else None,
             },
             "robot_control": self.config.token is not None,
+            "robot": {"cell": self.config.robot, "selected": self.session.robot},
         }

@@ -4,7 +4,7 @@ unexpected bugs (logged with their traceback, answered without it).
 
 Status codes: InvalidInput (InvalidImage, InvalidSkeleton, ...) 400; JointLimitError and NoPersonDetected
 422; request validation 422; missing/wrong token 401; robot control disabled 403; body too large 413;
-PlcError and an unavailable estimator or PLC 503; anything else 500.
+PlcError, RobotLinkError (InMoov / NAO robot PC) and an unavailable estimator or PLC 503; anything else 500.
 """
 
 from __future__ import annotations
@@ -58,7 +58,9 @@ def error_body(type_: str, message: str, details: dict[str, Any] | None = None) 
 
 
 def _status_of(exc: Pose2RobotError) -> int:
-    if isinstance(exc, PlcError):
+    from pose2robot.robots.link.client import RobotLinkError
+
+    if isinstance(exc, PlcError | RobotLinkError):
         return 503
     if isinstance(exc, JointLimitError | NoPersonDetected):
         return 422

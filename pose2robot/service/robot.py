@@ -1,4 +1,10 @@
-"""The service's door to the robot cell: one PLC address, one commander at a time, stoppable moves.
+"""The service's door to the robot cell: one robot controller, one commander at a time, stoppable moves.
+
+The cell's robot is a profile (``robots/``, ``ServiceConfig.robot``): YuMi behind its PLC (below), or
+InMoov / NAO behind their robot PC's line protocol (``profile.client``: ``RobotLinkClient``, the same
+contract: limits checked before sending, acknowledgement, step-limited ``move_to`` with a cancel hook, STOP
+on close so an idle robot PC holds and disarms its watchdog). Locks, generations and stops work the same
+for every robot.
 
 ``PlcClient`` is not thread-safe and keeps no heartbeat between calls, so every robot operation opens its
 own short connection (a few ms on a LAN) and closes it when done; closing releases control (ENABLE off),
@@ -29,6 +35,8 @@ from pose2robot.plc.codec import Feedback
 from pose2robot.plc.motion import SendResult, checked_targets
 from pose2robot.plc.registers import FaultCode
 from pose2robot.plc.safety import SafetyConfig
+from pose2robot.robots import get_profile
+from pose2robot.robots.link.client import LinkMove, LinkState, RobotLinkClient, RobotLinkError
 from pose2robot.service.errors import ServiceError
 
 log = logging.getLogger(__name__)
@@ -45,9 +53,10 @@ class MotionStopped(ServiceError):
 
 
 class RobotLink:
-    """Robot operations on the PLC at ``host:port``; ``client_factory(host, port, **kw)`` builds a client
-    (default :class:`PlcClient`). ``last_error`` / ``last_ok_s`` / ``last_state`` (the PLC's state name in
-    the latest read-back, None after a failure) describe the latest PLC exchange."""
+    """Robot operations on the controller at ``host:port`` of ``robot`` (YuMi: the PLC; InMoov, NAO: the
+    robot PC); ``client_factory(host, port, **kw)`` builds a client (default :class:`PlcClient` for YuMi,
+    ``profile.client`` for the others). ``last_error`` / ``last_ok_s`` / ``last_state`` (the controller's
+    state name in the latest read-back, None after a failure) describe the latest exchange."""
 
     def __init__(
         self,
@@ -55,10 +64,12 @@ class RobotLink:
         port: int,
         connect_timeout_s: float = 1.0,
         ack_timeout_s: float = 0.5,
-        client_factory: Callable[..., Any] = PlcClient,
+        client_factory: Callable[..., Any] | None = None,
+        robot: str = "yumi",
     ) -> None:
         self.host, self.port = host, port
         self.ack_timeout_s = ack_timeout_s
+        self.profile = get_profile(robot)
         self._connect_timeout_s = connect_timeout_s
         self._factory = client_factory
         self._command_lock = threading.Lock()  # one commander at a time
@@ -72,12 +83,25 @@ class RobotLink:
     def address(self) -> str:
         return f"{self.host}:{self.port}"
 
+    @property
+    def robot(self) -> str:
+        return self.profile.name
+
+    @property
+    def is_plc(self) -> bool:
+        return self.profile.name == "yumi"
+
     def _client(self) -> Any:
-        return self._factory(
-            self.host,
-            self.port,
-            reconnect_timeout_s=self._connect_timeout_s,
-            request_timeout_s=max(self.ack_timeout_s, 0.2),
+        if self.is_plc:
+            return (self._factory or PlcClient)(
+                self.host,
+                self.port,
+                reconnect_timeout_s=self._connect_timeout_s,
+                request_timeout_s=max(self.ack_timeout_s, 0.2),
+            )
+        factory = self._factory or self.profile.client
+        return factory(
+            self.host, self.port, timeout_s=max(self.ack_timeout_s, 0.2), connect_timeout_s=self._connect_timeout_s
         )
 
     def _exchange(self, op: Callable[[Any], T]) -> T:
@@ -88,17 +112,23 @@ class RobotLink:
         try:
             with plc:
                 out = op(plc)
-        except PlcError as exc:
+        except (PlcError, RobotLinkError) as exc:
             self.last_error, self.last_state = str(exc), None
             raise
         self.last_error, self.last_ok_s = None, time.time()
-        fb = getattr(plc, "last_feedback", None)
-        self.last_state = fb.state.name if isinstance(fb, Feedback) else None
+        if isinstance(out, LinkState | LinkMove):
+            self.last_state = out.state
+        else:
+            fb = getattr(plc, "last_feedback", None)
+            self.last_state = fb.state.name if isinstance(fb, Feedback) else None
         return out
 
     # ---- read ------------------------------------------------------------------------------------
-    def state(self) -> Feedback:
-        """One read-back of the PLC's input block (own connection; never waits for a running move)."""
+    def state(self) -> Feedback | LinkState:
+        """One read-back: the PLC's input block, or the robot PC's state (own connection; never waits for a
+        running move)."""
+        if not self.is_plc:
+            return self._exchange(lambda link: link.read_state())
         return self._exchange(lambda plc: plc.read_feedback())
 
     # ---- move ------------------------------------------------------------------------------------
@@ -106,7 +136,7 @@ class RobotLink:
         with self._gen_lock:
             return self._generation
 
-    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> SendResult:
+    def move_to(self, q_rad: np.ndarray, timeout_s: float | None = None, wait: bool = True) -> SendResult | LinkMove:
         """Drive to a (14,) target (rad, YumiJoint order) and wait until the PLC reports AT_TARGET
         (``PlcClient.move_to``; ``timeout_s`` defaults to its budget at the PLC's speed override). Raises
         PlcError (unreachable, faulted, no ack, timeout, state changed underneath), JointLimitError /
@@ -116,6 +146,8 @@ class RobotLink:
         if not wait:
             raise ValueError("RobotLink.move_to always waits for arrival (wait=True)")
         generation = self._generation_now()
+        if not self.is_plc:
+            return self._link_move(q_rad, timeout_s, generation)
         q = checked_targets(q_rad, SafetyConfig())  # refused before connecting
 
         def move(plc: PlcClient) -> SendResult:
@@ -142,16 +174,45 @@ class RobotLink:
                 raise MotionStopped()
             return self._exchange(move)
 
+    def _link_move(self, q_rad: np.ndarray, timeout_s: float | None, generation: int) -> LinkMove:
+        """InMoov / NAO: ``RobotLinkClient.move_to`` with the same cancel hook and locks."""
+        q = self.profile.check_limits(np.asarray(q_rad, dtype=float), "refusing to send joint targets")
+
+        def move(link: RobotLinkClient) -> LinkMove:
+            try:
+                return link.move_to(q, timeout_s=timeout_s, cancel=lambda: self._generation_now() != generation)
+            except MotionCancelled:
+                raise MotionStopped() from None
+
+        with self._command_lock:
+            if self._generation_now() != generation:
+                raise MotionStopped()
+            return self._exchange(move)
+
     # ---- stop / reset ------------------------------------------------------------------------------
-    def stop(self) -> Feedback:
+    def stop(self) -> Feedback | LinkState:
         """Cut short every running or queued move of this service and send a controlled stop (STOP: the
         robot holds, the watchdog disarms). A faulted PLC has stopped the robot already and is left as it is."""
         with self._gen_lock:
             self._generation += 1
         with self._command_lock:  # the running move ends within one step (~10 ms)
+            if not self.is_plc:
+                return self._exchange(_then_state(RobotLinkClient.stop))
             return self._exchange(lambda plc: plc.stop(timeout_s=self.ack_timeout_s))
 
-    def reset(self) -> Feedback:
-        """Clear a latched PLC fault (RESET with a fresh cmd_seq; the robot holds its actual position)."""
+    def reset(self) -> Feedback | LinkState:
+        """Clear a latched fault (PLC: RESET with a fresh cmd_seq; robot PC: RESET); the robot holds."""
         with self._command_lock:
+            if not self.is_plc:
+                return self._exchange(_then_state(RobotLinkClient.reset))
             return self._exchange(lambda plc: plc.reset(timeout_s=self.ack_timeout_s))
+
+
+def _then_state(command: Callable[[RobotLinkClient], None]) -> Callable[[RobotLinkClient], LinkState]:
+    """A robot-PC command followed by a read-back (the API answers the state after a stop or reset)."""
+
+    def op(link: RobotLinkClient) -> LinkState:
+        command(link)
+        return link.read_state()
+
+    return op

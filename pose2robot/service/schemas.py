@@ -49,9 +49,10 @@ class HumanTwinOut(_Open):
 
 
 class RobotJointsOut(_Open):
-    joints: dict[str, float] = Field(description="14 YuMi joint targets by URDF name, rad")
+    joints: dict[str, float] = Field(description="the robot's joint targets by URDF name, rad (YuMi: 14)")
     order: list[str]
     units: str = "rad"
+    name: str | None = Field(None, description="the robot (inmoov, nao; absent for yumi, as `pose2robot map`)")
 
 
 class TransferOut(_Open):
@@ -67,20 +68,22 @@ class TransferOut(_Open):
     limits_ok: bool
     saturated: list[str]
     timings_ms: dict[str, float] = Field(description="per stage: decode, estimate, map, plc, total")
-    plc: dict[str, Any] | None = Field(None, description="the PLC's acknowledged read-back, once sent")
-    view: dict[str, Any] = Field(description="geometry for drawing (body frame / yumi_body, m)")
+    plc: dict[str, Any] | None = Field(
+        None, description="the robot controller's acknowledged read-back once sent (YuMi: PLC; InMoov, NAO: robot PC)"
+    )
+    view: dict[str, Any] = Field(description="geometry for drawing (body frame / the robot's chest frame, m)")
     report_url: str
 
 
 class TwinOut(BaseModel):
     twin: HumanTwinOut
-    transfer: TransferOut = Field(description="the twin mapped onto YuMi (a transfer with source 'twin')")
+    transfer: TransferOut = Field(description="the twin mapped onto the chosen robot (a transfer with source 'twin')")
     slider_ranges_deg: dict[str, list[list[float]]] = Field(
         description="per joint, per Euler axis x, y, z: [min, max] deg reachable turning that axis alone"
     )
     slider_labels: dict[str, dict[str, Any]] = Field(
         description="per joint: motion (the person's joint that moves, e.g. 'left elbow'), axes (what each "
-        "Euler axis x, y, z does, e.g. 'bend / straighten') and robot_joints (the YuMi joints that follow)"
+        "Euler axis x, y, z does, e.g. 'bend / straighten') and robot_joints (the chosen robot's joints that follow)"
     )
     has_recognised: bool = Field(description='whether {"from": "last"} is available')
 
@@ -119,10 +122,12 @@ class TwinReset(BaseModel):
 
 
 class RobotSend(BaseModel):
-    """Either 14 joint values by URDF name (rad) or the id of a stored transfer."""
+    """Either every joint of the cell's robot by URDF name (rad; YuMi 14) or the id of a stored transfer."""
 
     model_config = ConfigDict(extra="forbid")
-    joints: dict[str, FiniteNumber] | None = Field(None, description="all 14 YuMi joints by URDF name, rad")
+    joints: dict[str, FiniteNumber] | None = Field(
+        None, description="every joint of the cell's robot by URDF name (YuMi: 14), rad"
+    )
     transfer_id: str | None = None
 
     @model_validator(mode="after")
@@ -134,9 +139,30 @@ class RobotSend(BaseModel):
 
 class RobotStateOut(_Open):
     actual: dict[str, float] = Field(description="actual joint positions by URDF name, rad")
-    state: str = Field(description="the PLC's state, one of STARTING, IDLE, IN_MOTION, AT_TARGET, HOLDING, FAULTED")
+    state: str = Field(
+        description="the PLC's state (STARTING, IDLE, IN_MOTION, AT_TARGET, HOLDING, FAULTED) or the robot "
+        "PC's (OK, FAULTED; AT_TARGET after a move)"
+    )
     fault: dict[str, Any] | None
     plc: str
+
+
+class RobotProfileOut(BaseModel):
+    name: str = Field(description="yumi, inmoov or nao")
+    label: str
+    joints: list[str] = Field(description="joint names in the order of every joint vector")
+    connected: bool = Field(description="whether this is the cell's robot (the one that can be sent to)")
+
+
+class RobotsOut(BaseModel):
+    robots: list[RobotProfileOut]
+    selected: str = Field(description="the robot uploads and the semi-automatic twin are mapped onto")
+    cell: str = Field(description="the cell's robot (pose2robot serve --robot), the one --plc addresses")
+
+
+class RobotChoice(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    robot: Literal["yumi", "inmoov", "nao"]
 
 
 class HealthOut(_Open):

@@ -2,8 +2,11 @@
 
 One robot cell has one operator twin: ``twin`` is the pose the semi-automatic mode edits (it starts
 neutral and becomes the recognised twin after every image transfer); ``last_recognised`` is the twin of
-the latest image transfer, the starting point of ``POST /api/twin/reset {"from": "last"}``. Transfers are
-kept in arrival order, at most ``max_transfers`` (oldest dropped). Every read-modify-write holds the lock.
+the latest image transfer, the starting point of ``POST /api/twin/reset {"from": "last"}``. Both are the
+person's pose: an image transfer mapped mirrored keeps its twin reflected back (``mirror_twin``), so the
+sliders move the person's own joints and the mapping reflects them again. ``robot`` is the robot the page
+chose (``robots.ROBOTS``): image uploads and the twin are mapped onto it. Transfers are kept in arrival
+order, at most ``max_transfers`` (oldest dropped). Every read-modify-write holds the lock.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import numpy as np
 
 from pose2robot.pipeline import Transfer
 from pose2robot.service.errors import ServiceError
-from pose2robot.twins.human.model import HumanTwin, TwinPose
+from pose2robot.twins.human.model import HumanTwin, TwinPose, mirror_twin
 
 STARTS = ("current", "last", "neutral")
 #: Decoded input images kept for reports, newest first, at most this many pixels in all (~150 MB).
@@ -24,8 +27,9 @@ MAX_KEPT_PIXELS = 50_000_000
 
 
 class Session:
-    def __init__(self, max_transfers: int = 256, max_kept_pixels: int = MAX_KEPT_PIXELS) -> None:
+    def __init__(self, max_transfers: int = 256, max_kept_pixels: int = MAX_KEPT_PIXELS, robot: str = "yumi") -> None:
         self.max_transfers = max_transfers
+        self._robot = robot
         self.max_kept_pixels = max_kept_pixels
         self._images: OrderedDict[str, np.ndarray] = OrderedDict()  # transfer id -> (H, W, 3) uint8 RGB
         self._lock = threading.Lock()
@@ -47,8 +51,9 @@ class Session:
                 old, _ = self._transfers.popitem(last=False)
                 self._mirrored.discard(old)
                 self._images.pop(old, None)
-            if transfer.source == "image":
-                self._last_recognised = self._twin = transfer.mapping.twin
+            if transfer.source == "image":  # the person's pose (the mapped twin reflected back when mirrored)
+                twin = transfer.mapping.twin
+                self._last_recognised = self._twin = mirror_twin(twin) if transfer.id in self._mirrored else twin
 
     def get(self, transfer_id: str) -> Transfer:
         with self._lock:
@@ -87,6 +92,21 @@ class Session:
                 if not delivered or transfer.delivery is not None:
                     return transfer
         return None
+
+    # ---- the chosen robot ---------------------------------------------------------------------------
+    @property
+    def robot(self) -> str:
+        with self._lock:
+            return self._robot
+
+    def choose_robot(self, robot: str) -> str:
+        from pose2robot.robots import ROBOTS
+
+        if robot not in ROBOTS:
+            raise ServiceError(400, "InvalidInput", f"unknown robot {robot!r}; valid: {', '.join(ROBOTS)}")
+        with self._lock:
+            self._robot = robot
+        return robot
 
     # ---- the semi-automatic twin -----------------------------------------------------------------
     @property

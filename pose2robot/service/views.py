@@ -1,8 +1,9 @@
 """JSON the API returns beyond ``Transfer.to_json()``: drawing geometry, Euler angles, slider ranges.
 
 ``view`` holds what the web page draws without a 3D library: the human twin's 15 joints in its own body
-frame (origin pelvis, x forward, y left, z up, m) with the bone list, and each YuMi arm as the polyline of
-its 7 joint-frame origins and the flange in ``yumi_body`` (m).
+frame (origin pelvis, x forward, y left, z up, m) with the bone list, and each robot arm as a polyline in
+the robot's chest-equivalent frame (m): YuMi's 7 joint-frame origins and the flange in ``yumi_body`` (also
+under the old key ``arms_yumi_body_m``), InMoov's / NAO's shoulder, elbow and wrist (``RobotMapping.robot_arms``).
 """
 
 from __future__ import annotations
@@ -14,13 +15,14 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import Pose2RobotError
-from pose2robot.mapping.retarget import MappingConfig, map_twin
 from pose2robot.pipeline import Transfer
+from pose2robot.robots import LABELS, get_profile
+from pose2robot.robots.base import RobotMapping
 from pose2robot.twins.human.joints import JOINT_NAMES, NAME_TO_JOINT, PARENT, HumanJoint
 from pose2robot.twins.human.limits import RANGE_OF_MOTION, SwingTwistLimit
 from pose2robot.twins.human.manual import EULER_SEQ, ROM_TOL_DEG, euler_deg, set_joints
 from pose2robot.twins.human.model import HumanTwin, TwinPose
-from pose2robot.twins.yumi.joints import ARM_SIDES, URDF_JOINT_NAMES, arm_slice
+from pose2robot.twins.yumi.joints import ARM_SIDES, arm_slice
 from pose2robot.twins.yumi.model import YumiModel
 
 BONES = [[parent.key, child.key] for child, parent in PARENT.items() if parent is not None]
@@ -30,16 +32,21 @@ def _r(v: np.ndarray, nd: int = 5) -> list[float]:
     return [round(float(x), nd) + 0.0 for x in v]  # + 0.0: no -0.0 in the JSON
 
 
-def view_json(twin: TwinPose, q_rad: np.ndarray) -> dict[str, Any]:
-    """Geometry to draw: twin joints (body frame) and robot arm polylines (yumi_body), metres."""
-    p_body = twin.positions_in_body_frame()
-    model = YumiModel.default()
-    arms = {
-        side: [_r(T[:3, 3]) for T in model.arm_frames(side, np.asarray(q_rad)[arm_slice(side)])] for side in ARM_SIDES
-    }
+def view_json(mapping: RobotMapping) -> dict[str, Any]:
+    """Geometry to draw: twin joints (body frame) and robot arm polylines (chest-equivalent frame), metres."""
+    p_body = mapping.twin.positions_in_body_frame()
+    robot: dict[str, Any] = {"name": mapping.robot, "label": LABELS[mapping.robot]}
+    if mapping.robot == "yumi":
+        model = YumiModel.default()
+        q = np.asarray(mapping.q_rad)
+        arms = {side: [_r(T[:3, 3]) for T in model.arm_frames(side, q[arm_slice(side)])] for side in ARM_SIDES}
+        robot["arms_yumi_body_m"] = arms
+    else:
+        arms = {side: [_r(p) for p in mapping.robot_arms[side]] for side in ("left", "right")}
+    robot["arms_m"] = arms
     return {
         "human": {"points_body_m": {n: _r(p_body[i]) for i, n in enumerate(JOINT_NAMES)}, "bones": BONES},
-        "robot": {"arms_yumi_body_m": arms},
+        "robot": robot,
     }
 
 
@@ -83,7 +90,7 @@ def transfer_json(transfer: Transfer) -> dict[str, Any]:
     """``Transfer.to_json()`` with Euler angles on the twin, drawing geometry and the report's address."""
     out = transfer.to_json()
     out["human_twin"] = twin_json(transfer.mapping.twin)
-    out["view"] = view_json(transfer.mapping.twin, transfer.mapping.q_rad)
+    out["view"] = view_json(transfer.mapping)
     out["report_url"] = f"/api/transfers/{transfer.id}/report"
     return out
 
@@ -147,36 +154,39 @@ def slider_motion(joint: str) -> tuple[str, tuple[str, str, str]]:
 
 
 @cache
-def robot_followers(mirror: bool = False) -> dict[str, list[str]]:
-    """Per twin joint with sliders: the YuMi joints (URDF names) that move by more than 0.5° when any of
-    its Euler axes turns 10° from a reference pose (``_FOLLOW_REFERENCE``), mapped with ``mirror``.
-    Measured with the mapping itself (``map_twin``), so it says what the robot really does: the arms
-    follow, trunk, head and legs do not (the arms are compared in the chest frame)."""
-    config = MappingConfig(mirror=mirror)
+def robot_followers(mirror: bool = False, robot: str = "yumi") -> dict[str, list[str]]:
+    """Per twin joint with sliders: the joints of ``robot`` that move by more than 0.5° when any of its
+    Euler axes turns 10° from a reference pose (``_FOLLOW_REFERENCE``), mapped with ``mirror`` (the twin is
+    the person's: mirrored, the person's left arm moves the robot's right). Measured with the mapping
+    itself (``profile.map``), so it says what the robot really does: YuMi's arms follow, its trunk, head
+    and legs do not; InMoov's waist and head follow too, NAO's head."""
+    profile = get_profile(robot)
     reference = set_joints(HumanTwin.default().rest_pose(), _FOLLOW_REFERENCE)
-    q0 = map_twin(reference, config).q_rad
+    q0 = profile.map(reference, mirror).q_rad
     angles = slider_euler_deg(reference)
+    names = profile.joint_names
     out = {}
     for joint, axes in slider_ranges_deg().items():
-        moved = np.zeros(len(URDF_JOINT_NAMES), dtype=bool)
+        moved = np.zeros(len(names), dtype=bool)
         for axis, (lo, hi) in enumerate(axes):
             e = list(angles[joint])
             e[axis] += _FOLLOW_STEP_DEG if e[axis] + _FOLLOW_STEP_DEG <= hi else -_FOLLOW_STEP_DEG
             if not lo <= e[axis] <= hi:
                 continue
             try:
-                q = map_twin(set_joints(reference, {joint: {"euler_deg": e}}), config).q_rad
+                q = profile.map(set_joints(reference, {joint: {"euler_deg": e}}), mirror).q_rad
             except Pose2RobotError:  # this combination is outside the range of motion: nothing to learn
                 continue
             moved |= np.abs(np.degrees(q - q0)) > _FOLLOW_MIN_DEG
-        out[joint] = [name for name, m in zip(URDF_JOINT_NAMES, moved, strict=True) if m]
+        out[joint] = [name for name, m in zip(names, moved, strict=True) if m]
     return out
 
 
-def slider_labels(mirror: bool = False) -> dict[str, dict[str, Any]]:
+def slider_labels(mirror: bool = False, robot: str = "yumi") -> dict[str, dict[str, Any]]:
     """Per twin joint with sliders: ``motion`` (the person's joint, e.g. "left elbow"), ``axes`` (what
-    each Euler axis x, y, z does) and ``robot_joints`` (the YuMi joints that follow, :func:`robot_followers`)."""
-    followers = robot_followers(mirror)
+    each Euler axis x, y, z does) and ``robot_joints`` (the joints of ``robot`` that follow,
+    :func:`robot_followers`)."""
+    followers = robot_followers(mirror, robot)
     out = {}
     for joint in slider_ranges_deg():
         motion, axes = slider_motion(joint)

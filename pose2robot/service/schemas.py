@@ -49,10 +49,11 @@ class HumanTwinOut(_Open):
 
 
 class RobotJointsOut(_Open):
+    """Also ``name``: the robot (``inmoov``, ``nao``; absent for YuMi, as in ``pose2robot map --json``)."""
+
     joints: dict[str, float] = Field(description="the robot's joint targets by URDF name, rad (YuMi: 14)")
     order: list[str]
     units: str = "rad"
-    name: str | None = Field(None, description="the robot (inmoov, nao; absent for yumi, as `pose2robot map`)")
 
 
 class TransferOut(_Open):

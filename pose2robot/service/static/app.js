@@ -5,6 +5,7 @@
 //                                the canvas content's top-left corner) and press "Recognise in box"
 //   &slider=left_elbow.y:-60     then move that slider (joint.axis:degrees; several separated by commas)
 //   &fail=1                      then upload a photo without a person (blank grey): a failed recognition
+//   &robot=nao                   before the demo photo, choose that robot in the robot select (as a user does)
 // What the page shows always belongs to the photo on show (or to a twin set by hand on this page): nothing
 // from an earlier user of the service is shown on load, and a new photo clears the previous one's results.
 "use strict";
@@ -19,6 +20,7 @@ const state = {
   photo: null, blob: null, blobName: "", skeleton: null, scale: 1, // the shown photo and its recognised skeleton
   box: null, drag: null, // person box [x0, y0, x1, y1] in image px (drawn on the photo); the drag in progress
   usedBox: null, // the box the shown recognition was made with
+  robots: null, // GET /api/robots: the robots to map onto, the chosen one and the cell's
 };
 const MIN_BOX_PX = 8; // as the API: at least 8 px on the longer side
 
@@ -61,7 +63,53 @@ async function loadHealth() {
   const ctl = h.robot_control ? "robot control on (token)" : "robot control off";
   $("health").textContent = `${est} · ${plc} · ${ctl}`;
   for (const id of ["stop-btn", "fault-reset-btn", "state-btn"]) $(id).disabled = !h.plc.configured;
-  $("follow").disabled = !(h.plc.configured && h.robot_control);
+  updateRobotControls();
+}
+
+// ---- the robot to map onto (a select; the service keeps the choice: PUT /api/robots/selected) -----
+const robotLabel = () => (state.robots ? state.robots.robots.find((r) => r.name === state.robots.selected).label : "YuMi");
+// Only the cell's robot (pose2robot serve --robot) can be sent to; another robot is mapped and shown only.
+const canSend = () => Boolean(state.health && state.health.plc.configured && state.robots &&
+  state.robots.selected === state.robots.cell);
+
+async function loadRobots() {
+  state.robots = await api("GET", "/api/robots");
+  const select = $("robot-select");
+  select.innerHTML = "";
+  for (const r of state.robots.robots) {
+    const option = document.createElement("option");
+    option.value = r.name;
+    option.textContent = r.label + (r.name === state.robots.cell ? " (the cell's robot)" : "");
+    select.appendChild(option);
+  }
+  select.value = state.robots.selected;
+  showRobotChoice();
+}
+
+function showRobotChoice() {
+  const label = robotLabel();
+  for (const el of document.querySelectorAll(".robot-label")) el.textContent = label;
+  const chosen = state.robots.robots.find((r) => r.name === state.robots.selected);
+  const cell = state.robots.robots.find((r) => r.name === state.robots.cell);
+  $("robot-info").textContent = `${chosen.joints.length} joints` +
+    (chosen.name === cell.name ? "" : ` · mapped and shown only: the cell's robot is ${cell.label}`);
+  document.body.dataset.robot = chosen.name;
+  updateRobotControls();
+}
+
+function updateRobotControls() {
+  if (!state.health) return;
+  $("follow").disabled = !(canSend() && state.health.robot_control);
+  if ($("follow").disabled) $("follow").checked = false;
+  $("send-btn").disabled = !(state.transfer && canSend());
+}
+
+async function chooseRobot(name) {
+  clearError();
+  state.robots = await api("PUT", "/api/robots/selected", { json: { robot: name } });
+  showRobotChoice();
+  // what is on show was mapped onto the previous robot: map the twin on show again, or show nothing
+  if (state.twin) await loadTwin(null, true); else forgetTransfer();
 }
 
 // ---- photo, keypoints and person box ------------------------------------------------------------
@@ -232,7 +280,7 @@ function showTransfer(t) {
   $("timings").textContent = Object.entries(t.timings_ms).map(([k, v]) => `${k} ${fmt(v, 1)} ms`).join(", ");
   $("saturated").textContent = t.saturated.length ? t.saturated.join(", ") : "none";
   fillJoints(t.robot.joints, t.plc ? t.plc.actual : null);
-  $("send-btn").disabled = !(state.health && state.health.plc.configured);
+  updateRobotControls();
   drawViews(t.view);
   showScene(t.id);
 }
@@ -266,7 +314,7 @@ function drawViews(view) {
   const pts = view.human.points_body_m;
   const human = view.human.bones.map(([a, b]) => ({ points: [pts[a], pts[b]],
     colour: SIDE_COLOUR[b.split("_")[0]] || "#555" }));
-  const arms = view.robot.arms_yumi_body_m;
+  const arms = view.robot.arms_m;
   const robot = [{ points: [arms.left[0], [0, 0, 0], arms.right[0]], colour: "#777" },
     { points: arms.left, colour: SIDE_COLOUR.left }, { points: arms.right, colour: SIDE_COLOUR.right }];
   for (const v of ["front", "side"]) {
@@ -309,7 +357,7 @@ async function loadTwin(out, show = true) {
 
 // One fieldset per person's joint, named by its motion ("left elbow"), with the YuMi joints that follow
 // and a place for a refused edit; one slider per Euler axis, named by what it does ("bend / straighten").
-const shortJoint = (urdf) => urdf.replace("yumi_joint_", "");
+const shortJoint = (urdf) => urdf.replace("yumi_joint_", "").replace(/_joint$/, "");
 function buildSliders(ranges, euler, labels) {
   const box = $("sliders");
   box.innerHTML = "";
@@ -318,8 +366,8 @@ function buildSliders(ranges, euler, labels) {
     const fs = document.createElement("fieldset");
     fs.dataset.joint = joint;
     const follow = info.robot_joints.length
-      ? `YuMi follows: ${info.robot_joints.map(shortJoint).join(", ")}`
-      : "YuMi does not follow (only the arms are mapped)";
+      ? `${robotLabel()} follows: ${info.robot_joints.map(shortJoint).join(", ")}`
+      : `${robotLabel()} does not follow (${robotLabel() === "YuMi" ? "only the arms are mapped" : "not mapped"})`;
     fs.innerHTML = `<legend id="m-${joint}">${info.motion}</legend><p class="follow" id="f-${joint}">${follow}` +
       ` <span class="muted">(twin joint ${joint})</span></p>`;
     axes.forEach(([lo, hi], i) => {
@@ -412,6 +460,15 @@ async function robotCall(method, path, json) {
 
 // ---- start --------------------------------------------------------------------------------------
 async function demo(params) {
+  if (params.get("robot")) {
+    const select = $("robot-select");
+    select.value = params.get("robot");
+    if (select.value !== params.get("robot")) throw new Error(`no robot ${params.get("robot")} to choose`);
+    select.dispatchEvent(new Event("change"));
+    while (document.body.dataset.robot !== params.get("robot") && $("errors").hidden) {
+      await new Promise((r) => setTimeout(r, 20));
+    }
+  }
   const blob = await (await fetch("/static/demo.jpg")).blob();
   await uploadBlob(blob, "demo.jpg");
   document.body.dataset.demo = "done";
@@ -475,10 +532,12 @@ async function main() {
   $("stop-btn").addEventListener("click", () => robotCall("POST", "/api/robot/stop"));
   $("fault-reset-btn").addEventListener("click", () => robotCall("POST", "/api/robot/reset"));
   $("state-btn").addEventListener("click", () => robotCall("GET", "/api/robot/state"));
+  $("robot-select").addEventListener("change", (ev) => chooseRobot(ev.target.value).catch(showError));
   const frame = $("meshcat-frame").contentWindow;
   if (frame && frame.showTransferScene) state.viewerReady = true; // the frame was ready before this script
   try {
     await loadHealth(); // nothing else on load: the service's current twin may be an earlier user's
+    await loadRobots();
     forgetTransfer();
     const params = new URLSearchParams(location.search);
     if (params.get("demo") === "1") await demo(params);

@@ -239,3 +239,34 @@ def test_angles_that_round_to_zero_show_as_0_not_minus_0():
         dom, _ = _dump_when_ready(url, page="/?demo=1", done="data-demo")
     outputs = [v.strip() for k, v in dom.text.items() if k.startswith("o-")]
     assert len(outputs) == 42 and outputs.count("-0") == 0 and outputs.count("0") > 10
+
+
+def test_the_robot_select_maps_the_photo_and_the_sliders_onto_nao():
+    """Issue 15: the user chooses the robot on the page. ``&robot=nao`` sets the select and fires its change
+    event as a user's choice does; the demo photo, the joint table, the 2D views, the 3D scene, the labels
+    and the slider then belong to NAO, checked against the NAO profile's own mapping of the same pose."""
+    from pose2robot.robots import get_profile
+
+    nao = get_profile("nao")
+    estimator = FakeEstimator()
+    app = create_app(ServiceConfig(token=TOKEN), estimator=estimator)  # the cell's robot stays YuMi
+    with ServerThread(app) as url:
+        dom, _ = _dump_when_ready(url, page="/?robot=nao&demo=1&slider=left_elbow.y:-120")
+    assert "hidden" in dom.by_id["errors"], f"the page shows an error: {dom.text['errors']!r}"
+    assert dom.body.get("data-state") == "ready" and dom.body.get("data-robot") == "nao"
+    assert dom.body.get("data-slider") == "left_elbow.y:-120"
+    assert app.state.service.session.robot == "nao"  # the choice reached the service
+    shown = app.state.service.session.get(dom.text["result-id"].strip())
+    assert shown.mapping.robot == "nao" and shown.source == "twin"
+    recognised = nao.map_skeleton(estimator.p_body_m).twin
+    slider = set_joints(recognised, {"left_elbow": {"euler_deg": _slider_euler(dom, "left_elbow")}})
+    shown_rad = np.array([float(dom.rows[n][1]["data-rad"]) for n in nao.joint_names])
+    np.testing.assert_allclose(shown_rad, nao.map_twin(slider).q_rad, atol=1e-9)
+    assert not nao.limit_violations(shown_rad)
+    assert not any(n in dom.rows for n in URDF_JOINT_NAMES)  # no YuMi row left
+    assert dom.text["acc-mean"] == f"{shown.mapping.accuracy.mean_pct:.2f} %"
+    assert dom.by_id["meshcat-frame"]["data-scene"] == shown.id
+    assert dom.counts.get("polyline", 0) == 2 * 14 + 2 * 3
+    assert "NAO follows" in dom.text["f-left_elbow"] and "LShoulder" in dom.text["f-left_elbow"]
+    assert "disabled" in dom.by_id["send-btn"]  # no robot in this cell: nothing to send to
+    assert dom.text["robot-info"] == "25 joints · mapped and shown only: the cell's robot is YuMi"

@@ -84,10 +84,10 @@ def _summary(t: Transfer) -> str:
     acc = t.mapping.accuracy
     robot = "" if t.mapping.robot == "yumi" else f" ({t.mapping.robot})"
     lines = [
-        f"transfer {t.id}: person score {t.estimate.person_score:.2f}",
+        f"transfer {t.id}: person score {t.estimate.person_score if t.estimate is not None else float('nan'):.2f}",
         f"  accuracy type II (twin -> robot twin{robot}): {acc.mean_pct:.2f} %",
     ]
-    if t.delivery is not None:
+    if t.delivery is not None and t.robot_accuracy is not None:
         d = t.delivery
         lines.append(f"  delivered: cmd_seq {d.cmd_seq} acknowledged; round trip {d.round_trip_s * 1e3:.2f} ms")
         arrived = d.state == PlcState.AT_TARGET if t.mapping.robot == "yumi" else d.state == "AT_TARGET"

@@ -51,7 +51,7 @@ def read_ground_truth(path: Path) -> np.ndarray:
     skeletons = list(read_skeleton_file(path))
     if len(skeletons) != 1:
         raise InvalidInput(f"ground truth {path} holds {len(skeletons)} skeletons; expected exactly one")
-    return skeletons[0][1]
+    return np.asarray(skeletons[0][1], dtype=float)
 
 
 def _arms(acc: Any) -> dict[str, float] | None:
@@ -93,7 +93,9 @@ def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None) ->
         timings_ms={k: transfer.timings_ms.get(k) for k in TIMING_KEYS},
     )
     if gt is not None:
-        row["mpjpe_twin_mm"] = {"skeleton": ev.skeleton_errors.mpjpe_twin_mm, "twin": ev.twin_errors.mpjpe_twin_mm}
+        skeleton_mm = ev.skeleton_errors.mpjpe_twin_mm if ev.skeleton_errors is not None else None
+        twin_mm = ev.twin_errors.mpjpe_twin_mm if ev.twin_errors is not None else None
+        row["mpjpe_twin_mm"] = {"skeleton": skeleton_mm, "twin": twin_mm}
     if out is not None:
         source = {"image": str(image), "ground_truth": str(gt_path) if gt is not None else None}
         write_report(build_report(transfer, config, gt, rgb, source), out / image.stem)

@@ -50,7 +50,7 @@ def png_bytes(rgb: np.ndarray) -> bytes:
 
 def _arm_curves(arms: dict[str, np.ndarray], arm_length_cm: float) -> dict[str, tuple[np.ndarray, ...]]:
     """side -> (control points (7, 3), dense curve (61, 3), sample points (7, 3)) of the normalised arm."""
-    out = {}
+    out: dict[str, tuple[np.ndarray, ...]] = {}
     for side in SIDES:
         cp = equidistant_control_points(canonical_arm(arms[side], arm_length_cm))
         out[side] = (cp, evaluate(cp, _U), SPLIT_BERNSTEIN @ cp)

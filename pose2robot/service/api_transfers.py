@@ -20,7 +20,9 @@ from pose2robot.twins.human.skeleton import parse_skeleton_json
 from pose2robot.vision.geometry import parse_box
 
 router = APIRouter(prefix="/api", tags=["transfers"])
-ERRORS = {code: {"model": ErrorOut} for code in (400, 401, 403, 404, 413, 422, 503)}
+ERRORS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorOut} for code in (400, 401, 403, 404, 409, 413, 422, 503)
+}
 SendAsked = Annotated[bool, Depends(send_requested)]
 _FIELD = "image"
 _HOW = f'send multipart/form-data with the photo in a file field named "{_FIELD}" (curl -F {_FIELD}=@photo.jpg)'

@@ -103,7 +103,9 @@ class JointRotation(BaseModel):
         return self
 
     def spec(self) -> dict[str, list[float]]:
-        return {"euler_deg": self.euler_deg} if self.euler_deg is not None else {"quaternion": self.quaternion}
+        if self.euler_deg is not None:
+            return {"euler_deg": list(self.euler_deg)}
+        return {"quaternion": list(self.quaternion or [])}
 
 
 class TwinUpdate(BaseModel):

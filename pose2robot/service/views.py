@@ -12,6 +12,7 @@ from functools import cache
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
 from pose2robot.errors import Pose2RobotError
@@ -28,8 +29,8 @@ from pose2robot.twins.yumi.model import YumiModel
 BONES = [[parent.key, child.key] for child, parent in PARENT.items() if parent is not None]
 
 
-def _r(v: np.ndarray, nd: int = 5) -> list[float]:
-    return [round(float(x), nd) + 0.0 for x in v]  # + 0.0: no -0.0 in the JSON
+def _r(v: ArrayLike, nd: int = 5) -> list[float]:
+    return [round(float(x), nd) + 0.0 for x in np.asarray(v, dtype=float)]  # + 0.0: no -0.0 in the JSON
 
 
 def view_json(mapping: RobotMapping) -> dict[str, Any]:
@@ -59,7 +60,7 @@ def twin_json(twin: TwinPose) -> dict[str, Any]:
     return out
 
 
-def _wrap_deg(a: np.ndarray) -> np.ndarray:
+def _wrap_deg(a: ArrayLike) -> np.ndarray:
     return (np.asarray(a) + 180.0) % 360.0 - 180.0
 
 

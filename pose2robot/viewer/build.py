@@ -145,7 +145,7 @@ def robot_nodes(q_rad: np.ndarray, layout: Layout, model: YumiModel | None = Non
                 mesh.vertices,
                 mesh.faces,
                 T_world_robot @ poses[vis.link] @ vis.T_link_visual,
-                tuple(vis.rgba[:3]),
+                (vis.rgba[0], vis.rgba[1], vis.rgba[2]),
                 min(vis.rgba[3], layout.robot_opacity),
             )
         )
@@ -192,7 +192,7 @@ def profile_robot_nodes(robot: str, q_rad: np.ndarray, layout: Layout) -> list[N
                 mesh.vertices,
                 mesh.faces,
                 T_world @ poses[vis.link] @ vis.T_link_visual,
-                tuple(vis.rgba[:3]),
+                (vis.rgba[0], vis.rgba[1], vis.rgba[2]),
                 min(vis.rgba[3], layout.robot_opacity),
             )
         )

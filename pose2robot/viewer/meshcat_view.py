@@ -299,11 +299,13 @@ def _start_server(host: str, port: int | None, timeout_s: float) -> tuple[subpro
     )
     urls: dict[str, str] = {}
     deadline = time.monotonic() + timeout_s
+    stdout = proc.stdout
+    assert stdout is not None  # stdout=PIPE
     with selectors.DefaultSelector() as sel:
-        sel.register(proc.stdout, selectors.EVENT_READ)
+        sel.register(stdout, selectors.EVENT_READ)
         while len(urls) < 2 and proc.poll() is None and time.monotonic() < deadline:
             if sel.select(timeout=max(0.0, deadline - time.monotonic())):
-                key, _, value = proc.stdout.readline().decode("utf-8").strip().partition("=")
+                key, _, value = stdout.readline().decode("utf-8").strip().partition("=")
                 if key in ("zmq_url", "web_url"):
                     urls[key] = value
     if len(urls) < 2:

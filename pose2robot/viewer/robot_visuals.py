@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -62,7 +63,7 @@ def robot_visuals(robot: str) -> tuple[LinkVisual, ...]:
 def load_visual_mesh(mesh_path: Path, scale: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> trimesh.Trimesh:
     """The visual's mesh (loaded once per process; do not modify the returned object)."""
     try:
-        mesh = trimesh.load(mesh_path, force="mesh")
+        mesh = cast(trimesh.Trimesh, trimesh.load(mesh_path, force="mesh"))  # force="mesh": one Trimesh
     except (OSError, ValueError) as exc:
         raise InvalidInput(f"cannot load robot mesh {mesh_path}: {exc}") from exc
     if scale != (1.0, 1.0, 1.0):

@@ -28,7 +28,7 @@ RGB = tuple[float, float, float]
 
 
 def _frozen(name: str, value: Any, shape_tail: tuple[int, ...], dtype: type) -> np.ndarray:
-    arr = np.array(value, dtype=dtype)
+    arr: np.ndarray = np.array(value, dtype=dtype)
     if arr.ndim != len(shape_tail) + 1 or arr.shape[1:] != shape_tail:
         raise InvalidInput(f"{name} must have shape (N, {', '.join(map(str, shape_tail))}), got {arr.shape}")
     if not np.all(np.isfinite(arr)):

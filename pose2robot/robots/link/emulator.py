@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pose2robot.errors import InvalidInput
-from pose2robot.robots.link.protocol import MAX_LINE, VERSION, LinkedRobot, decode, encode
+from pose2robot.robots.link.protocol import MAX_LINE, VERSION, LinkedRobot, Message, decode, encode
 
 log = logging.getLogger(__name__)
 
@@ -143,7 +143,7 @@ class RobotEmulator:
                 return  # the connection closes without an answer
             h.wfile.write(self._answer(msg))
 
-    def _answer(self, msg) -> bytes:  # type: ignore[no-untyped-def]
+    def _answer(self, msg: Message) -> bytes:
         p = self.profile
         if msg.kind == "HELLO":
             words = msg.text.split()
@@ -155,7 +155,7 @@ class RobotEmulator:
                 if self.fault:
                     self.refused_sets += 1
                     return encode("ERR", msg.seq, text=f"FAULT {self.fault}: send RESET first")
-                problems = p.limit_violations(msg.values)
+                problems = p.limit_violations(msg.values) if msg.values is not None else ["no joint values"]
                 if problems:
                     self.refused_sets += 1
                     return encode("ERR", msg.seq, text="LIMIT " + "; ".join(problems))

@@ -50,7 +50,7 @@ def png_bytes(rgb: np.ndarray) -> bytes:
 
 def _arm_curves(arms: dict[str, np.ndarray], arm_length_cm: float) -> dict[str, tuple[np.ndarray, ...]]:
     """side -> (control points (7, 3), dense curve (61, 3), sample points (7, 3)) of the normalised arm."""
-    out = {}
+    out: dict[str, tuple[np.ndarray, ...]] = {}
     for side in SIDES:
         cp = equidistant_control_points(canonical_arm(arms[side], arm_length_cm))
         out[side] = (cp, evaluate(cp, _U), SPLIT_BERNSTEIN @ cp)
@@ -65,7 +65,7 @@ def curves_figure(ev: Evaluation, dpi: int = 90) -> bytes:
     if ev.ground_truth_m is not None:
         gt = mirror_skeleton(ev.ground_truth_m) if ev.config.mirror else ev.ground_truth_m
         sets["ground truth"] = _arm_curves(skeleton_chest_arms(gt), L)
-    sets["robot"] = _arm_curves(mapping.robot_arms_body, L)  # last: thin and dashed on top
+    sets["robot"] = _arm_curves(mapping.robot_arms, L)  # last: thin and dashed on top
     fig = Figure(figsize=(9, 8.4), dpi=dpi)  # no pyplot: no global state, safe in a server thread
     axes = fig.subplots(2, 2)
     for row, side in enumerate(SIDES):

@@ -132,9 +132,29 @@ def map_twin(
     :func:`map_skeleton`)."""
     model = model or YumiModel.default()
     human = chest_arms(twin_pose)
+    q, saturated = _map_arms(human, config, q_seed_rad)
+    robot_arms = robot_arm_bones(q, model)
+    acc = accuracy(human, robot_arms, config.d, config.arm_length_cm)
+    return MappingResult(twin_pose, q, acc, human, robot_arms, saturated)
+
+
+def map_joints(
+    p: np.ndarray, config: MappingConfig = MappingConfig(), q_seed_rad: np.ndarray | None = None
+) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Only the joints of :func:`map_skeleton` — ``(q (14,) rad, saturated joint names)`` — without the robot
+    arms' forward kinematics and the accuracy figures (a sequence needs only the joints, every frame).
+    With a seed the refinement of an unreachable pose is capped at ``SEED_REFINE_ITERATIONS`` (see
+    ``_choose``); the same answer as ``map_skeleton(p, config, q_seed_rad=...).q_rad``."""
+    p = np.asarray(p, dtype=float)
+    twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p)
+    return _map_arms(chest_arms(twin_pose), config, q_seed_rad)
+
+
+def _map_arms(
+    human: dict[str, np.ndarray], config: MappingConfig, q_seed_rad: np.ndarray | None
+) -> tuple[np.ndarray, tuple[str, ...]]:
     q = np.zeros(14)
     saturated: list[str] = []
-    robot_arms = {}
     for side in SIDES:
         geom = arm_geometry(side)
         sl = arm_slice(side)
@@ -143,12 +163,10 @@ def map_twin(
         q_arm, clipped = _choose(geom, side, d_upper, d_fore, np.asarray(config.wrist_rad), seed)
         q[sl] = q_arm
         saturated += [URDF_JOINT_NAMES[sl][i] for i in clipped]
-        robot_arms[side] = arm_bones(geom.key_points(model.arm_frames(side, q_arm)))
     problems = limit_violations(q)
     if problems:  # unreachable by construction; a wrong robot command must never leave this function
         raise JointLimitError("mapping produced out-of-limit targets: " + "; ".join(problems))
-    acc = accuracy(human, robot_arms, config.d, config.arm_length_cm)
-    return MappingResult(twin_pose, q, acc, human, robot_arms, tuple(saturated))
+    return q, tuple(saturated)
 
 
 def robot_arm_bones(q_rad: np.ndarray, model: YumiModel | None = None) -> dict[str, np.ndarray]:
@@ -187,7 +205,10 @@ def _choose(
     With a ``seed`` (7,) — the previous frame's arm joints, for a sequence — the answer stays on the
     seed's branch: an in-limit candidate within ``_SEED_NEAR_RAD`` of the seed is taken as is; otherwise the
     in-limit candidates and the seed refined compete, the lowest Bezier cost wins
-    (ties within ``_SEED_COST_TOL_CM2``) and among ties the one nearest the seed; only the seed is refined."""
+    (ties within ``_SEED_COST_TOL_CM2``) and among ties the one nearest the seed; only the seed is refined,
+    and for at most ``SEED_REFINE_ITERATIONS`` iterations: the seed is the previous frame's answer, so the
+    refinement continues over the frames (the next frame starts where this one stopped) instead of
+    converging within one frame."""
     sl = arm_slice(side)
     lo, hi = LOWER_RAD[sl], UPPER_RAD[sl]
     best, best_key = None, None
@@ -208,7 +229,8 @@ def _choose(
         nearest = min(in_limits, key=lambda x: float(np.max(np.abs(x[:4] - start[:4]))), default=None)
         if nearest is not None and np.max(np.abs(nearest[:4] - start[:4])) <= _SEED_NEAR_RAD:
             return nearest, []  # an exact answer on the seed's branch: no refinement needed
-        options = [(q, 0.0) for q in in_limits] + [_refine(geom, side, start, d_upper, d_fore)]
+        refined = _refine(geom, side, start, d_upper, d_fore, SEED_REFINE_ITERATIONS)
+        options = [(q, 0.0) for q in in_limits] + [refined]
         floor = min(c for _, c in options)
         near = [q for q, c in options if c <= floor + _SEED_COST_TOL_CM2]
         q = min(near, key=lambda x: float(np.max(np.abs(x[:4] - start[:4]))))
@@ -220,6 +242,9 @@ def _choose(
     return q, at_limit
 
 
+#: Iterations of the seeded refinement per frame (an unreachable pose in a sequence; the stateless mapping
+#: without a seed runs to convergence, at most 200). Measured on 19 training takes: docs/motion.md.
+SEED_REFINE_ITERATIONS = 4
 #: An in-limit closed-form candidate this close to the seed (rad, every joint) is taken without refining.
 _SEED_NEAR_RAD = 0.25
 #: Two seeded answers whose Bezier costs differ by less than this (cm², summed squared sample distance)
@@ -244,7 +269,7 @@ def _residual(geom: ArmGeometry, x: np.ndarray, d_upper: np.ndarray, d_fore: np.
 
 
 def _refine(
-    geom: ArmGeometry, side: str, q0: np.ndarray, d_upper: np.ndarray, d_fore: np.ndarray
+    geom: ArmGeometry, side: str, q0: np.ndarray, d_upper: np.ndarray, d_fore: np.ndarray, max_iter: int = 200
 ) -> tuple[np.ndarray, float]:
     """Minimise the squared distance between the canonical Bezier samples of the robot arm and of the
     target directions over joints 1, 2, 7, 3 within ABB's limits, from ``q0`` (7,). Returns (q, cost cm²).
@@ -261,7 +286,7 @@ def _refine(
     x = np.clip(np.asarray(q0, dtype=float)[:4], lo, hi)
     r, jac = _residual(geom, x, d_upper, d_fore)
     cost, damping = float(r @ r), 1e-6
-    for _ in range(200):
+    for _ in range(max_iter):
         grad = jac.T @ r
         free = ~(((x <= lo) & (grad > 0)) | ((x >= hi) & (grad < 0)))
         if not free.any() or np.max(np.abs(grad[free])) < 1e-13:

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pose2robot.errors import InvalidInput, JointLimitError
-from pose2robot.mapping.retarget import MappingConfig, map_skeleton
+from pose2robot.mapping.retarget import MappingConfig, map_joints
 from pose2robot.sequences.one_euro import OneEuroConfig, OneEuroFilter
 from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, limit_violations
 
@@ -39,7 +39,7 @@ def bezier_mapping(config: MappingConfig | None = None) -> FrameMapping:
     config = config or MappingConfig()
 
     def mapping(p: np.ndarray, q_seed: np.ndarray | None) -> np.ndarray:
-        return map_skeleton(p, config, q_seed_rad=q_seed).q_rad
+        return map_joints(p, config, q_seed)[0]
 
     return mapping
 

@@ -6,7 +6,9 @@ fit and execution-time optimisation. Measured, not asserted; prints one JSON obj
     python scripts/bench_motion.py --mocap ../shared/data/mocap --part optimise --outer 30 --plots out/
 
 The live part runs the PLC emulator (``pose2robot plc-sim``) and the sender (``pose2robot bvh-send``) as
-separate processes, so neither shares the receiver's interpreter lock.
+separate processes, as in a cell (the PLC and the mocap PC are separate devices), so neither shares the
+receiver's interpreter lock. Run it under ``chrt -f 10`` to give the three processes real-time priority, as
+a cell's control PC would (the figures are printed with the load and the scheduling policy).
 """
 
 from __future__ import annotations
@@ -39,8 +41,16 @@ def _pct(a: list[float] | np.ndarray, q: float) -> float:
     return round(float(np.percentile(np.asarray(a) * 1e3, q)), 3)
 
 
-def bench_live(mocap: Path, seconds: float, rate: float) -> dict:
-    from pose2robot.motion.live import PlcSink, run_live
+def _machine() -> dict:
+    """Load and scheduling of this run (the figures depend on both on a shared machine)."""
+    policy = os.sched_getscheduler(0)
+    names = {os.SCHED_OTHER: "SCHED_OTHER", os.SCHED_FIFO: "SCHED_FIFO", os.SCHED_RR: "SCHED_RR"}
+    return {"loadavg_1_5_15": [round(x, 2) for x in os.getloadavg()], "cpus": os.cpu_count(),
+            "scheduler": names.get(policy, str(policy)), "nice": os.nice(0)}  # fmt: skip
+
+
+def bench_live(mocap: Path, seconds: float, rate: float, serial: bool) -> dict:
+    from pose2robot.motion.live import PlcSink, run_live, run_live_pipelined
     from pose2robot.plc.client import PlcClient
     from pose2robot.sequences.bvh_stream import BvhStreamSource
 
@@ -55,12 +65,16 @@ def bench_live(mocap: Path, seconds: float, rate: float) -> dict:
                                        f"127.0.0.1:{source.port}", "--rate", str(rate), "--duration", str(seconds)],
                                       stderr=subprocess.DEVNULL, env=env)  # fmt: skip
             q0 = client.read_feedback().q_actual_rad
-            result = run_live(source, lambda: source.frame_time_s, SequenceMapper(q_initial_rad=q0),
+            before = _machine()
+            loop = run_live if serial else run_live_pipelined
+            result = loop(source, lambda: source.frame_time_s, SequenceMapper(q_initial_rad=q0),
                               PlcSink(client), q0)  # fmt: skip
             sender.wait(timeout=30)
             out = result.summary()
             out["lost_frames_by_counter"] = source.stats.lost
             out["sent_announced"] = source.stats.announced
+            out["loop"] = "serial" if serial else "pipelined"
+            out["machine_before"], out["machine_after"] = before, _machine()
     finally:
         sim.terminate()
         sim.wait(timeout=10)
@@ -160,6 +174,7 @@ def main() -> None:
     ap.add_argument("--part", choices=["live", "mapping", "optimise"], required=True)
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--rate", type=float, default=120.0)
+    ap.add_argument("--serial", action="store_true", help="live: the serial loop instead of the pipeline")
     ap.add_argument("--every", type=int, default=1)
     ap.add_argument("--outer", type=int, default=300)
     ap.add_argument("--budget", type=int, default=600)
@@ -167,7 +182,7 @@ def main() -> None:
     ap.add_argument("--plots", type=Path, default=None)
     args = ap.parse_args()
     if args.part == "live":
-        result = bench_live(args.mocap, args.seconds, args.rate)
+        result = bench_live(args.mocap, args.seconds, args.rate, args.serial)
     elif args.part == "mapping":
         result = bench_mapping(args.mocap, args.every)
     else:

@@ -26,6 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     stream.add_argument("--plc", help="HOST:PORT of the PLC (omit: run the pipeline without a robot)")
     stream.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
     stream.add_argument("--json", action="store_true", help="print the summary as JSON")
+    stream.add_argument("--serial", action="store_true", help="one thread: map, send, wait for the ack per frame")
     stream.set_defaults(func=_stream)
 
     rec = sub.add_parser("record", help="record a demonstration (joint time series JSON) from any source")
@@ -134,19 +135,20 @@ def _plc(args: argparse.Namespace):  # noqa: ANN202
 
 
 def _stream(args: argparse.Namespace) -> int:
-    from pose2robot.motion.live import NullSink, PlcSink, run_live
+    from pose2robot.motion.live import NullSink, PlcSink, run_live, run_live_pipelined
 
+    loop = run_live if args.serial else run_live_pipelined
     with _open_source(args) as source:
         bar = _bar("stream")
         on_frame = lambda _f, _q: bar.update(1)  # noqa: E731
         if args.plc:
             with _plc(args) as client:
                 q0 = client.read_feedback().q_actual_rad
-                result = run_live(source, lambda: source.frame_time_s, _mapper(args, q0), PlcSink(client), q0,
+                result = loop(source, lambda: source.frame_time_s, _mapper(args, q0), PlcSink(client), q0,
                                   on_frame=on_frame)  # fmt: skip
         else:
             q0 = np.zeros(14)
-            result = run_live(source, lambda: source.frame_time_s, _mapper(args, None), NullSink(), q0,
+            result = loop(source, lambda: source.frame_time_s, _mapper(args, None), NullSink(), q0,
                               on_frame=on_frame)  # fmt: skip
         bar.close()
         summary = result.summary()

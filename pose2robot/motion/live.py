@@ -1,15 +1,31 @@
 """The live loop: frames -> SequenceMapper -> OnlineLimiter -> a sink (the PLC), with deadline accounting.
 
 Per frame k, received at ``r_k`` (``Frame.received_s``), the deadline is ``r_k + period`` (the source's
-frame time): the next frame is due then. The frame is done when the sink returns (for the PLC: the
-acknowledged read-back). ``latency = done - r_k``; a frame done after its deadline is counted in ``missed``
-and still delivered (every frame is mapped and sent, none is skipped). Frames the source never delivered
-(gaps in its counter) are counted in ``lost``.
+frame time): the next frame is due then. ``latency = done - r_k``; a frame done after its deadline is counted
+in ``missed``. Frames the source never delivered (gaps in its counter) are counted in ``lost``.
+
+Two loops, same accounting:
+
+* :func:`run_live` (serial): receive, map, limit, send and wait for the ack, one frame after the other; the
+  frame is done when the sink returns. Every frame's command is sent.
+* :func:`run_live_pipelined` (the live default): three threads. The *receiver* reads the source into a
+  queue (never dropped; the queue grows if mapping falls behind, and the latency shows it); the *mapper*
+  (calling thread) maps, filters and limits every frame in order (the temporal state sees every frame) and
+  publishes its command as the newest; the *sender* sends the newest command and waits for the PLC's ack. A
+  command that was superseded by a newer one before the sender got to it is not sent: its frame is done when
+  a command at least as new is acknowledged (the robot then has a target that contains that frame's motion)
+  and it is counted in ``superseded``, never silently. Mapping overlaps the Modbus round trip, and the
+  interpreter's thread switch interval is lowered to 0.5 ms while it runs so a socket answer does not wait
+  up to 5 ms (CPython's default) for the mapper to yield the interpreter lock.
 """
 
 from __future__ import annotations
 
+import queue
+import sys
+import threading
 import time
+from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -59,6 +75,7 @@ class DeadlineCounter:
     frames: int = 0
     missed: int = 0
     lost: int = 0
+    superseded: int = 0
     latencies_s: list[float] = field(default_factory=list)
     _next_index: int | None = None
 
@@ -80,6 +97,7 @@ class DeadlineCounter:
             "frames": self.frames,
             "missed_deadlines": self.missed,
             "lost_frames": self.lost,
+            "superseded_frames": self.superseded,
             "latency_ms_median": round(float(np.median(lat)), 3),
             "latency_ms_p99": round(float(np.percentile(lat, 99)), 3),
             "latency_ms_max": round(float(lat.max()), 3),
@@ -131,5 +149,116 @@ def run_live(
             commands.append(q_cmd)
         if on_frame is not None:
             on_frame(frame, q_cmd)
+    duration = 0.0 if t0 is None else time.perf_counter() - t0
+    return LiveResult(counter, mapper.rate_limited, duration, commands)
+
+
+class _End:
+    """Receiver -> mapper: the source ended (``error`` set if it failed)."""
+
+    def __init__(self, error: BaseException | None = None) -> None:
+        self.error = error
+
+
+#: Thread switch interval while the pipelined loop runs (CPython's default is 5 ms).
+SWITCH_INTERVAL_S = 0.0005
+
+
+def run_live_pipelined(
+    frames: Iterable[Frame],
+    period_s: Callable[[], float],
+    mapper: SequenceMapper,
+    sink: JointSink,
+    q_start_rad: np.ndarray,
+    limits: MotionLimits = YUMI_LIMITS,
+    on_frame: Callable[[Frame, np.ndarray], None] | None = None,
+    keep_commands: bool = False,
+    stop: threading.Event | None = None,
+) -> LiveResult:
+    """:func:`run_live` as a receiver / mapper / sender pipeline (module doc). ``stop``: set it to end the
+    run early (the service's stop button); the newest command is still sent and acknowledged."""
+    counter = DeadlineCounter()
+    frames_q: queue.Queue[Frame | _End] = queue.Queue()
+    cond = threading.Condition()
+    pending: deque[tuple[int, Frame, float]] = deque()  # mapped, not yet acknowledged: (n, frame, period)
+    newest: list[tuple[int, np.ndarray] | None] = [None]
+    state = {"finished": False, "error": None}
+    commands: list[np.ndarray] = []
+
+    def receive() -> None:
+        try:
+            for frame in frames:
+                frames_q.put(frame)
+                if stop is not None and stop.is_set():
+                    break
+            frames_q.put(_End())
+        except BaseException as exc:  # noqa: BLE001 - handed to the mapper thread, re-raised there
+            frames_q.put(_End(exc))
+
+    def send() -> None:
+        last = -1
+        try:
+            while True:
+                with cond:
+                    while (newest[0] is None or newest[0][0] == last) and not state["finished"]:
+                        cond.wait()
+                    item = newest[0]
+                    if item is None or item[0] == last:
+                        return
+                n, q = item
+                sink.send(q)
+                done = time.perf_counter()
+                with cond:
+                    while pending and pending[0][0] <= n:
+                        k, frame, period = pending.popleft()
+                        counter.observe(frame, done, period)
+                        counter.superseded += k < n
+                last = n
+        except BaseException as exc:  # noqa: BLE001 - handed to the mapper thread, re-raised there
+            with cond:
+                state["error"] = exc
+
+    old_interval = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    receiver = threading.Thread(target=receive, name="live-receiver", daemon=True)
+    sender = threading.Thread(target=send, name="live-sender", daemon=True)
+    limiter: OnlineLimiter | None = None
+    t0: float | None = None
+    n = 0
+    try:
+        receiver.start()
+        sender.start()
+        while True:
+            item = frames_q.get()
+            if isinstance(item, _End):
+                if item.error is not None:
+                    raise item.error
+                break
+            if state["error"] is not None:
+                raise state["error"]
+            period = period_s()
+            if t0 is None:
+                t0 = item.received_s
+            if limiter is None:
+                limiter = OnlineLimiter(q_start_rad, period, limits)
+            step = mapper.step(item.p_m, period)
+            q_cmd = limiter.step(step.q_rad if step is not None else limiter.q_rad)
+            with cond:
+                pending.append((n, item, period))
+                newest[0] = (n, q_cmd)
+                cond.notify()
+            n += 1
+            if keep_commands:
+                commands.append(q_cmd)
+            if on_frame is not None:
+                on_frame(item, q_cmd)
+    finally:
+        with cond:
+            state["finished"] = True
+            cond.notify()
+        sender.join()
+        sys.setswitchinterval(old_interval)
+    if state["error"] is not None:
+        raise state["error"]
     duration = 0.0 if t0 is None else time.perf_counter() - t0
     return LiveResult(counter, mapper.rate_limited, duration, commands)

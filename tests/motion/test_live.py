@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from pose2robot.errors import InvalidInput, PlcError
 from pose2robot.motion.limits import YUMI_LIMITS
-from pose2robot.motion.live import DeadlineCounter, NullSink, run_live
+from pose2robot.motion.live import DeadlineCounter, NullSink, run_live, run_live_pipelined
 from pose2robot.motion.online import OnlineLimiter
 from pose2robot.sequences.frames import Frame
 from pose2robot.sequences.temporal import SequenceMapper, TemporalConfig
@@ -88,3 +90,70 @@ def test_null_sink_keeps_commands() -> None:
     s = NullSink()
     s.send(np.ones(14))
     assert len(s.commands) == 1
+
+
+class _Gate:
+    """A sink that blocks until released: frames published meanwhile are superseded by the newest."""
+
+    def __init__(self) -> None:
+        import threading
+
+        self.release = threading.Event()
+        self.sent: list[float] = []
+
+    def send(self, q: np.ndarray) -> None:
+        self.release.wait(5.0)
+        self.sent.append(float(q[0]))
+
+
+def _source(n: int):  # noqa: ANN202
+    import time
+
+    for k in range(n):
+        yield Frame(k, k * 0.01, np.full((15, 3), float(k)), time.perf_counter())
+
+
+def _counting_mapper() -> SequenceMapper:
+    def mapping(p: np.ndarray, seed: np.ndarray | None) -> np.ndarray:
+        q = np.zeros(14)
+        q[0] = 1e-3 * p[0, 0]
+        return q
+
+    return SequenceMapper(mapping, TemporalConfig(filter=None))
+
+
+def test_pipelined_accounts_for_every_frame_and_counts_superseded() -> None:
+    sink = _Gate()
+
+    # the first send blocks until all 20 frames are mapped; then only the newest is left to send
+    def on_frame(frame: Frame, _q: np.ndarray) -> None:
+        if frame.index == 19:
+            sink.release.set()
+
+    result = run_live_pipelined(
+        _source(20), lambda: 0.01, _counting_mapper(), sink, np.zeros(14), on_frame=on_frame, keep_commands=True
+    )
+    c = result.counter
+    assert c.frames == 20 and c.lost == 0 and len(c.latencies_s) == 20
+    assert len(sink.sent) in (1, 2) and c.superseded == 20 - len(sink.sent)  # the first picked, then the newest
+    assert sink.sent[-1] == result.q_commands_rad[-1][0]  # the newest command is always delivered
+
+
+def test_pipelined_counts_lost_frames_and_passes_errors() -> None:
+    frames = [Frame(k, 0.0, None, 0.0) for k in (0, 1, 4)]
+    result = run_live_pipelined(frames, lambda: 0.01, _counting_mapper(), NullSink(), np.zeros(14))
+    assert (result.counter.frames, result.counter.lost) == (3, 2)
+
+    class _Broken:
+        def send(self, q: np.ndarray) -> None:
+            raise PlcError("PLC gone")
+
+    with pytest.raises(PlcError, match="PLC gone"):
+        run_live_pipelined(_source(50), lambda: 0.01, _counting_mapper(), _Broken(), np.zeros(14))
+
+    def failing():  # noqa: ANN202
+        yield Frame(0, 0.0, None, 0.0)
+        raise InvalidInput("bad line 7")
+
+    with pytest.raises(InvalidInput, match="bad line 7"):
+        run_live_pipelined(failing(), lambda: 0.01, _counting_mapper(), NullSink(), np.zeros(14))

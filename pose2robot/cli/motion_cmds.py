@@ -73,6 +73,12 @@ def _source_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-tracking", action="store_true", help="video: run the person finder on every frame")
     p.add_argument("--fps", type=float, default=30.0, help="image folder frame rate (default 30)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left drives right)")
+    p.add_argument(
+        "--mapping",
+        choices=["bezier", "euler"],
+        default="bezier",
+        help="bezier: twin + Bezier mapping (paper 001); euler: direct Euler-angle mapping (paper 000)",
+    )
 
 
 def _host_port(text: str, flag: str) -> tuple[str, int]:
@@ -103,8 +109,10 @@ def _open_source(args: argparse.Namespace):  # noqa: ANN202 - a sequences FrameS
 def _mapper(args: argparse.Namespace, q_initial: np.ndarray | None = None):  # noqa: ANN202
     from pose2robot.mapping.retarget import MappingConfig
     from pose2robot.sequences.temporal import SequenceMapper, bezier_mapping
+    from pose2robot.sequences.yumi_euler import euler_mapping
 
-    return SequenceMapper(bezier_mapping(MappingConfig(mirror=args.mirror)), q_initial_rad=q_initial)
+    factory = euler_mapping if args.mapping == "euler" else bezier_mapping
+    return SequenceMapper(factory(MappingConfig(mirror=args.mirror)), q_initial_rad=q_initial)
 
 
 def _bar(desc: str, total: int | None = None):  # noqa: ANN202

@@ -15,7 +15,7 @@ A frame without a person (``p is None``) holds the last output and resets nothin
 
 The mapping mode is a hook: any ``FrameMapping`` ``(p (15, 3), q_seed (14,) | None) -> q (14,) rad within
 limits``; :func:`bezier_mapping` is the twin + Bezier mapping of paper 001 (``mapping/retarget.py``).
-Paper 000's direct Euler mapping plugs in the same way once ``mapping/euler.py`` exists.
+Paper 000's direct Euler mapping (``yumi_euler.euler_mapping``) plugs in the same way.
 """
 
 from __future__ import annotations

@@ -131,7 +131,9 @@ def _lag(ref: np.ndarray, y: np.ndarray, max_shift: int = 10) -> int:
     return int(np.argmin(errs))
 
 
-def bench_optimise(mocap: Path, outer: int, budget: int, teach_speed: float, plots: Path | None) -> dict:
+def bench_optimise(
+    mocap: Path, outer: int, budget: int, teach_speed: float, plots: Path | None, only: list[int] | None = None
+) -> dict:
     from pose2robot.motion.limits import YUMI_LIMITS
     from pose2robot.motion.optimise import algorithm1, ours, run_taught
     from pose2robot.motion.record import record
@@ -141,7 +143,9 @@ def bench_optimise(mocap: Path, outer: int, budget: int, teach_speed: float, plo
     from pose2robot.sequences.bvh_stream import BvhFileSource
 
     out = {}
-    for file, start, end in DEMOS:
+    for i, (file, start, end) in enumerate(DEMOS):
+        if only is not None and i not in only:
+            continue
         src = BvhFileSource(mocap / file, realtime=False)
         demo = record(src, lambda s=src: s.frame_time_s, SequenceMapper(), start_s=start, end_s=end,
                       limits=YUMI_LIMITS.scaled(teach_speed))  # fmt: skip
@@ -152,11 +156,12 @@ def bench_optimise(mocap: Path, outer: int, budget: int, teach_speed: float, plo
         b = ours(tf, t0, budget=budget)
         tb = time.perf_counter() - t
         t = time.perf_counter()
-        a = algorithm1(tf, t0, outer=outer)
+        a = algorithm1(tf, t0, outer=outer) if outer > 0 else None
         ta = time.perf_counter() - t
         c = time_optimal(tf, 0.004)
         name = Path(file).name.removesuffix(".bvh.gz")
-        rep = optimisation_report(tf, q_taught, ex, {"ours": b, "algorithm1": a}, c,
+        methods = {"ours": b} if a is None else {"ours": b, "algorithm1": a}
+        rep = optimisation_report(tf, q_taught, ex, methods, c,
                                   None if plots is None else plots / name)  # fmt: skip
         moving = [f for f in fits if f.max_rad > 0]
         out[name] = {
@@ -180,13 +185,15 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=600)
     ap.add_argument("--teach-speed", type=float, default=0.3)
     ap.add_argument("--plots", type=Path, default=None)
+    ap.add_argument("--demos", default=None, help="optimise: comma-separated demo indices 0-4 (default all)")
     args = ap.parse_args()
     if args.part == "live":
         result = bench_live(args.mocap, args.seconds, args.rate, args.serial)
     elif args.part == "mapping":
         result = bench_mapping(args.mocap, args.every)
     else:
-        result = bench_optimise(args.mocap, args.outer, args.budget, args.teach_speed, args.plots)
+        only = None if args.demos is None else [int(x) for x in args.demos.split(",")]
+        result = bench_optimise(args.mocap, args.outer, args.budget, args.teach_speed, args.plots, only)
     print(json.dumps(result, indent=1))
 
 

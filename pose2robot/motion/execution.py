@@ -15,8 +15,11 @@ Execution time (the quantity paper 002 minimises, made precise): the taught path
 ``path[0..M-1]``. A progress pointer m starts at 0 and advances while the robot is within ``path_tol_rad``
 (max over joints) of ``path[m]``; the execution is complete when m reaches M (every taught point passed,
 in order, the last being the end pose); its time is the execution time. The path deviation is, every cycle,
-the distance (max over joints) from the robot to the nearest of ``path[m-window .. m+window]``; its maximum must
-stay within ``path_tol_rad``. A reference sample outside the position limits is refused (the PLC would
+the distance (max over joints) from the robot to the nearest of ``path[0 .. m+window]`` (any taught point
+not further ahead than ``window`` points); its maximum must stay within ``path_tol_rad``. (It was the
+nearest of ``path[m-window .. m+window]``; where taught points bunch — the rest at both ends — m runs ahead
+of the robot by more than ``window`` points at once and that measure reported up to the tolerance for a
+robot exactly on the path.) A reference sample outside the position limits is refused (the PLC would
 refuse it): that candidate is infeasible. ``limit_hits`` counts cycles where the reference asked for more
 than the velocity or acceleration limit (the robot had to saturate).
 """
@@ -91,7 +94,7 @@ def execute(
     m = np.zeros(b, dtype=int)
     done = np.full(b, np.inf)
     dev = np.zeros(b)
-    offsets = np.arange(-config.window, config.window + 1)
+    index = np.arange(m_pts)
     n_ticks = int(np.ceil(config.t_max_s / dt))
     for k in range(n_ticks):
         ref_k = q_ref[:, min(k, k_ref - 1)]
@@ -107,8 +110,8 @@ def execute(
             if not near.any():
                 break
             m = m + near
-        idx = np.clip(m[:, None] + offsets[None, :], 0, m_pts - 1)
-        d = np.min(np.max(np.abs(q[:, None, :] - path[idx]), axis=2), axis=1)
+        d_all = np.max(np.abs(q[:, None, :] - path[None]), axis=2)  # (B, M) to every taught point
+        d = np.min(np.where(index[None, :] <= (m + config.window)[:, None], d_all, np.inf), axis=1)
         running = ~np.isfinite(done)
         dev = np.where(running, np.maximum(dev, d), dev)
         finished = running & (m >= m_pts)

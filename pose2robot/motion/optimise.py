@@ -9,13 +9,17 @@ evaluations; each inner candidate adds noise to every coefficient, ``a'_k = a_k 
 replaces the current function if it is faster. The paper does not give the noise; here
 ``eps_k ~ N(0, (sigma_rel |a_k|)^2)`` (relative, since the a_k span many decades).
 
-(b) **Ours: path-preserving time scaling, then CMA-ES**. The taught path P(s) = q(t0 + s T), s in [0, 1], is
-kept; only the timing changes. The timing is the path speed squared ``x = s_dot^2`` at K + 1 equally spaced
-knots, linear in s between them (constant path acceleration per segment, as in TOPP-RA), x = 0 at both ends
-(rest to rest). Start: the velocity bound ``x_v(s) = min_j (v_max_j / |P'_j(s)|)^2``, uniformly scaled by
-bisection until the robot follows within tolerance with no limit hit; then CMA-ES (``cma``) on log x at the
-inner knots, scored by the execution time with a penalty for deviation or limit hits, within ``budget``
-evaluations in all. Since the path is the taught one, only tracking can make the robot leave it.
+(b) **Ours: a forward/backward pass along the taught path, then CMA-ES on the limits it is given**. The
+taught path P(s) = q(t0 + s T), s in [0, 1], is kept; only the timing changes. The timing is the path speed
+squared ``x = s_dot^2`` at N + 1 knots (constant path acceleration per segment, rest to rest). Start:
+``path_timing.forward_backward``, the fastest profile under the joint velocity and acceleration limits at
+the knots (a numerical-integration TOPP written here; ``toppra`` stays the independent bound (c)), with one
+margin ``m`` on the limits, bisected until the robot model finds neither a limit hit nor a path deviation
+(the knots do not see what happens between them). Then CMA-ES (``cma``) on the log of the limit scale at
+``controls`` points along the path (interpolated between them), each candidate again a forward/backward
+pass, scored by the robot model's execution time with a penalty for deviation or limit hits; ``budget``
+evaluations in all, every one judged by ``execution.execute`` (the optimiser never trusts its own limits).
+Since the path is the taught one, only tracking can make the robot leave it.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import numpy as np
 from pose2robot.errors import InvalidInput
 from pose2robot.motion.execution import DEFAULT_EXECUTION, Execution, ExecutionConfig, execute
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
+from pose2robot.motion.path_timing import acceleration_bound, forward_backward, velocity_bound
 from pose2robot.motion.timefn import TimeFunction
 
 log = logging.getLogger(__name__)
@@ -175,23 +180,42 @@ def ours(
     t_taught_s: float,
     *,
     budget: int = 600,
-    knots: int = 24,
+    segments: int = 200,
+    controls: int = 8,
     seed: int = 0,
     config: ExecutionConfig = DEFAULT_EXECUTION,
     limits: MotionLimits = YUMI_LIMITS,
     progress: Callable[[int], None] | None = None,
 ) -> OptimisationResult:
-    """(b) time scaling along the taught path + CMA-ES (module doc), at most ``budget`` evaluations."""
+    """(b) forward/backward pass along the taught path + CMA-ES on the limits it is given (module doc), at
+    most ``budget`` evaluations, each one judged by the robot model (``execution.execute``)."""
     import cma  # the optimiser's only user
 
     path = path_points(tf, config.n_path_points)
-    scaling = TimeScaling(tf, knots, config.dt_s)
+    scaling = TimeScaling(tf, segments, config.dt_s)
     tracker = _Tracker("ours", t_taught_s, config.path_tol_rad)
     run = lambda q: execute(q, path, config, limits)  # noqa: E731
-    x_v = scaling.velocity_bound(limits)
+    s = scaling.s_knots
+    dp, ddp = scaling.path(s, 1), scaling.path(s, 2)
+    # the pass's admissible speeds for limits scaled by f(s): velocity bound x f^2, acceleration bound x f
+    # (scaling the limits by f scales the admissible (x, u) polygon by f), so both are computed once
+    x_v1 = velocity_bound(dp, limits.v_max_rad_s)
+    x_a1 = acceleration_bound(dp, ddp, limits.a_max_rad_s2, x_v1 * 4.0)
+    s_ctrl = np.linspace(0.0, 1.0, controls)
 
-    def score(x_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        q_ref, durations = scaling.references(x_batch)
+    def profiles(theta: np.ndarray) -> np.ndarray:
+        rows = []
+        for th in np.atleast_2d(theta):
+            f = np.exp(np.interp(s, s_ctrl, th))
+            res = forward_backward(
+                dp, ddp, limits.v_max_rad_s * f[:, None], limits.a_max_rad_s2 * f[:, None],
+                x_max=np.minimum(x_v1 * f**2, x_a1 * f),
+            )  # fmt: skip
+            rows.append(res.x)
+        return np.array(rows)
+
+    def score(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q_ref, durations = scaling.references(profiles(theta))
         ex = tracker.score(q_ref, run)
         if progress is not None:
             progress(tracker.result.evaluations)
@@ -200,26 +224,27 @@ def ours(
         f = t * (1.0 + 2.0 * over) + (over > 0) * 0.05 + ex.out_of_range * 100.0
         return f, ex.feasible(config.path_tol_rad) & (ex.limit_hits == 0)
 
-    # uniform factor c on the velocity bound: halve until feasible, then bisect (feasible lo, infeasible hi)
-    lo, hi = 0.0, 1.0
-    c = 1.0
-    for _ in range(12):
-        ok = bool(score((c * x_v)[None])[1][0])
-        lo, hi = (c, hi) if ok else (lo, c)
-        if ok and c == 1.0:
+    # 1. one margin on the limits: the full limits, else bisection between a feasible and an infeasible one
+    lo, hi, m = 0.0, 1.0, 1.0
+    for _ in range(10):
+        ok = bool(score(np.full((1, controls), np.log(m)))[1][0])
+        lo, hi = (m, hi) if ok else (lo, m)
+        if (ok and m == 1.0) or (lo > 0 and hi - lo < 0.01):
             break
-        c = 0.5 * (lo + hi) if lo > 0 else 0.5 * hi
-    c0 = lo if lo > 0 else hi
-    inner = np.log(c0 * np.maximum(x_v[1:-1], 1e-9))
+        m = 0.5 * (lo + hi) if lo > 0 else 0.5 * hi
+    m0 = lo if lo > 0 else 0.5 * hi
+    # 2. CMA-ES on the log limit scale at ``controls`` points along the path (more where there is slack)
     remaining = budget - tracker.result.evaluations
     if remaining > 0:
-        es = cma.CMAEvolutionStrategy(inner, 0.3, {"seed": seed + 1, "maxfevals": remaining, "verbose": -9})
+        lo_b, hi_b = np.log(0.01), np.log(1.2)
+        opts = {"seed": seed + 1, "maxfevals": remaining, "verbose": -9, "bounds": [lo_b, hi_b]}
+        x0 = np.full(controls, np.clip(np.log(m0), lo_b + 1e-6, hi_b - 1e-6))
+        es = cma.CMAEvolutionStrategy(x0, 0.03, opts)
         while not es.stop() and tracker.result.evaluations < budget:
             cand = es.ask(number=min(es.popsize, budget - tracker.result.evaluations))
-            x = np.array([np.concatenate([[0.0], np.exp(c), [0.0]]) for c in cand])
             if len(cand) < es.popsize:  # the budget ends mid-generation: score the last ones, stop
-                score(x)
+                score(np.array(cand))
                 break
-            es.tell(cand, score(x)[0].tolist())
+            es.tell(cand, score(np.array(cand))[0].tolist())
     log.info("ours: %d evaluations, best %.3f s", tracker.result.evaluations, tracker.result.best_time_s)
     return tracker.result

@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from pose2robot.motion.execution import DEFAULT_EXECUTION, Execution
-from pose2robot.motion.optimise import OptimisationResult
+from pose2robot.motion.execution import DEFAULT_EXECUTION, Execution, execute
+from pose2robot.motion.optimise import OptimisationResult, path_points
 from pose2robot.motion.timefn import TimeFunction
 from pose2robot.motion.topp import ToppResult
 
@@ -41,12 +41,28 @@ def optimisation_report(
                              limit_hits=None if ex is None else int(ex.limit_hits[0]))  # fmt: skip
         if r.q_ref is not None:
             refs[name] = {"q_rad": r.q_ref.round(7).tolist(), "history_s": r.history_s}
-    summary["topp_bound"] = _row(topp.duration_s, t_taught)
+    # (c) in both measures: the time-optimal traversal of the whole path (the physical bound) and the same
+    # reference run through the robot model, which, like (a) and (b), is done once within the path tolerance
+    # of the end pose (so it can finish a little before the traversal's end)
+    path = path_points(tf, DEFAULT_EXECUTION.n_path_points)
+    ex_c = execute(topp.q_ref[None], path)
+    summary["topp_bound"] = _row(topp.duration_s, t_taught, traversal=True)
+    summary["topp_executed"] = _row(float(ex_c.time_s[0]), t_taught, max_deviation_rad=float(ex_c.max_deviation_rad[0]),
+                                    limit_hits=int(ex_c.limit_hits[0]))  # fmt: skip
+    for name, r in results.items():
+        if r.q_ref is not None:
+            summary[name]["reference_s"] = round(_reference_duration(r.q_ref), 4)
     refs["topp"] = {"q_rad": topp.q_ref.round(7).tolist()}
     if plots is not None:
         plot_figures(plots, tf, q_taught, results, topp)
     return {"dt_s": DEFAULT_EXECUTION.dt_s, "path_tol_rad": DEFAULT_EXECUTION.path_tol_rad,
             "summary": summary, "references": refs}  # fmt: skip
+
+
+def _reference_duration(q_ref: np.ndarray, tol_rad: float = 1e-6) -> float:
+    """Time until a reference reaches its final sample (and stays), to compare with the traversal bound."""
+    moving = np.nonzero(np.max(np.abs(q_ref - q_ref[-1]), axis=1) > tol_rad)[0]
+    return 0.0 if len(moving) == 0 else float((moving[-1] + 1) * DEFAULT_EXECUTION.dt_s)
 
 
 def plot_figures(

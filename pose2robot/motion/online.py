@@ -10,7 +10,7 @@ keeps every command within the position range and the velocity/acceleration/jerk
 from __future__ import annotations
 
 import numpy as np
-from ruckig import InputParameter, OutputParameter, Result, Ruckig
+from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError, Synchronization
 
 from pose2robot.errors import InvalidInput
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
@@ -41,6 +41,7 @@ class OnlineLimiter:
         self._in.min_position = limits.lower_rad.tolist()
         self._last_target: np.ndarray | None = None
         self.position_clips = 0  #: cycles whose planned position had to be clipped into the range
+        self.unsynchronised = 0  #: cycles Ruckig could not synchronise (planned per axis instead)
 
     @property
     def q_rad(self) -> np.ndarray:
@@ -65,7 +66,20 @@ class OnlineLimiter:
         self._last_target = target
         self._in.target_position = target.tolist()
         self._in.target_velocity = np.clip(v_target, -v_down, v_up).tolist()
-        result = self._otg.update(self._in, self._out)
+        try:
+            result = self._otg.update(self._in, self._out)
+        except RuckigError:
+            # Ruckig 0.19 can fail to time-synchronise the axes from some states (seen bringing the robot to
+            # a trajectory start: "error in step 2 ... for t sync"); each axis on its own is still planned
+            # within its limits, so this cycle is planned unsynchronised (counted), then synchronised again
+            self.unsynchronised += 1
+            self._in.synchronization = Synchronization.No
+            try:
+                result = self._otg.update(self._in, self._out)
+            except RuckigError as exc:
+                raise InvalidInput(f"ruckig could not plan toward the target: {str(exc).strip()[:200]}") from None
+            finally:
+                self._in.synchronization = Synchronization.Time
         if result not in (Result.Working, Result.Finished):
             raise InvalidInput(f"ruckig could not plan toward the target ({result}); limits or target invalid")
         self._out.pass_to_input(self._in)

@@ -157,3 +157,21 @@ def test_pipelined_counts_lost_frames_and_passes_errors() -> None:
 
     with pytest.raises(InvalidInput, match="bad line 7"):
         run_live_pipelined(failing(), lambda: 0.01, _counting_mapper(), NullSink(), np.zeros(14))
+
+
+def test_online_limiter_reaches_a_far_start_pose() -> None:
+    """From the zero pose to a trajectory start far away (both arms raised): Ruckig 0.19 fails to
+    synchronise the axes on the way with dt = 4 ms; the limiter plans those cycles per axis and arrives."""
+    target = np.array([-1.9969685, -1.90713, 0.7298039, -1.2035149, 0, 0, 0,
+                       2.0275284, -1.9060227, -0.8181698, -1.2005522, 0, 0, 0])  # fmt: skip
+    dt = 0.004
+    lim = OnlineLimiter(np.zeros(14), dt)
+    q = [lim.q_rad]
+    for _ in range(2000):
+        q.append(lim.step(target))
+        if np.max(np.abs(q[-1] - target)) < 1e-4:
+            break
+    q = np.array(q)
+    assert np.max(np.abs(q[-1] - target)) < 1e-4
+    assert np.all(np.abs(np.diff(q, axis=0)) / dt <= YUMI_LIMITS.v_max_rad_s * 1.001)
+    assert np.all(q >= YUMI_LIMITS.lower_rad) and np.all(q <= YUMI_LIMITS.upper_rad)

@@ -28,8 +28,8 @@ class OneEuroConfig:
     the cutoff rises with speed (higher = less lag in fast moves); ``d_cutoff_hz``: cutoff of the speed
     estimate. Defaults: chosen on the training takes (docs/motion.md, "Stability")."""
 
-    min_cutoff_hz: float = 1.5
-    beta: float = 0.3
+    min_cutoff_hz: float = 3.0
+    beta: float = 0.1
     d_cutoff_hz: float = 2.0
 
     def __post_init__(self) -> None:

@@ -182,7 +182,8 @@ def run_live_pipelined(
     cond = threading.Condition()
     pending: deque[tuple[int, Frame, float]] = deque()  # mapped, not yet acknowledged: (n, frame, period)
     newest: list[tuple[int, np.ndarray] | None] = [None]
-    state = {"finished": False, "error": None}
+    finished = threading.Event()
+    errors: list[BaseException] = []  # the sender's failure, if any
     commands: list[np.ndarray] = []
 
     def receive() -> None:
@@ -200,7 +201,7 @@ def run_live_pipelined(
         try:
             while True:
                 with cond:
-                    while (newest[0] is None or newest[0][0] == last) and not state["finished"]:
+                    while (newest[0] is None or newest[0][0] == last) and not finished.is_set():
                         cond.wait()
                     item = newest[0]
                     if item is None or item[0] == last:
@@ -216,7 +217,7 @@ def run_live_pipelined(
                 last = n
         except BaseException as exc:  # noqa: BLE001 - handed to the mapper thread, re-raised there
             with cond:
-                state["error"] = exc
+                errors.append(exc)
 
     old_interval = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH_INTERVAL_S)
@@ -234,8 +235,8 @@ def run_live_pipelined(
                 if item.error is not None:
                     raise item.error
                 break
-            if state["error"] is not None:
-                raise state["error"]
+            if errors:
+                raise errors[0]
             period = period_s()
             if t0 is None:
                 t0 = item.received_s
@@ -254,11 +255,11 @@ def run_live_pipelined(
                 on_frame(item, q_cmd)
     finally:
         with cond:
-            state["finished"] = True
+            finished.set()
             cond.notify()
         sender.join()
         sys.setswitchinterval(old_interval)
-    if state["error"] is not None:
-        raise state["error"]
+    if errors:
+        raise errors[0]
     duration = 0.0 if t0 is None else time.perf_counter() - t0
     return LiveResult(counter, mapper.rate_limited, duration, commands)

@@ -132,7 +132,7 @@ def fit_time_function(
                 s = _fit(t[~held], q[~held, j], n, domain)
                 err[n] = float(np.sqrt(np.mean((s(t[held]) - q[held, j]) ** 2)))
             top = max(err)
-            improving = top - 1 in err and err[top] < 0.9 * err[top - 1] and min(err, key=err.get) == top
+            improving = top - 1 in err and err[top] < 0.9 * err[top - 1] and min(err, key=lambda k: err[k]) == top
             widen = top < max_order and improving
             candidates = [top + 1] if widen and (~held).sum() > top + 2 else []
         best = min(err.values())

@@ -41,7 +41,7 @@ def encode_header(skeleton_text: str, n_frames: int, frame_time_s: float) -> str
 
 def hierarchy_text(bvh_text_lines: Iterable[str]) -> str:
     """The HIERARCHY block of BVH text (everything before the ``MOTION`` line)."""
-    out = []
+    out: list[str] = []
     for line in bvh_text_lines:
         if line.strip() == "MOTION":
             return "".join(out)

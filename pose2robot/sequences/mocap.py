@@ -87,7 +87,7 @@ def _rig_joints(neck: str, limbs: tuple[str, ...], left: str, right: str) -> dic
     out = {J.NECK: neck}
     for side, token in (("LEFT", left), ("RIGHT", right)):
         for part, template in zip(_LIMB, limbs, strict=True):
-            out[J[f"{side}_{part}"]] = template.format(s=token)
+            out[HumanJoint[f"{side}_{part}"]] = template.format(s=token)
     return out
 
 

@@ -174,10 +174,12 @@ def run_live_pipelined(
     on_frame: Callable[[Frame, np.ndarray], None] | None = None,
     keep_commands: bool = False,
     stop: threading.Event | None = None,
+    counter: DeadlineCounter | None = None,
 ) -> LiveResult:
     """:func:`run_live` as a receiver / mapper / sender pipeline (module doc). ``stop``: set it to end the
-    run early (the service's stop button); the newest command is still sent and acknowledged."""
-    counter = DeadlineCounter()
+    run early (the service's stop button); the newest command is still sent and acknowledged. ``counter``:
+    pass one in to read the accounting while the loop runs (it is updated by the sender thread)."""
+    counter = counter if counter is not None else DeadlineCounter()
     frames_q: queue.Queue[Frame | _End] = queue.Queue()
     cond = threading.Condition()
     pending: deque[tuple[int, Frame, float]] = deque()  # mapped, not yet acknowledged: (n, frame, period)

@@ -110,8 +110,14 @@ class BvhStreamSource(SourceBase):
         self.host, self.port = host, self._server.getsockname()[1]
 
     def close(self) -> None:
+        """Close both sockets; safe from another thread: a receiver blocked in accept or in a read wakes up
+        (``shutdown`` first — on Linux ``close`` alone does not wake a blocked call)."""
         for s in (self._conn, self._server):
             if s is not None:
+                try:
+                    s.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass  # not connected (a listening socket before accept, or already closed)
                 s.close()
         self._conn = None
 

@@ -27,7 +27,7 @@ from fastapi.staticfiles import StaticFiles
 from starlette.concurrency import run_in_threadpool
 
 from pose2robot import __version__
-from pose2robot.service import api_robot, api_transfers, api_twin, api_viewer
+from pose2robot.service import api_robot, api_stream, api_transfers, api_twin, api_viewer
 from pose2robot.service.config import ServiceConfig
 from pose2robot.service.core import Service
 from pose2robot.service.errors import BodySizeLimit, install_error_handlers
@@ -85,6 +85,7 @@ def create_app(
     app.include_router(api_twin.router)
     app.include_router(api_robot.router)
     app.include_router(api_viewer.router)
+    app.include_router(api_stream.router)
 
     @app.get("/api/health", response_model=HealthOut, tags=["service"], summary="Liveness and configuration")
     def health(request: Request) -> dict[str, Any]:

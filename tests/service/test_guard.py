@@ -43,6 +43,8 @@ def test_the_guard_reads_the_robot_moving_operations_from_the_routes():
         ("POST", "/api/map", True),
         ("PUT", "/api/twin", True),
         ("POST", "/api/twin/reset", True),
+        ("POST", "/api/stream/start", False),
+        ("POST", "/api/stream/stop", False),
     }
 
 

@@ -1,0 +1,172 @@
+"""Live stream from the service: start/stop a BVH stream receiver, read its live twins, rate and misses.
+
+``POST /api/stream/start`` (token) opens a receiver for the BVH line protocol (docs/motion.md) on
+``listen_host:listen_port`` and runs the pipelined live loop (``motion.live.run_live_pipelined``) in a
+background thread: mapping (``bezier`` or paper 000's ``euler``), One-Euro filter, rate limit, online
+jerk-limited motion. ``POST /api/stream/stop`` (token) ends it. ``GET /api/stream/status`` gives the state,
+frame rate over the last second, frames, missed deadlines, lost and superseded frames, latency, and the
+newest human twin (pelvis frame) and robot arms (``yumi_body``) for the page ``/static/stream.html``.
+
+The commands go to a sink that keeps only the newest one; the service does **not** stream to the PLC:
+``POST /api/robot/stop`` (``service/robot.py``) has no hook a stream could watch, and a robot stop must stop
+every commander. Streaming to the robot is ``pose2robot stream --listen ... --plc ...``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections import deque
+from typing import Any, Literal
+
+import numpy as np
+from fastapi import APIRouter, Depends, Request
+from pydantic import BaseModel, Field
+
+from pose2robot.mapping.retarget import MappingConfig, robot_arm_bones
+from pose2robot.motion.live import DeadlineCounter, run_live_pipelined
+from pose2robot.sequences.bvh_stream import BvhStreamSource, StreamError
+from pose2robot.sequences.frames import Frame
+from pose2robot.sequences.temporal import SequenceMapper, bezier_mapping
+from pose2robot.sequences.yumi_euler import euler_mapping
+from pose2robot.service.api_transfers import ERRORS
+from pose2robot.service.auth import require_token
+from pose2robot.service.errors import ServiceError
+from pose2robot.twins.human.correction import correct_twin
+from pose2robot.twins.human.joints import HumanJoint
+from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
+
+router = APIRouter(prefix="/api/stream", tags=["live stream"])
+
+
+class StreamStart(BaseModel):
+    listen_host: str = Field("127.0.0.1", description="address to listen on (the mocap PC connects to it)")
+    listen_port: int = Field(7001, ge=0, le=65535, description="TCP port (0 = any free one, see status)")
+    mapping: Literal["bezier", "euler"] = "bezier"
+    mirror: bool = False
+
+
+class _NewestSink:
+    """Keeps only the newest command (the service does not drive the PLC; module doc)."""
+
+    def __init__(self) -> None:
+        self.q_rad: np.ndarray | None = None
+
+    def send(self, q_rad: np.ndarray) -> None:
+        self.q_rad = np.array(q_rad)
+
+
+class LiveStream:
+    """One stream at a time: its thread, source, counter and newest frame."""
+
+    def __init__(self, start: StreamStart) -> None:
+        self.start = start
+        self.source = BvhStreamSource(start.listen_host, start.listen_port, accept_timeout_s=600.0)
+        self.counter = DeadlineCounter()
+        self.sink = _NewestSink()
+        self.stop_event = threading.Event()
+        self.state = "waiting"  # waiting -> running -> ended | stopped | failed
+        self.error: str | None = None
+        self.p_m: np.ndarray | None = None
+        self.arrivals: deque[float] = deque(maxlen=4096)
+        factory = euler_mapping if start.mapping == "euler" else bezier_mapping
+        self.mapper = SequenceMapper(factory(MappingConfig(mirror=start.mirror)))
+        self.thread = threading.Thread(target=self._run, name="service-stream", daemon=True)
+        self.thread.start()
+
+    def _on_frame(self, frame: Frame, _q: np.ndarray) -> None:
+        self.state = "running"
+        self.arrivals.append(frame.received_s)
+        if frame.p_m is not None:
+            self.p_m = frame.p_m
+
+    def _run(self) -> None:
+        try:
+            with self.source:
+                run_live_pipelined(self.source, lambda: self.source.frame_time_s, self.mapper, self.sink,
+                                   np.zeros(14), on_frame=self._on_frame, stop=self.stop_event,
+                                   counter=self.counter)  # fmt: skip
+            self.state = "stopped" if self.stop_event.is_set() else "ended"
+        except Exception as exc:  # noqa: BLE001 - shown in the status, the thread ends
+            if self.stop_event.is_set():
+                self.state = "stopped"
+            else:
+                self.state, self.error = "failed", f"{type(exc).__name__}: {exc}"
+
+    def stop(self) -> None:
+        self.stop_event.set()
+        self.source.close()  # unblocks a receiver waiting for a sender or a line
+        self.thread.join(timeout=5.0)
+
+    def status(self) -> dict[str, Any]:
+        now = time.perf_counter()
+        recent = [t for t in list(self.arrivals) if now - t <= 1.0]
+        c = self.counter
+        lat = np.array(c.latencies_s[-2000:]) * 1e3 if c.latencies_s else None
+        out: dict[str, Any] = {
+            "state": self.state,
+            "error": self.error,
+            "listen": f"{self.source.host}:{self.source.port}",
+            "mapping": self.start.mapping,
+            "frame_rate_hz": float(len(recent)),
+            "frames": c.frames,
+            "missed_deadlines": c.missed,
+            "lost_frames": c.lost + self.source.stats.lost,
+            "superseded_frames": c.superseded,
+            "latency_ms_p99": None if lat is None else round(float(np.percentile(lat, 99)), 3),
+            "rate_limited_frames": self.mapper.rate_limited,
+            "human_twin_m": None,
+            "robot_arms_m": None,
+            "joints_rad": None,
+        }
+        if self.p_m is not None:
+            twin = correct_twin(self.p_m)
+            pelvis = twin.p_m[HumanJoint.PELVIS]
+            out["human_twin_m"] = ((twin.p_m - pelvis) @ twin.g[HumanJoint.PELVIS]).round(4).tolist()
+        q = self.sink.q_rad
+        if q is not None:
+            out["joints_rad"] = dict(zip(URDF_JOINT_NAMES, q.round(5).tolist(), strict=True))
+            out["robot_arms_m"] = {side: bones.round(4).tolist() for side, bones in robot_arm_bones(q).items()}
+        return out
+
+
+_lock = threading.Lock()
+
+
+def _current(request: Request) -> LiveStream | None:
+    return getattr(request.app.state, "live_stream", None)
+
+
+@router.post("/start", responses=ERRORS, dependencies=[Depends(require_token)], summary="Start receiving a BVH stream")
+def stream_start(request: Request, body: StreamStart) -> dict[str, Any]:
+    """Listen for a BVH sender (``pose2robot bvh-send FILE --to HOST:PORT``) and run the live pipeline on its
+    frames. 409 while a stream runs; 400 when the address cannot be opened."""
+    with _lock:
+        current = _current(request)
+        if current is not None and current.state in ("waiting", "running"):
+            raise ServiceError(409, "StreamRunning", "a stream is running; POST /api/stream/stop first")
+        try:
+            stream = LiveStream(body)
+        except StreamError as exc:
+            raise ServiceError(400, "StreamError", str(exc)) from None
+        request.app.state.live_stream = stream
+        return stream.status()
+
+
+@router.post("/stop", responses=ERRORS, dependencies=[Depends(require_token)], summary="Stop the stream")
+def stream_stop(request: Request) -> dict[str, Any]:
+    """End the running stream (its receiver closes); the final counts stay readable in the status."""
+    with _lock:
+        current = _current(request)
+        if current is None:
+            raise ServiceError(404, "NoStream", "no stream was started; POST /api/stream/start first")
+        current.stop()
+        return current.status()
+
+
+@router.get("/status", responses=ERRORS, summary="The stream's state, rate, misses and live twins")
+def stream_status(request: Request) -> dict[str, Any]:
+    current = _current(request)
+    if current is None:
+        return {"state": "idle"}
+    return current.status()

@@ -37,6 +37,7 @@ from pose2robot.twins.human.joints import HumanJoint
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
 router = APIRouter(prefix="/api/stream", tags=["live stream"])
+_ERRORS: dict[int | str, dict[str, Any]] = {**ERRORS, 409: ERRORS[400]}
 
 
 class StreamStart(BaseModel):
@@ -137,7 +138,7 @@ def _current(request: Request) -> LiveStream | None:
     return getattr(request.app.state, "live_stream", None)
 
 
-@router.post("/start", responses=ERRORS, dependencies=[Depends(require_token)], summary="Start receiving a BVH stream")
+@router.post("/start", responses=_ERRORS, dependencies=[Depends(require_token)], summary="Start receiving a BVH stream")
 def stream_start(request: Request, body: StreamStart) -> dict[str, Any]:
     """Listen for a BVH sender (``pose2robot bvh-send FILE --to HOST:PORT``) and run the live pipeline on its
     frames. 409 while a stream runs; 400 when the address cannot be opened."""
@@ -153,7 +154,7 @@ def stream_start(request: Request, body: StreamStart) -> dict[str, Any]:
         return stream.status()
 
 
-@router.post("/stop", responses=ERRORS, dependencies=[Depends(require_token)], summary="Stop the stream")
+@router.post("/stop", responses=_ERRORS, dependencies=[Depends(require_token)], summary="Stop the stream")
 def stream_stop(request: Request) -> dict[str, Any]:
     """End the running stream (its receiver closes); the final counts stay readable in the status."""
     with _lock:
@@ -164,7 +165,7 @@ def stream_stop(request: Request) -> dict[str, Any]:
         return current.status()
 
 
-@router.get("/status", responses=ERRORS, summary="The stream's state, rate, misses and live twins")
+@router.get("/status", responses=_ERRORS, summary="The stream's state, rate, misses and live twins")
 def stream_status(request: Request) -> dict[str, Any]:
     current = _current(request)
     if current is None:

@@ -37,7 +37,7 @@ from pose2robot.twins.human.joints import HumanJoint
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
 router = APIRouter(prefix="/api/stream", tags=["live stream"])
-_ERRORS: dict[int | str, dict[str, Any]] = {**ERRORS, 409: ERRORS[400]}
+_ERRORS: dict[int | str, dict[str, Any]] = {code: dict(v) for code, v in (*ERRORS.items(), (409, ERRORS[400]))}
 
 
 class StreamStart(BaseModel):

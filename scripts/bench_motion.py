@@ -65,7 +65,7 @@ def bench_live(mocap: Path, seconds: float, rate: float, serial: bool) -> dict:
         with BvhStreamSource("127.0.0.1", 0) as source, PlcClient("127.0.0.1", port) as client:
             sender = subprocess.Popen([sys.executable, "-m", "pose2robot", "bvh-send", str(take), "--to",
                                        f"127.0.0.1:{source.port}", "--rate", str(rate), "--duration", str(seconds)],
-                                      stderr=subprocess.DEVNULL, env=env)  # fmt: skip
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)  # fmt: skip
             q0 = client.read_feedback().q_actual_rad
             before = _machine()
             loop = run_live if serial else run_live_pipelined

@@ -54,7 +54,7 @@ def optimisation_report(
             summary[name]["reference_s"] = round(_reference_duration(r.q_ref), 4)
     refs["topp"] = {"q_rad": topp.q_ref.round(7).tolist()}
     if plots is not None:
-        plot_figures(plots, tf, q_taught, results, topp)
+        plot_figures(plots, tf, q_taught, results, topp, float(ex_c.time_s[0]))
     return {"dt_s": DEFAULT_EXECUTION.dt_s, "path_tol_rad": DEFAULT_EXECUTION.path_tol_rad,
             "summary": summary, "references": refs}  # fmt: skip
 
@@ -66,7 +66,12 @@ def _reference_duration(q_ref: np.ndarray, tol_rad: float = 1e-6) -> float:
 
 
 def plot_figures(
-    folder: Path, tf: TimeFunction, q_taught: np.ndarray, results: dict[str, OptimisationResult], topp: ToppResult
+    folder: Path,
+    tf: TimeFunction,
+    q_taught: np.ndarray,
+    results: dict[str, OptimisationResult],
+    topp: ToppResult,
+    topp_executed_s: float | None = None,
 ) -> None:
     import matplotlib
 
@@ -92,7 +97,9 @@ def plot_figures(
     fig, ax = plt.subplots(figsize=(6, 3.5))
     for name, r in results.items():
         ax.plot(np.arange(1, len(r.history_s) + 1), r.history_s, label=name)
-    ax.axhline(topp.duration_s, color="k", ls="--", label="(c) TOPP bound")
+    ax.axhline(topp.duration_s, color="k", ls="--", label="(c) TOPP bound (traversal)")
+    if topp_executed_s is not None and np.isfinite(topp_executed_s):
+        ax.axhline(topp_executed_s, color="grey", ls=":", label="(c) executed by the robot model")
     ax.set_xscale("log")
     ax.set_xlabel("evaluations")
     ax.set_ylabel("best execution time [s]")

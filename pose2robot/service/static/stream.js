@@ -28,18 +28,17 @@ $("stop").addEventListener("click", () => call("/api/stream/stop"));
 function draw(s) {
   const c = $("twins"), g = c.getContext("2d");
   g.clearRect(0, 0, c.width, c.height);
-  const scale = 150; // px per metre
-  // front view: the person's left (+y) on the viewer's right, up (+z) up
-  const px = (p, cx, cy) => [cx - p[1] * scale, cy - p[2] * scale];
+  // front view (facing the viewer): +y (the body's left) on the viewer's right, +z up; px per metre
+  const px = (p, cx, cy, scale) => [cx + p[1] * scale, cy - p[2] * scale];
   g.lineWidth = 3;
   if (s.human_twin_m) {
-    const P = s.human_twin_m.map((p) => px(p, 180, 230));
+    const P = s.human_twin_m.map((p) => px(p, 180, 230, 150));
     g.strokeStyle = "#444";
     for (const [a, b] of BONES) { g.beginPath(); g.moveTo(...P[a]); g.lineTo(...P[b]); g.stroke(); }
   }
   if (s.robot_arms_m) {
     for (const [side, colour] of [["left", "#1f5fbf"], ["right", "#c0392b"]]) {
-      const P = s.robot_arms_m[side].map((p) => px(p, 540, 120));
+      const P = s.robot_arms_m[side].map((p) => px(p, 540, 340, 400));
       g.strokeStyle = colour;
       g.beginPath(); g.moveTo(...P[0]); g.lineTo(...P[1]); g.lineTo(...P[2]); g.stroke();
     }

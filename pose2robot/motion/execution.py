@@ -80,8 +80,7 @@ def execute(
     path = np.asarray(path, dtype=float)
     if q_ref.ndim != 3 or q_ref.shape[2] != 14 or path.ndim != 2 or path.shape[1] != 14:
         raise InvalidInput(f"q_ref must be (B, K, 14) and path (M, 14), got {q_ref.shape}, {path.shape}")
-    b, k_ref, _ = q_ref.shape
-    m_pts, dt, tol = len(path), config.dt_s, config.path_tol_rad
+    b, dt = len(q_ref), config.dt_s
     out_of_range = np.any((q_ref < limits.lower_rad - 1e-9) | (q_ref > limits.upper_rad + 1e-9), axis=(1, 2))
     v_ref = np.diff(q_ref, axis=1, append=q_ref[:, -1:]) / dt
     a_ref = np.diff(v_ref, axis=1, prepend=np.zeros((b, 1, 14))) / dt
@@ -89,12 +88,29 @@ def execute(
         np.any((np.abs(v_ref) > limits.v_max_rad_s * 1.001) | (np.abs(a_ref) > limits.a_max_rad_s2 * 1.001), axis=2),
         axis=1,
     )
+    # a reference leaving the position range is refused before it runs (the PLC would refuse that sample and
+    # the candidate is infeasible whatever the robot did before): not simulated, deviation inf
+    done, dev = np.full(b, np.inf), np.full(b, np.inf)
+    ok = ~out_of_range
+    if ok.any():
+        done[ok], dev[ok] = _track(q_ref[ok], v_ref[ok], path, config, limits)
+    return Execution(done, dev, hits, out_of_range)
+
+
+def _track(
+    q_ref: np.ndarray, v_ref: np.ndarray, path: np.ndarray, config: ExecutionConfig, limits: MotionLimits
+) -> tuple[np.ndarray, np.ndarray]:
+    """The robot model on references within the range: (completion time s or inf, max deviation rad)."""
+    b, k_ref, _ = q_ref.shape
+    m_pts, dt, tol = len(path), config.dt_s, config.path_tol_rad
     vmax, amax = limits.v_max_rad_s, limits.a_max_rad_s2
     q, v = q_ref[:, 0].copy(), np.zeros((b, 14))
     m = np.zeros(b, dtype=int)
     done = np.full(b, np.inf)
     dev = np.zeros(b)
-    index = np.arange(m_pts)
+    search = np.arange(-config.window, 6 * config.window + 1)  # around the previous nearest point
+    nearest = np.zeros(b, dtype=int)
+    rows = np.arange(b)
     n_ticks = int(np.ceil(config.t_max_s / dt))
     for k in range(n_ticks):
         ref_k = q_ref[:, min(k, k_ref - 1)]
@@ -110,13 +126,18 @@ def execute(
             if not near.any():
                 break
             m = m + near
-        d_all = np.max(np.abs(q[:, None, :] - path[None]), axis=2)  # (B, M) to every taught point
-        d = np.min(np.where(index[None, :] <= (m + config.window)[:, None], d_all, np.inf), axis=1)
+        # nearest taught point not more than ``window`` ahead of the progress pointer, searched around the
+        # previous nearest one (the robot moves a few points per cycle at most)
+        idx = np.clip(nearest[:, None] + search[None, :], 0, m_pts - 1)
+        d_all = np.max(np.abs(q[:, None, :] - path[idx]), axis=2)
+        d_all = np.where(idx <= (m + config.window)[:, None], d_all, np.inf)
+        j = np.argmin(d_all, axis=1)
+        d = d_all[rows, j]
+        nearest = idx[rows, j]
         running = ~np.isfinite(done)
         dev = np.where(running, np.maximum(dev, d), dev)
         finished = running & (m >= m_pts)
         done[finished] = (k + 1) * dt
         if np.all(np.isfinite(done)) or (k >= k_ref and not np.any(running & (np.abs(v).max(axis=1) > 1e-6))):
             break
-    done[out_of_range] = np.inf
-    return Execution(done, dev, hits, out_of_range)
+    return done, dev

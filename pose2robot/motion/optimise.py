@@ -219,7 +219,9 @@ def ours(
         ex = tracker.score(q_ref, run)
         if progress is not None:
             progress(tracker.result.evaluations)
-        over = np.maximum(ex.max_deviation_rad / config.path_tol_rad - 1.0, 0.0) + 0.01 * ex.limit_hits
+        over = (
+            np.minimum(np.maximum(ex.max_deviation_rad / config.path_tol_rad - 1.0, 0.0), 100.0) + 0.01 * ex.limit_hits
+        )
         t = np.where(np.isfinite(ex.time_s), ex.time_s, 2.0 * durations + 1.0)
         f = t * (1.0 + 2.0 * over) + (over > 0) * 0.05 + ex.out_of_range * 100.0
         return f, ex.feasible(config.path_tol_rad) & (ex.limit_hits == 0)

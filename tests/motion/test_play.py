@@ -47,3 +47,20 @@ def test_play_refuses_a_report_without_the_method(tmp_path: Path, capsys: pytest
     bad.write_text(json.dumps({"dt_s": 0.004, "references": {}}))
     assert main(["play", str(bad), "--plc", "127.0.0.1:1", "--method", "ours"]) == 2
     assert "not an optimise report with a 'ours' reference" in capsys.readouterr().err
+
+
+WALK = Path(__file__).parents[1] / "data" / "bandai_style_walk.bvh"
+
+
+def test_stream_cli_both_mappings_and_loops(capsys: pytest.CaptureFixture[str]) -> None:
+    from pose2robot.sequences.bvh import load_bvh
+
+    n = len(load_bvh(WALK)[1])
+    for extra in (["--mapping", "euler"], ["--mapping", "bezier", "--serial"]):
+        assert main(["stream", "--bvh", str(WALK), "--fast", "--json", *extra]) == 0
+        out = capsys.readouterr().out
+        summary = json.loads(out[out.index("{") :])
+        assert summary["frames"] >= n - 5 and summary["lost_frames"] == 0  # leading T-pose frames are skipped
+    with pytest.raises(SystemExit) as exc:  # argparse refuses an unknown mapping, naming the valid ones
+        main(["stream", "--bvh", str(WALK), "--mapping", "nope"])
+    assert exc.value.code == 2 and "choose from 'bezier', 'euler'" in capsys.readouterr().err

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, PlcError
+from pose2robot.errors import InvalidInput, PlcError, PlcErrorKind
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,6 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     stream.add_argument("--plc", help="HOST:PORT of the PLC (omit: run the pipeline without a robot)")
     stream.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
     stream.add_argument("--json", action="store_true", help="print the summary as JSON")
+    stream.add_argument("--serial", action="store_true", help="one thread: map, send, wait for the ack per frame")
     stream.set_defaults(func=_stream)
 
     rec = sub.add_parser("record", help="record a demonstration (joint time series JSON) from any source")
@@ -72,6 +73,12 @@ def _source_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-tracking", action="store_true", help="video: run the person finder on every frame")
     p.add_argument("--fps", type=float, default=30.0, help="image folder frame rate (default 30)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left drives right)")
+    p.add_argument(
+        "--mapping",
+        choices=["bezier", "euler"],
+        default="bezier",
+        help="bezier: twin + Bezier mapping (paper 001); euler: direct Euler-angle mapping (paper 000)",
+    )
 
 
 def _host_port(text: str, flag: str) -> tuple[str, int]:
@@ -101,9 +108,11 @@ def _open_source(args: argparse.Namespace):  # noqa: ANN202 - a sequences FrameS
 
 def _mapper(args: argparse.Namespace, q_initial: np.ndarray | None = None):  # noqa: ANN202
     from pose2robot.mapping.retarget import MappingConfig
+    from pose2robot.mapping.yumi_euler import euler_mapping
     from pose2robot.sequences.temporal import SequenceMapper, bezier_mapping
 
-    return SequenceMapper(bezier_mapping(MappingConfig(mirror=args.mirror)), q_initial_rad=q_initial)
+    factory = euler_mapping if args.mapping == "euler" else bezier_mapping
+    return SequenceMapper(factory(MappingConfig(mirror=args.mirror)), q_initial_rad=q_initial)
 
 
 def _bar(desc: str, total: int | None = None):  # noqa: ANN202
@@ -134,19 +143,20 @@ def _plc(args: argparse.Namespace):  # noqa: ANN202
 
 
 def _stream(args: argparse.Namespace) -> int:
-    from pose2robot.motion.live import NullSink, PlcSink, run_live
+    from pose2robot.motion.live import NullSink, PlcSink, run_live, run_live_pipelined
 
+    loop = run_live if args.serial else run_live_pipelined
     with _open_source(args) as source:
         bar = _bar("stream")
         on_frame = lambda _f, _q: bar.update(1)  # noqa: E731
         if args.plc:
             with _plc(args) as client:
                 q0 = client.read_feedback().q_actual_rad
-                result = run_live(source, lambda: source.frame_time_s, _mapper(args, q0), PlcSink(client), q0,
+                result = loop(source, lambda: source.frame_time_s, _mapper(args, q0), PlcSink(client), q0,
                                   on_frame=on_frame)  # fmt: skip
         else:
             q0 = np.zeros(14)
-            result = run_live(source, lambda: source.frame_time_s, _mapper(args, None), NullSink(), q0,
+            result = loop(source, lambda: source.frame_time_s, _mapper(args, None), NullSink(), q0,
                               on_frame=on_frame)  # fmt: skip
         bar.close()
         summary = result.summary()
@@ -251,6 +261,10 @@ def _play(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         result = play_reference(client, q_ref, dt)
     if result["final_error_rad"] > 0.05:
-        raise PlcError(f"robot ended {result['final_error_rad']:.3f} rad from the trajectory's end")
+        raise PlcError(
+            PlcErrorKind.TIMEOUT,
+            client.address,
+            f"robot ended {result['final_error_rad']:.3f} rad from the trajectory's end",
+        )
     print(f"played {len(q_ref)} targets in {time.perf_counter() - t0:.3f} s; {json.dumps(result)}")
     return 0

@@ -15,7 +15,7 @@ A frame without a person (``p is None``) holds the last output and resets nothin
 
 The mapping mode is a hook: any ``FrameMapping`` ``(p (15, 3), q_seed (14,) | None) -> q (14,) rad within
 limits``; :func:`bezier_mapping` is the twin + Bezier mapping of paper 001 (``mapping/retarget.py``).
-Paper 000's direct Euler mapping plugs in the same way once ``mapping/euler.py`` exists.
+Paper 000's direct Euler mapping (``yumi_euler.euler_mapping``) plugs in the same way.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pose2robot.errors import InvalidInput
-from pose2robot.mapping.retarget import MappingConfig, map_skeleton
+from pose2robot.mapping.retarget import MappingConfig, map_joints
 from pose2robot.sequences.one_euro import OneEuroConfig, OneEuroFilter
 from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, check_joint_limits
 
@@ -39,7 +39,7 @@ def bezier_mapping(config: MappingConfig | None = None) -> FrameMapping:
     config = config or MappingConfig()
 
     def mapping(p: np.ndarray, q_seed: np.ndarray | None) -> np.ndarray:
-        return map_skeleton(p, config, q_seed_rad=q_seed).q_rad
+        return map_joints(p, config, q_seed)[0]
 
     return mapping
 

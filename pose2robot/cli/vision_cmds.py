@@ -28,6 +28,10 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
+    if args.arch == "blazepose":
+        from pose2robot.vision.blazepose.cli import train_from_args
+
+        return train_from_args(args)
     from pose2robot.vision.losses import LossWeights
     from pose2robot.vision.train import TrainConfig, role_settings, train
 
@@ -35,7 +39,7 @@ def _train(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         lspet_dir=Path(args.lspet), out_dir=Path(args.out),
         synth_dir=Path(args.synth) if args.synth else None, cache_dir=Path(args.cache),
-        epochs=args.epochs, batch_size=args.batch_size, lr=args.lr, seed=args.seed,
+        epochs=args.epochs, batch_size=args.batch_size, lr=2e-3 if args.lr is None else args.lr, seed=args.seed,
         device=_device(args.device), threads=args.threads,
         checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
         init=Path(args.init) if args.init else None, **role_settings(args.role, model.input_size),
@@ -153,7 +157,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)")
     t.add_argument("--epochs", type=int, default=60)
     t.add_argument("--batch-size", type=int, default=32)
-    t.add_argument("--lr", type=float, default=2e-3)
+    t.add_argument("--arch", choices=("posenet", "blazepose"), default="posenet",
+                   help="posenet: from scratch; blazepose: fine-tune the imported BlazePose (--init)")  # fmt: skip
+    t.add_argument("--lr", type=float, help="learning rate (default 2e-3 posenet, 3e-5 blazepose)")
     t.add_argument("--synth-fraction", type=float, default=0.25, help="share of synthetic samples per batch")
     t.add_argument("--loss-3d-weight", type=float, default=4.0, help="weight of the 3D L1 loss (m)")
     t.add_argument("--seed", type=int, default=0)

@@ -13,6 +13,7 @@ The converted file (``torch.save``): ``{"model": state dict, "model_config": {"h
 from __future__ import annotations
 
 import hashlib
+import pickle
 from pathlib import Path
 from typing import Any
 
@@ -115,6 +116,6 @@ def load_blazepose(path: Path | str) -> BlazePoseGhum:
     """The module from a converted-weights file (Pose2RobotError when unreadable)."""
     try:
         state = torch.load(Path(path), map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, ValueError) as exc:
+    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
         raise Pose2RobotError(f"cannot load BlazePose weights from {path}: {exc}") from None
     return blazepose_from_state(state, str(path))

@@ -30,6 +30,8 @@ from pose2robot.vision.blazepose.layers import InvertedResidual, ResBlock, ResDo
 SUPPORTED_INPUT_SIZES = (160, 192, 224, 256)
 N_LANDMARKS = 39
 N_BODY_LANDMARKS = 33
+#: The graph's input size: its landmark x, y are in pixels of a 256 crop whatever the input size.
+GRAPH_INPUT_SIZE = 256
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,35 @@
+"""``pose2robot train --arch blazepose``: the fine-tuning of :mod:`.finetune` from the CLI's arguments."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pose2robot.errors import InvalidInput
+
+DEFAULT_LR = 3e-5
+
+
+def train_from_args(args: argparse.Namespace) -> int:
+    from pose2robot.vision.blazepose.finetune import FinetuneConfig, finetune
+
+    if not args.init:
+        raise InvalidInput("train --arch blazepose needs --init: the converted BlazePose weights "
+                           "(scripts/import_blazepose.py) or a fine-tuning checkpoint")  # fmt: skip
+    device = args.device
+    if device == "auto":
+        import torch
+
+        device = "cuda" if torch.cuda.is_available() else "cpu"
+    try:
+        cfg = FinetuneConfig(
+            lspet_dir=Path(args.lspet), out_dir=Path(args.out), init=Path(args.init),
+            epochs=args.epochs, batch_size=args.batch_size, lr=args.lr if args.lr is not None else DEFAULT_LR,
+            seed=args.seed, device=device, threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
+            resume=args.resume, input_size=args.input_size or 256,
+        )  # fmt: skip
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(f"train --arch blazepose: {exc}") from None
+    print(f"best checkpoint: {finetune(cfg)}", file=sys.stderr)
+    return 0

@@ -1,0 +1,257 @@
+"""Fine-tuning of :class:`~.heads.BlazePoseSkeleton` to our skeleton, resumable, CPU or CUDA.
+
+Data: the LSPET training split (2D, :mod:`.finetune_data`); the validation split is never trained on.
+Losses per batch (weights in :class:`FinetuneConfig`):
+
+* ``2d``: L1 of our 2D joints (normalised crop units) on the labelled visible joints;
+* ``conf``: BCE of the joint confidences against the labels' visibility;
+* distillation from the frozen original network on the same crops (so that it does not forget):
+  ``3d`` L1 of our 3D joints against :data:`.landmarks.TO_OURS` of the original's world landmarks (m),
+  ``person`` BCE of our person logit against the original's pose flag, and ``aux`` L1 of the kept
+  imported heads (39 landmarks x, y / 256, world landmarks) against the original's.
+
+Checkpoints in ``out_dir``: ``last.pt`` (every ``checkpoint_minutes`` and each epoch; model, optimiser,
+epoch, batch, best) and ``best.pt`` (best validation PCK@0.2, full estimate path); ``metrics.csv`` and
+``train.log``, one validation line per epoch. ``resume``: continue from ``last.pt`` (same sample order:
+each epoch's permutation and each sample's augmentation are seeded).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import dataclasses
+import json
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from pose2robot.errors import NoPersonDetected
+from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops
+from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
+from pose2robot.vision.blazepose.landmarks import TO_OURS
+from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
+from pose2robot.vision.blazepose.weights import read_state, skeleton_from_state, skeleton_state
+from pose2robot.vision.geometry import person_box
+from pose2robot.vision.image_io import read_image
+from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
+from pose2robot.vision.metrics import pck_hits
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class FinetuneConfig:
+    lspet_dir: Path
+    out_dir: Path
+    init: Path
+    finder_weights: Path | None = None
+    epochs: int = 30
+    batch_size: int = 16
+    lr: float = 3e-5
+    warmup_steps: int = 200
+    #: Top-level parts of the imported network kept frozen (the high-resolution layers: most of the backward
+    #: pass's cost, and generic features).
+    frozen: tuple[str, ...] = ("stem", "block128", "stage64")
+    weight_decay: float = 1e-4
+    input_size: int = 256
+    seed: int = 0
+    device: str = "cpu"
+    threads: int = 1
+    val_images: int = 200
+    train_images: int | None = None  # the first N of the training split (smoke tests); None: all
+    checkpoint_minutes: float = 10.0
+    resume: bool = False
+    w_2d: float = 1.0
+    w_conf: float = 0.05
+    w_3d: float = 1.0
+    w_person: float = 0.05
+    w_aux: float = 0.1
+    augment: CropAugment = CropAugment()
+
+    def to_json(self) -> dict[str, Any]:
+        return json.loads(json.dumps(dataclasses.asdict(self), default=str))
+
+
+def _to_tensor(crops: np.ndarray, device: str) -> torch.Tensor:
+    return torch.from_numpy(crops).to(device).permute(0, 3, 1, 2).float().div_(255.0).contiguous()
+
+
+def losses(
+    model: BlazePoseSkeleton, teacher: BlazePoseSkeleton, x: torch.Tensor, coords: torch.Tensor, vis: torch.Tensor
+) -> dict[str, torch.Tensor]:
+    """The loss terms of one batch (module docstring)."""
+    out = model(x, aux=True)
+    with torch.no_grad():
+        ref = teacher(x, aux=True).aux
+    assert out.aux is not None and ref is not None
+    to_ours = torch.from_numpy(TO_OURS.astype(np.float32)).to(x.device)
+    w = vis.float()
+    l2d = ((out.coords - coords).abs().sum(-1) * w).sum() / w.sum().clamp(min=1.0)
+    conf = F.binary_cross_entropy_with_logits(out.confidence_logits, w)
+    j3_ref = torch.einsum("jl,nld->njd", to_ours, ref.world)
+    l3d = (out.joints_3d - j3_ref).abs().mean()
+    person = F.binary_cross_entropy_with_logits(out.person_logit, torch.sigmoid(ref.flag_logit))
+    aux = (out.aux.landmarks[..., :2] - ref.landmarks[..., :2]).abs().mean() / GRAPH_INPUT_SIZE + (
+        out.aux.world - ref.world).abs().mean() + (out.aux.flag_logit - ref.flag_logit).abs().mean() * 0.01  # fmt: skip
+    return {"2d": l2d, "conf": conf, "3d": l3d, "person": person, "aux": aux}
+
+
+def _label_box(kp: np.ndarray, vis: np.ndarray) -> tuple[float, float, float, float]:
+    b = person_box(kp, vis)
+    half = 0.5 * max(b.size_px, 8.0)
+    return b.centre_px[0] - half, b.centre_px[1] - half, b.centre_px[0] + half, b.centre_px[1] + half
+
+
+def validate(model: BlazePoseSkeleton, cfg: FinetuneConfig, indices: np.ndarray, data: Any) -> dict[str, float]:
+    """PCK@0.2 (14 LSP joints) of the full estimate path and with the labelled box on ``indices``."""
+    from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
+
+    net = copy.deepcopy(model).cpu().eval()
+    full = np.full((len(indices), 15, 2), np.inf)
+    boxed = np.full((len(indices), 15, 2), np.inf)
+    with BlazePoseEstimator((net, cfg.input_size), cfg.finder_weights, threads=cfg.threads) as est:
+        for k, i in enumerate(indices):
+            rgb = read_image(data.files[i])
+            for pred, box in ((full, None), (boxed, _label_box(data.keypoints_px[i], data.visible[i]))):
+                try:
+                    pred[k] = est.estimate(rgb, box=box).keypoints_2d_px
+                except NoPersonDetected:
+                    pass
+    lsp = list(LSPET_ORDER)
+    kp, vis = data.keypoints_px[indices], data.visible[indices]
+    return {"val_pck02": float(np.nanmean(pck_hits(full, kp, vis)[:, lsp])),
+            "val_pck02_box": float(np.nanmean(pck_hits(boxed, kp, vis)[:, lsp]))}  # fmt: skip
+
+
+def _save(path: Path, state: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)
+
+
+def finetune(cfg: FinetuneConfig) -> Path:
+    """Run (or resume) the fine-tuning; returns ``out_dir / "best.pt"``."""
+    torch.set_num_threads(max(1, cfg.threads))
+    import cv2
+
+    cv2.setNumThreads(1)
+    out = Path(cfg.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(out / "train.log")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    try:
+        return _run(cfg, out)
+    finally:
+        log.removeHandler(handler)
+        handler.close()
+
+
+def _run(cfg: FinetuneConfig, out: Path) -> Path:
+    data = load_lspet(cfg.lspet_dir)
+    train_idx, val_idx = split_indices(len(data))
+    val_sub = val_idx[: cfg.val_images]
+    train_idx = train_idx[: cfg.train_images] if cfg.train_images else train_idx
+    train_set = LspetCrops(data.subset(train_idx), cfg.input_size, cfg.seed, cfg.augment)
+
+    init_state = read_state(cfg.init)
+    teacher, size = skeleton_from_state(init_state, str(cfg.init))
+    if size != cfg.input_size:
+        log.info("init %s was %d px; fine-tuning at %d px", cfg.init, size, cfg.input_size)
+    model = copy.deepcopy(teacher).to(cfg.device).train()
+    teacher = teacher.to(cfg.device).eval()
+    for p in teacher.parameters():
+        p.requires_grad_(False)
+    for name in cfg.frozen:
+        for p in getattr(model.net, name).parameters():
+            p.requires_grad_(False)
+    params = [p for p in model.parameters() if p.requires_grad]
+    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    epoch, batch0, best, step = 0, 0, -1.0, 0
+    last = out / "last.pt"
+    if cfg.resume and last.is_file():
+        ck = read_state(last)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        epoch, batch0, best, step = ck["epoch"], ck["batch"], ck["best"], ck["step"]
+        if "teacher" in ck:
+            teacher.load_state_dict(ck["teacher"])
+        log.info("resumed %s at epoch %d batch %d (best %.4f)", last, epoch, batch0, best)
+    elif cfg.resume:
+        log.info("no %s to resume; starting from %s", last, cfg.init)
+    source = init_state.get("source")
+    n_batches = len(train_set) // cfg.batch_size
+
+    def checkpoint(e: int, b: int) -> None:
+        _save(last, {**skeleton_state(model, cfg.input_size, source=source, train_config=cfg.to_json()),
+                     "optimizer": opt.state_dict(), "epoch": e, "batch": b, "best": best, "step": step,
+                     "teacher": teacher.state_dict()})  # fmt: skip
+
+    metrics_path = out / "metrics.csv"
+    if not metrics_path.is_file():
+        metrics_path.write_text(
+            "epoch,step,loss_2d,loss_conf,loss_3d,loss_person,loss_aux,val_pck02,val_pck02_box,minutes\n"
+        )
+    if epoch == 0 and batch0 == 0 and not (cfg.resume and last.is_file()):
+        v = validate(model, cfg, val_sub, data)
+        log.info("epoch 0 (init) %s", json.dumps(v))
+        with metrics_path.open("a", newline="") as fh:
+            csv.writer(fh).writerow([0, 0, "", "", "", "", "", f"{v['val_pck02']:.4f}", f"{v['val_pck02_box']:.4f}", 0])
+    t_start = time.monotonic()
+    t_ck = time.monotonic()
+    while epoch < cfg.epochs:
+        order = np.random.default_rng([cfg.seed, epoch]).permutation(len(train_set))
+        sums: dict[str, float] = {}
+        count = 0
+        for b in range(batch0, n_batches):
+            idx = order[b * cfg.batch_size : (b + 1) * cfg.batch_size]
+            crops, coords, vis = train_set.batch(idx, epoch)
+            x = _to_tensor(crops, cfg.device)
+            terms = losses(
+                model, teacher, x, torch.from_numpy(coords).to(cfg.device), torch.from_numpy(vis).to(cfg.device)
+            )
+            total = (cfg.w_2d * terms["2d"] + cfg.w_conf * terms["conf"] + cfg.w_3d * terms["3d"]
+                     + cfg.w_person * terms["person"] + cfg.w_aux * terms["aux"])  # fmt: skip
+            for group in opt.param_groups:
+                group["lr"] = cfg.lr * min(1.0, (step + 1) / max(cfg.warmup_steps, 1))
+            opt.zero_grad(set_to_none=True)
+            total.backward()
+            opt.step()
+            step += 1
+            count += 1
+            for k, v in terms.items():
+                sums[k] = sums.get(k, 0.0) + float(v)
+            if step % 20 == 0:
+                log.info("epoch %d batch %d/%d %s", epoch, b + 1, n_batches,
+                         " ".join(f"{k} {v / count:.4f}" for k, v in sums.items()))  # fmt: skip
+            if time.monotonic() - t_ck > 60.0 * cfg.checkpoint_minutes:
+                checkpoint(epoch, b + 1)
+                t_ck = time.monotonic()
+        batch0 = 0
+        epoch += 1
+        model.eval()
+        v = validate(model, cfg, val_sub, data)
+        model.train()
+        if v["val_pck02"] > best:
+            best = v["val_pck02"]
+            _save(out / "best.pt", {**skeleton_state(model, cfg.input_size, source=source, train_config=cfg.to_json()),
+                                    "epoch": epoch, "metrics": v})  # fmt: skip
+        checkpoint(epoch, 0)
+        t_ck = time.monotonic()
+        mean = {k: s / max(count, 1) for k, s in sums.items()}
+        log.info("epoch %d done: %s %s", epoch, json.dumps(mean), json.dumps(v))
+        with metrics_path.open("a", newline="") as fh:
+            losses_mean = [f"{mean.get(k, float('nan')):.5f}" for k in ("2d", "conf", "3d", "person", "aux")]
+            minutes = f"{(time.monotonic() - t_start) / 60:.1f}"
+            csv.writer(fh).writerow(
+                [epoch, step, *losses_mean, f"{v['val_pck02']:.4f}", f"{v['val_pck02_box']:.4f}", minutes]
+            )
+    return out / "best.pt"

@@ -1,0 +1,91 @@
+"""Our 15-joint heads on the imported BlazePose trunk: :class:`BlazePoseSkeleton`.
+
+One 2x2 "VALID" conv on the regression tail's 288 @ 2x2 map gives, per crop:
+
+* ``coords`` (N, 15, 2): 2D joints in normalised crop units (0 and 1 are the crop edges, as PoseNet's);
+* ``joints_3d`` (N, 15, 3): root-relative 3D joints in metres, in the crop's axes (x right, y down, z away);
+* ``confidence_logits`` (N, 15) and ``person_logit`` (N,).
+
+The imported heads stay (``aux``: the 39 landmarks, world landmarks and pose flag) as distillation targets
+from the frozen original, so that fine-tuning does not forget. :func:`init_from_landmark_heads` sets the new
+head to the linear map :data:`.landmarks.TO_OURS` of the imported ones (x, y / 256, world; confidence the
+mean visibility logit of the landmarks a joint comes from; person the pose flag): before fine-tuning its 2D
+and 3D are exactly the zero-shot mapping.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from pose2robot.vision.blazepose.landmarks import TO_OURS
+from pose2robot.vision.blazepose.layers import TfConv2d
+from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE, BlazePoseGhum, BlazePoseOutputs
+
+N_JOINTS = 15
+#: Output channels of the head: coords (30), joints_3d (45), confidence (15), person (1).
+SPLITS = (2 * N_JOINTS, 3 * N_JOINTS, N_JOINTS, 1)
+
+
+@dataclass(frozen=True)
+class SkeletonOutputs:
+    coords: torch.Tensor
+    joints_3d: torch.Tensor
+    confidence_logits: torch.Tensor
+    person_logit: torch.Tensor
+    aux: BlazePoseOutputs | None = None
+
+
+class BlazePoseSkeleton(nn.Module):
+    """The imported network plus our head (module docstring). ``forward(x, aux=False)``: (N, 3, S, S) RGB in
+    [0, 1] -> :class:`SkeletonOutputs` (with the imported heads' outputs in ``aux`` when asked)."""
+
+    def __init__(self, net: BlazePoseGhum | None = None) -> None:
+        super().__init__()
+        self.net = net if net is not None else BlazePoseGhum()
+        self.head = TfConv2d(288, sum(SPLITS), 2, padding="valid")
+
+    def forward(self, x: torch.Tensor, aux: bool = False) -> SkeletonOutputs:
+        f = self.net.features(x)
+        n = x.shape[0]
+        c, j3, conf, person = torch.split(self.head(f).reshape(n, -1), SPLITS, dim=1)
+        extra = None
+        if aux:
+            net = self.net
+            extra = BlazePoseOutputs(net.head_landmarks(f).reshape(n, -1, 5), net.head_world(f).reshape(n, -1, 3),
+                                     net.head_flag(f).reshape(n))  # fmt: skip
+        return SkeletonOutputs(c.reshape(n, N_JOINTS, 2), j3.reshape(n, N_JOINTS, 3), conf, person.reshape(n), extra)
+
+
+def init_from_landmark_heads(model: BlazePoseSkeleton) -> BlazePoseSkeleton:
+    """Set ``model.head`` from the imported heads (module docstring); returns the model."""
+    net = model.net
+    m = torch.from_numpy(TO_OURS.astype(np.float32))  # (15, 39)
+    lw, lb = net.head_landmarks.weight.detach(), net.head_landmarks.bias.detach()  # (195, 288, 2, 2), 39 x 5
+    ww, wb = net.head_world.weight.detach(), net.head_world.bias.detach()  # 39 x 3
+    lw5, lb5 = lw.reshape(39, 5, *lw.shape[1:]), lb.reshape(39, 5)
+    ww3, wb3 = ww.reshape(39, 3, *ww.shape[1:]), wb.reshape(39, 3)
+    used = (m != 0).float()
+    mean_vis = used / used.sum(dim=1, keepdim=True)
+    weight = torch.cat([
+        torch.einsum("jl,lcihw->jcihw", m, lw5[:, :2]).reshape(2 * N_JOINTS, *lw.shape[1:]) / GRAPH_INPUT_SIZE,
+        torch.einsum("jl,lcihw->jcihw", m, ww3).reshape(3 * N_JOINTS, *ww.shape[1:]),
+        torch.einsum("jl,lihw->jihw", mean_vis, lw5[:, 3]),
+        net.head_flag.weight.detach(),
+    ])  # fmt: skip
+    bias = torch.cat([
+        (m @ lb5[:, :2]).reshape(-1) / GRAPH_INPUT_SIZE, (m @ wb3).reshape(-1), mean_vis @ lb5[:, 3],
+        net.head_flag.bias.detach(),
+    ])  # fmt: skip
+    with torch.no_grad():
+        model.head.weight.copy_(weight)
+        model.head.bias.copy_(bias)
+    return model
+
+
+def skeleton_from_import(net: BlazePoseGhum) -> BlazePoseSkeleton:
+    """A :class:`BlazePoseSkeleton` on the imported network, its head initialised from the imported heads."""
+    return init_from_landmark_heads(BlazePoseSkeleton(net))

@@ -1,0 +1,106 @@
+"""Run :class:`~.heads.BlazePoseSkeleton` on uint8 crops, numpy in and out (the estimator's adapter).
+
+Engines: ``"torch"`` (default): traced and frozen (``torch.jit.freeze``) for the crop size, channels-last
+(measured faster here, docs/vision.md); ``"onnxruntime"``: the module exported to ONNX in memory at load
+(needs the ``onnxruntime`` and ``onnx`` packages, not pinned dependencies yet) and run by onnxruntime's CPU
+provider. Outputs are :class:`pose2robot.vision.runtime.CropPrediction` (normalised crop coords, 3D in the
+crop's axes, probabilities).
+"""
+
+from __future__ import annotations
+
+import io
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from torch import nn
+
+from pose2robot.errors import Pose2RobotError
+from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
+from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES
+from pose2robot.vision.runtime import CropPrediction
+
+ENGINES = ("torch", "onnxruntime")
+
+
+class _Outputs(nn.Module):
+    def __init__(self, model: BlazePoseSkeleton) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        o = self.model(x)
+        return o.coords, o.joints_3d, torch.sigmoid(o.confidence_logits), torch.sigmoid(o.person_logit)
+
+
+def _onnx_session(wrapped: nn.Module, size: int, threads: int) -> Callable[[np.ndarray], list[np.ndarray]]:
+    try:
+        import onnxruntime as ort
+    except ImportError:
+        raise Pose2RobotError("engine 'onnxruntime' needs: pip install onnxruntime==1.31.1 onnx==1.20.1") from None
+    buf = io.BytesIO()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(wrapped, (torch.zeros(1, 3, size, size),), buf, dynamo=False, opset_version=17,
+                          input_names=["x"], dynamic_axes={"x": {0: "n"}})  # fmt: skip
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads, opts.inter_op_num_threads = max(1, threads), 1
+    sess = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
+    return lambda x: sess.run(None, {"x": x})
+
+
+class SkeletonRunner:
+    """``run((n, S, S, 3) uint8 RGB) -> CropPrediction``; ``close()`` frees it."""
+
+    def __init__(
+        self,
+        model: BlazePoseSkeleton,
+        input_size: int,
+        threads: int = 1,
+        engine: str = "torch",
+        channels_last: bool = True,
+        freeze: bool = True,
+    ) -> None:
+        if input_size not in SUPPORTED_INPUT_SIZES:
+            raise ValueError(f"input_size must be one of {SUPPORTED_INPUT_SIZES}, got {input_size}")
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
+        torch.set_num_threads(max(1, threads))
+        self.input_size, self.engine, self.channels_last = input_size, engine, channels_last and engine == "torch"
+        wrapped = _Outputs(model.eval()).eval()
+        self._ort: Callable[[np.ndarray], list[np.ndarray]] | None = None
+        self._fn: nn.Module | None = None
+        if engine == "onnxruntime":
+            self._ort = _onnx_session(wrapped, input_size, threads)
+        else:
+            if self.channels_last:
+                wrapped = wrapped.to(memory_format=torch.channels_last)
+            self._fn = wrapped
+            if freeze:
+                example = torch.zeros(1, 3, input_size, input_size)
+                if self.channels_last:
+                    example = example.contiguous(memory_format=torch.channels_last)
+                with torch.inference_mode(), warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # tracer shape notes; jit.freeze's deprecation notice
+                    self._fn = torch.jit.freeze(torch.jit.trace(wrapped, example))
+        self.run(np.zeros((1, input_size, input_size, 3), np.uint8))  # warm up
+
+    def run(self, crops: np.ndarray) -> CropPrediction:
+        s = self.input_size
+        if crops.ndim != 4 or crops.shape[1:] != (s, s, 3) or crops.dtype != np.uint8:
+            raise ValueError(f"expected (n, {s}, {s}, 3) uint8 crops, got {crops.shape} {crops.dtype}")
+        if self._ort is not None:
+            x = np.ascontiguousarray(crops.transpose(0, 3, 1, 2), np.float32) * np.float32(1.0 / 255.0)
+            return CropPrediction(*self._ort(x))
+        if self._fn is None:
+            raise Pose2RobotError("SkeletonRunner is closed")
+        with torch.inference_mode():
+            x = torch.from_numpy(np.ascontiguousarray(crops)).permute(0, 3, 1, 2).float().div_(255.0)
+            x = x.contiguous(memory_format=torch.channels_last if self.channels_last else torch.contiguous_format)
+            coords, j3, conf, person = self._fn(x)
+        return CropPrediction(coords.numpy(), j3.numpy(), conf.numpy(), person.numpy())
+
+    def close(self) -> None:
+        self._fn = self._ort = None

@@ -1,0 +1,73 @@
+"""Weights files of :class:`~.heads.BlazePoseSkeleton`: load any of the three kinds, export the shippable one.
+
+* the converted import (:mod:`.convert`, ``model_config`` without ``kind``): the head is initialised from
+  the imported heads (zero-shot);
+* a fine-tuning checkpoint (``last.pt`` / ``best.pt`` of :mod:`.finetune`) or a shipped file:
+  ``{"model": state dict, "model_config": {"kind": "blazepose_skeleton", "input_size": S}, ...}``.
+  Shipped files hold the state dict in float16 (:func:`export_skeleton`; 3.1 M parameters, ~6.3 MB), loaded
+  as float32.
+"""
+
+from __future__ import annotations
+
+import pickle
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from pose2robot.errors import Pose2RobotError
+from pose2robot.vision.blazepose.convert import blazepose_from_state
+from pose2robot.vision.blazepose.heads import BlazePoseSkeleton, skeleton_from_import
+from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
+
+KIND = "blazepose_skeleton"
+
+
+def read_state(path: Path | str) -> dict[str, Any]:
+    try:
+        return torch.load(Path(path), map_location="cpu", weights_only=False)
+    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
+        raise Pose2RobotError(f"cannot load BlazePose weights from {path}: {exc}") from None
+
+
+def skeleton_from_state(state: dict[str, Any], where: str = "weights") -> tuple[BlazePoseSkeleton, int]:
+    """(model in eval mode, input size) from any of the three kinds of weights dict."""
+    config = state.get("model_config", {})
+    if config.get("kind") != KIND:
+        return skeleton_from_import(blazepose_from_state(state, where)).eval(), GRAPH_INPUT_SIZE
+    try:
+        model = BlazePoseSkeleton()
+        model.load_state_dict({k: v.float() for k, v in state["model"].items()})
+        return model.eval(), int(config["input_size"])
+    except (KeyError, RuntimeError, TypeError, ValueError) as exc:
+        raise Pose2RobotError(f"cannot load BlazePose weights from {where}: {exc}") from None
+
+
+def load_skeleton(path: Path | str) -> tuple[BlazePoseSkeleton, int]:
+    return skeleton_from_state(read_state(path), str(path))
+
+
+def skeleton_state(model: BlazePoseSkeleton, input_size: int, **extra: Any) -> dict[str, Any]:
+    """The weights dict of ``model`` (float32 state dict) plus provenance ``extra``."""
+    return {"model": {k: v.detach().clone() for k, v in model.state_dict().items()},
+            "model_config": {"kind": KIND, "input_size": int(input_size)}, **extra}  # fmt: skip
+
+
+def export_skeleton(checkpoint: Path | str, out: Path | str, note: str = "") -> dict[str, Any]:
+    """Write the shippable file from a fine-tuning checkpoint: float16 state dict, config, provenance
+    (``source``, ``train_config``, ``epoch``, ``note``), no optimiser state."""
+    state = read_state(checkpoint)
+    skeleton_from_state(state, str(checkpoint))  # fails early on a bad checkpoint
+    if state.get("model_config", {}).get("kind") != KIND:
+        raise Pose2RobotError(f"{checkpoint} is not a fine-tuning checkpoint (model_config kind {KIND!r})")
+    shipped = {
+        "model": {k: v.half().contiguous() for k, v in state["model"].items()},
+        "model_config": state["model_config"],
+        **{k: state.get(k) for k in ("source", "train_config", "epoch", "metrics")},
+        "note": note,
+    }
+    tmp = Path(out).with_suffix(".tmp")
+    torch.save(shipped, tmp)
+    tmp.replace(out)
+    return shipped

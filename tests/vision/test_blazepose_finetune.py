@@ -1,0 +1,52 @@
+"""The fine-tuning loop on a tiny stick-figure LSPET folder: checkpoints, metrics, resume (slow: it trains
+a few steps of the 3.1 M network on the CPU), and its crops' labels."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from pose2robot.twins.human.joints import HumanJoint as J
+from pose2robot.vision.blazepose.finetune import FinetuneConfig, finetune
+from pose2robot.vision.blazepose.finetune_data import CropAugment, make_crop
+from pose2robot.vision.blazepose.network import BlazePoseGhum
+from pose2robot.vision.blazepose.weights import read_state
+
+
+def test_crop_labels_follow_the_crop() -> None:
+    rgb = np.zeros((200, 200, 3), np.uint8)
+    kp = np.tile([100.0, 100.0], (15, 1))
+    kp[J.LEFT_HIP], kp[J.RIGHT_HIP], kp[J.NECK] = [110.0, 120.0], [90.0, 120.0], [100.0, 60.0]
+    kp[J.LEFT_WRIST] = [150.0, 80.0]
+    rgb[79:82, 149:152] = 255  # a dot on the left wrist
+    vis = np.ones(15, bool)
+    for seed in range(6):
+        for p_flip, label in ((0.0, J.LEFT_WRIST), (1.0, J.RIGHT_WRIST)):  # mirrored: the left wrist looks right
+            aug = CropAugment(p_flip=p_flip, colour=0.0)
+            crop, coords, visible = make_crop(rgb, kp, vis, 128, np.random.default_rng(seed), aug)
+            y, x = np.unravel_index(np.argmax(crop.sum(-1)), crop.shape[:2])
+            assert visible[label]
+            np.testing.assert_allclose(coords[label] * 128 - 0.5, [x, y], atol=1.5)
+
+
+@pytest.mark.slow
+def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    init = tmp_path / "converted.pt"
+    torch.save({"model": BlazePoseGhum().state_dict(), "model_config": {"heatmaps": False}}, init)
+    cfg = FinetuneConfig(lspet_dir=tiny_lspet, out_dir=tmp_path / "run", init=init, epochs=1, batch_size=4,
+                         train_images=8, val_images=1, warmup_steps=1)  # fmt: skip
+    best = finetune(cfg)
+    assert best.is_file() and (tmp_path / "run" / "last.pt").is_file()
+    assert read_state(tmp_path / "run" / "last.pt")["epoch"] == 1
+    finetune(dataclasses.replace(cfg, epochs=2, resume=True))
+    last = read_state(tmp_path / "run" / "last.pt")
+    assert last["epoch"] == 2 and last["step"] == 4
+    rows = list(csv.DictReader((tmp_path / "run" / "metrics.csv").open()))
+    assert [r["epoch"] for r in rows] == ["0", "1", "2"]
+    assert "resumed" in (tmp_path / "run" / "train.log").read_text()

@@ -159,7 +159,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--batch-size", type=int, default=32)
     t.add_argument("--arch", choices=("posenet", "blazepose"), default="posenet",
                    help="posenet: from scratch; blazepose: fine-tune the imported BlazePose (--init)")  # fmt: skip
-    t.add_argument("--lr", type=float, help="learning rate (default 2e-3 posenet, 3e-5 blazepose)")
+    t.add_argument("--lr", type=float, help="learning rate (default 2e-3 posenet, 1e-4 blazepose)")
     t.add_argument("--synth-fraction", type=float, default=0.25, help="share of synthetic samples per batch")
     t.add_argument("--loss-3d-weight", type=float, default=4.0, help="weight of the 3D L1 loss (m)")
     t.add_argument("--seed", type=int, default=0)

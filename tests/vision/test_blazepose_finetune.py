@@ -50,3 +50,22 @@ def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> N
     rows = list(csv.DictReader((tmp_path / "run" / "metrics.csv").open()))
     assert [r["epoch"] for r in rows] == ["0", "1", "2"]
     assert "resumed" in (tmp_path / "run" / "train.log").read_text()
+
+
+def test_swap_tolerant_2d_loss() -> None:
+    from pose2robot.vision.augment import SWAP
+    from pose2robot.vision.blazepose.finetune import losses
+    from pose2robot.vision.blazepose.heads import skeleton_from_import
+
+    torch.manual_seed(0)
+    model = skeleton_from_import(BlazePoseGhum()).eval()
+    x = torch.rand(2, 3, 160, 160)
+    with torch.no_grad():
+        pred = model(x).coords
+    labels = pred[:, torch.from_numpy(SWAP)]  # the prediction is the mirrored label on both photos
+    vis = torch.ones(2, 15, dtype=torch.bool)
+    with torch.no_grad():
+        plain = losses(model, model, x, labels, vis, swap_tolerant=False)["2d"]
+        tolerant = losses(model, model, x, labels, vis, swap_tolerant=True)["2d"]
+        exact = losses(model, model, x, pred, vis, swap_tolerant=True)["2d"]
+    assert float(plain) > 1e-3 and float(tolerant) < 1e-6 and float(exact) < 1e-6

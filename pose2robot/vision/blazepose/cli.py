@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pose2robot.errors import InvalidInput
 
-DEFAULT_LR = 3e-5
+DEFAULT_LR = 1e-4
 
 
 def train_from_args(args: argparse.Namespace) -> int:

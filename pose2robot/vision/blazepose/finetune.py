@@ -33,6 +33,7 @@ import torch
 import torch.nn.functional as F
 
 from pose2robot.errors import NoPersonDetected
+from pose2robot.vision.augment import SWAP
 from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import TO_OURS
@@ -54,11 +55,16 @@ class FinetuneConfig:
     finder_weights: Path | None = None
     epochs: int = 30
     batch_size: int = 16
-    lr: float = 3e-5
+    lr: float = 1e-4
+    #: The new head's learning rate / ``lr``: its outputs are in crop units, and Adam moves a weight by about
+    #: the learning rate per step (a 0.02 offset takes ~700 steps at 3e-5).
+    head_lr_mult: float = 10.0
+    relative_lr: bool = True
+    swap_tolerant: bool = True
     warmup_steps: int = 200
     #: Top-level parts of the imported network kept frozen (the high-resolution layers: most of the backward
     #: pass's cost, and generic features).
-    frozen: tuple[str, ...] = ("stem", "block128", "stage64")
+    frozen: tuple[str, ...] = ("stem", "block128", "stage64", "stage32", "stage16", "stage8", "tail8")
     weight_decay: float = 1e-4
     input_size: int = 256
     seed: int = 0
@@ -83,17 +89,42 @@ def _to_tensor(crops: np.ndarray, device: str) -> torch.Tensor:
     return torch.from_numpy(crops).to(device).permute(0, 3, 1, 2).float().div_(255.0).contiguous()
 
 
+TRUNK = ("stem", "block128", "stage64", "stage32", "stage16", "stage8", "tail8")
+
+
 def losses(
-    model: BlazePoseSkeleton, teacher: BlazePoseSkeleton, x: torch.Tensor, coords: torch.Tensor, vis: torch.Tensor
+    model: BlazePoseSkeleton,
+    teacher: BlazePoseSkeleton,
+    x: torch.Tensor,
+    coords: torch.Tensor,
+    vis: torch.Tensor,
+    shared_trunk: bool = False,
+    swap_tolerant: bool = False,
 ) -> dict[str, torch.Tensor]:
-    """The loss terms of one batch (module docstring)."""
-    out = model(x, aux=True)
-    with torch.no_grad():
-        ref = teacher(x, aux=True).aux
+    """The loss terms of one batch (module docstring). ``shared_trunk``: the trunk is frozen, so the teacher's
+    trunk output is the model's: computed once. ``swap_tolerant``: each photo's 2D loss against its label or
+    the left/right-swapped label, whichever is smaller (LSPET's crowd-sourced labels swap sides on some
+    photos: 7.8 % of 128 training crops fit the swapped label twice as well, zero-shot)."""
+    if shared_trunk:
+        with torch.no_grad():
+            enc8 = model.net.trunk(x)[0]
+            ref = teacher.from_encoder(enc8, aux=True).aux
+        out = model.from_encoder(enc8, aux=True)
+    else:
+        out = model(x, aux=True)
+        with torch.no_grad():
+            ref = teacher(x, aux=True).aux
     assert out.aux is not None and ref is not None
     to_ours = torch.from_numpy(TO_OURS.astype(np.float32)).to(x.device)
     w = vis.float()
-    l2d = ((out.coords - coords).abs().sum(-1) * w).sum() / w.sum().clamp(min=1.0)
+    err = (out.coords - coords).abs().sum(-1) * w  # (n, 15)
+    if swap_tolerant:  # a photo whose label fits better mirrored counts with the mirrored label
+        swap = torch.from_numpy(SWAP).to(x.device)
+        err_swapped = (out.coords - coords[:, swap]).abs().sum(-1) * w[:, swap]
+        mirrored = err_swapped.sum(-1) < err.sum(-1)
+        err = torch.where(mirrored[:, None], err_swapped, err)
+        w = torch.where(mirrored[:, None], w[:, swap], w)
+    l2d = err.sum() / w.sum().clamp(min=1.0)
     conf = F.binary_cross_entropy_with_logits(out.confidence_logits, w)
     j3_ref = torch.einsum("jl,nld->njd", to_ours, ref.world)
     l3d = (out.joints_3d - j3_ref).abs().mean()
@@ -128,6 +159,24 @@ def validate(model: BlazePoseSkeleton, cfg: FinetuneConfig, indices: np.ndarray,
     kp, vis = data.keypoints_px[indices], data.visible[indices]
     return {"val_pck02": float(np.nanmean(pck_hits(full, kp, vis)[:, lsp])),
             "val_pck02_box": float(np.nanmean(pck_hits(boxed, kp, vis)[:, lsp]))}  # fmt: skip
+
+
+def _param_groups(model: BlazePoseSkeleton, cfg: FinetuneConfig) -> list[dict[str, Any]]:
+    """Optimiser groups of the trainable tensors. ``relative_lr``: one group per tensor with the learning rate
+    ``lr x`` its RMS (floored at ``1e-3``): Adam moves every weight by about its learning rate per step, and
+    the imported weights (BatchNorm folded in, no normalisation left) differ in scale by orders of magnitude,
+    so a uniform rate is too large for some layers and too small for others. Else ``lr`` (``x head_lr_mult``
+    for the new head)."""
+    groups = []
+    for name, p in model.named_parameters():
+        if not p.requires_grad:
+            continue
+        if cfg.relative_lr:
+            mult = max(float(p.detach().pow(2).mean().sqrt()), 1e-3)
+        else:
+            mult = cfg.head_lr_mult if name.startswith("head_") else 1.0
+        groups.append({"params": [p], "lr_mult": mult})
+    return groups
 
 
 def _save(path: Path, state: dict[str, Any]) -> None:
@@ -173,8 +222,8 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
     for name in cfg.frozen:
         for p in getattr(model.net, name).parameters():
             p.requires_grad_(False)
-    params = [p for p in model.parameters() if p.requires_grad]
-    opt = torch.optim.AdamW(params, lr=cfg.lr, weight_decay=cfg.weight_decay)
+    shared = set(TRUNK) <= set(cfg.frozen)
+    opt = torch.optim.AdamW(_param_groups(model, cfg), lr=cfg.lr, weight_decay=cfg.weight_decay)
     epoch, batch0, best, step = 0, 0, -1.0, 0
     last = out / "last.pt"
     if cfg.resume and last.is_file():
@@ -215,13 +264,12 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
             idx = order[b * cfg.batch_size : (b + 1) * cfg.batch_size]
             crops, coords, vis = train_set.batch(idx, epoch)
             x = _to_tensor(crops, cfg.device)
-            terms = losses(
-                model, teacher, x, torch.from_numpy(coords).to(cfg.device), torch.from_numpy(vis).to(cfg.device)
-            )
+            labels, visible = torch.from_numpy(coords).to(cfg.device), torch.from_numpy(vis).to(cfg.device)
+            terms = losses(model, teacher, x, labels, visible, shared, cfg.swap_tolerant)
             total = (cfg.w_2d * terms["2d"] + cfg.w_conf * terms["conf"] + cfg.w_3d * terms["3d"]
                      + cfg.w_person * terms["person"] + cfg.w_aux * terms["aux"])  # fmt: skip
             for group in opt.param_groups:
-                group["lr"] = cfg.lr * min(1.0, (step + 1) / max(cfg.warmup_steps, 1))
+                group["lr"] = cfg.lr * group["lr_mult"] * min(1.0, (step + 1) / max(cfg.warmup_steps, 1))
             opt.zero_grad(set_to_none=True)
             total.backward()
             opt.step()

@@ -20,6 +20,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from pose2robot.vision.blazepose.heads import BlazePoseSkeleton  # noqa: E402
 from pose2robot.vision.blazepose.runtime import SkeletonRunner  # noqa: E402
 from pose2robot.vision.blazepose.weights import load_skeleton  # noqa: E402
 
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         crops = {s: rng.integers(0, 255, (1, s, s, 3), dtype=np.uint8) for s in args.sizes}
         for s in args.sizes:  # a fresh model each: channels-last conversion is in place
 
-            def fresh() -> torch.nn.Module:
+            def fresh() -> BlazePoseSkeleton:
                 return load_skeleton(args.weights)[0]
 
             if args.eager:

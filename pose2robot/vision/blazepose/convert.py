@@ -34,6 +34,7 @@ _CONV_KINDS = ("CONV_2D", "DEPTHWISE_CONV_2D")
 
 def _check(op: TfliteOp, layer: TfConv2d, graph: TfliteGraph, where: str) -> tuple[np.ndarray, np.ndarray]:
     want = "DEPTHWISE_CONV_2D" if layer.depthwise else "CONV_2D"
+    assert layer.bias is not None  # TfConv2d always has one
     w = graph.constant(op.inputs[1])
     b = graph.constant(op.inputs[2])
     weight = depthwise_weight_from_tflite(w) if layer.depthwise else conv_weight_from_tflite(w)
@@ -75,7 +76,7 @@ def load_from_graph(model: BlazePoseGhum, graph: TfliteGraph) -> BlazePoseGhum:
             for layer, op in zip(layers, ops, strict=True):
                 weight, bias = _check(op, layer, graph, where)
                 layer.weight.copy_(torch.from_numpy(weight))
-                layer.bias.copy_(torch.from_numpy(bias))
+                layer.bias.copy_(torch.from_numpy(bias))  # type: ignore[union-attr]
     return model
 
 

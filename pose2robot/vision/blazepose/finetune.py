@@ -275,8 +275,8 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
             opt.step()
             step += 1
             count += 1
-            for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(v)
+            for k, term in terms.items():
+                sums[k] = sums.get(k, 0.0) + float(term)
             if step % 20 == 0:
                 log.info("epoch %d batch %d/%d %s", epoch, b + 1, n_batches,
                          " ".join(f"{k} {v / count:.4f}" for k, v in sums.items()))  # fmt: skip

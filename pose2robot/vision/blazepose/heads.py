@@ -68,12 +68,17 @@ class BlazePoseSkeleton(nn.Module):
         return SkeletonOutputs(c, j3, conf, person, extra)
 
 
+def _bias(layer: TfConv2d) -> torch.Tensor:
+    assert layer.bias is not None  # TfConv2d always has one
+    return layer.bias
+
+
 def init_from_landmark_heads(model: BlazePoseSkeleton) -> BlazePoseSkeleton:
     """Set the new heads from the imported heads (module docstring); returns the model."""
     net = model.net
     m = torch.from_numpy(TO_OURS.astype(np.float32))  # (15, 39)
-    lw, lb = net.head_landmarks.weight.detach(), net.head_landmarks.bias.detach()  # (195, 288, 2, 2), 39 x 5
-    ww, wb = net.head_world.weight.detach(), net.head_world.bias.detach()  # 39 x 3
+    lw, lb = net.head_landmarks.weight.detach(), _bias(net.head_landmarks).detach()  # (195, 288, 2, 2), 39 x 5
+    ww, wb = net.head_world.weight.detach(), _bias(net.head_world).detach()  # 39 x 3
     lw5, lb5 = lw.reshape(39, 5, *lw.shape[1:]), lb.reshape(39, 5)
     ww3, wb3 = ww.reshape(39, 3, *ww.shape[1:]), wb.reshape(39, 3)
     used = (m != 0).float()
@@ -82,12 +87,12 @@ def init_from_landmark_heads(model: BlazePoseSkeleton) -> BlazePoseSkeleton:
         (model.head_2d, torch.einsum("jl,lcihw->jcihw", m, lw5[:, :2]).flatten(0, 1), (m @ lb5[:, :2]).reshape(-1)),
         (model.head_3d, torch.einsum("jl,lcihw->jcihw", m, ww3).flatten(0, 1), (m @ wb3).reshape(-1)),
         (model.head_conf, torch.einsum("jl,lihw->jihw", mean_vis, lw5[:, 3]), mean_vis @ lb5[:, 3]),
-        (model.head_person, net.head_flag.weight.detach(), net.head_flag.bias.detach()),
+        (model.head_person, net.head_flag.weight.detach(), _bias(net.head_flag).detach()),
     ]
     with torch.no_grad():
         for layer, weight, bias in parts:
             layer.weight.copy_(weight)
-            layer.bias.copy_(bias)
+            _bias(layer).copy_(bias)
     return model
 
 

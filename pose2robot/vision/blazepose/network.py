@@ -81,10 +81,10 @@ class BlazePoseGhum(nn.Module):
         out: list[TfConv2d] = [self.stem, *self.block128]
         for stage in (self.stage64, self.stage32, self.stage16, self.stage8):
             for block in stage:
-                out += block.convs()
+                out += block.convs()  # type: ignore[operator]
         out += [*self.tail8, *self.reg_in]
         for block in (*self.reg4, *self.reg2):
-            out += block.convs()
+            out += block.convs()  # type: ignore[operator]
         return out + [self.head_landmarks, self.head_world, self.head_flag]
 
     def trunk(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:

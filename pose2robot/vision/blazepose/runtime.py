@@ -43,7 +43,7 @@ def _onnx_session(wrapped: nn.Module, size: int, threads: int) -> Callable[[np.n
     buf = io.BytesIO()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        torch.onnx.export(wrapped, (torch.zeros(1, 3, size, size),), buf, dynamo=False, opset_version=17,
+        torch.onnx.export(wrapped, (torch.zeros(1, 3, size, size),), buf, dynamo=False, opset_version=17,  # type: ignore[arg-type]
                           input_names=["x"], dynamic_axes={"x": {0: "n"}})  # fmt: skip
     opts = ort.SessionOptions()
     opts.intra_op_num_threads, opts.inter_op_num_threads = max(1, threads), 1
@@ -76,7 +76,7 @@ class SkeletonRunner:
             self._ort = _onnx_session(wrapped, input_size, threads)
         else:
             if self.channels_last:
-                wrapped = wrapped.to(memory_format=torch.channels_last)
+                wrapped = wrapped.to(memory_format=torch.channels_last)  # type: ignore[call-overload]
             self._fn = wrapped
             if freeze:
                 example = torch.zeros(1, 3, input_size, input_size)
@@ -92,8 +92,8 @@ class SkeletonRunner:
         if crops.ndim != 4 or crops.shape[1:] != (s, s, 3) or crops.dtype != np.uint8:
             raise ValueError(f"expected (n, {s}, {s}, 3) uint8 crops, got {crops.shape} {crops.dtype}")
         if self._ort is not None:
-            x = np.ascontiguousarray(crops.transpose(0, 3, 1, 2), np.float32) * np.float32(1.0 / 255.0)
-            return CropPrediction(*self._ort(x))
+            nchw = np.ascontiguousarray(crops.transpose(0, 3, 1, 2), np.float32) * np.float32(1.0 / 255.0)
+            return CropPrediction(*self._ort(nchw))
         if self._fn is None:
             raise Pose2RobotError("SkeletonRunner is closed")
         with torch.inference_mode():

@@ -7,7 +7,7 @@
 
 WEIGHTS: the converted import (zero-shot) or a fine-tuned checkpoint / shipped file. ``--latency N``
 instead times ``estimate()`` (decoded image in) on the first N validation photos for torch channels-last,
-torch NCHW and onnxruntime, 1 and 2 threads, 1 and 2 passes, interleaved per image.
+torch NCHW and onnxruntime, 1 and 2 threads (``--latency-threads``), 1 and 2 passes, interleaved per image.
 """
 
 from __future__ import annotations
@@ -29,12 +29,12 @@ from pose2robot.vision.image_io import read_image  # noqa: E402
 from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
 
 
-def latency(weights: Path, lspet: Path, n: int) -> dict[str, float]:
+def latency(weights: Path, lspet: Path, n: int, thread_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:
     data = load_lspet(lspet)
     _, val = split_indices(len(data))
     images = [read_image(data.files[i]) for i in val[:n]]
     variants = {}
-    for threads in (1, 2):
+    for threads in thread_counts:
         for engine, cl in (("torch", True), ("torch", False), ("onnxruntime", False)):
             for passes in (1, 2):
                 name = f"{engine}{' channels-last' if cl else ''} t{threads} passes {passes}"
@@ -65,9 +65,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--engine", default="torch")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--latency", type=int, help="time estimate() variants on this many photos instead")
+    p.add_argument("--latency-threads", type=int, nargs="+", default=[1, 2], help="thread counts to time")
     args = p.parse_args(argv)
     if args.latency:
-        result: dict = {"estimate_ms_median": latency(args.weights, args.lspet, args.latency), "images": args.latency}
+        result: dict = {
+            "estimate_ms_median": latency(args.weights, args.lspet, args.latency, tuple(args.latency_threads)),
+            "images": args.latency,
+        }
     else:
         with BlazePoseEstimator(args.weights, threads=args.threads, passes=args.passes, engine=args.engine) as est:
             result = _lspet_eval(est, args.lspet, args.limit)

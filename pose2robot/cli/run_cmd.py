@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm drives right arm)")
     p.add_argument("--wait", action="store_true", help="wait until the robot reports it is at the target")
     p.add_argument("--dry-run", action="store_true", help="compute the targets but do not contact the PLC")
-    p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator")
+    p.add_argument("--backend", choices=("ours", "mediapipe", "blazepose"), default="ours", help="pose estimator")
     p.add_argument("--weights", default=None, help="PoseNet weights file (default: the shipped weights/)")
     p.add_argument(
         "--box",

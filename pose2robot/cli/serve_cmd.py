@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--backend",
-        choices=("ours", "mediapipe", "none"),
+        choices=("ours", "mediapipe", "blazepose", "none"),
         default="ours",
         help="pose estimator for photo uploads (default ours; none = semi-automatic mode only)",
     )

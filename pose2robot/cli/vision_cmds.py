@@ -143,7 +143,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("image", help="image file (JPEG, PNG, ...; at most 40 megapixels)")
     p.add_argument("--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)")
     p.add_argument("--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)")
-    p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
+    p.add_argument("--backend", choices=("ours", "mediapipe", "blazepose"), default="ours")
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--box", type=person_box_arg, metavar="X0,Y0,X1,Y1",

@@ -167,12 +167,27 @@ class PoseEstimator(_Lifecycle):
         return PoseEstimate(j3_body, kp2, pred2.confidence[0], score, j3_cam, self.name)
 
 
-def make_estimator(backend: str = "ours", weights: Path | str | None = None, threads: int = 1) -> _Lifecycle:
-    """The estimator of ``backend`` ("ours" or "mediapipe")."""
+BACKENDS = ("ours", "mediapipe", "blazepose")
+#: The shipped BlazePose skeleton weights (opt-in backend, weights/README.md).
+BLAZEPOSE_WEIGHTS_FILE = "blazepose_skeleton.pt"
+
+
+def make_estimator(
+    backend: str = "ours", weights: Path | str | None = None, threads: int = 1, engine: str = "torch"
+) -> _Lifecycle:
+    """The estimator of ``backend`` (one of :data:`BACKENDS`). ``weights``: the backend's weights file
+    (default the shipped one: ``weights/posenet.pt`` for "ours", ``weights/blazepose_skeleton.pt`` for
+    "blazepose"); ``engine`` ("torch" or "onnxruntime", the latter only where the optional ``onnx`` extra is
+    installed) is used by "blazepose" only."""
     if backend == "ours":
         return PoseEstimator(weights, threads=threads)
     if backend == "mediapipe":
         from pose2robot.vision.mediapipe_backend import MediaPipeEstimator
 
         return MediaPipeEstimator()
-    raise ValueError(f"unknown backend {backend!r}; valid: 'ours', 'mediapipe'")
+    if backend == "blazepose":
+        from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # imports this module
+
+        path = Path(weights) if weights is not None else asset_path("weights", BLAZEPOSE_WEIGHTS_FILE)
+        return BlazePoseEstimator(path, threads=threads, engine=engine)
+    raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(map(repr, BACKENDS))}")

@@ -12,23 +12,79 @@ import numpy as np
 
 from pose2robot.errors import InvalidInput, PlcError
 
+_LINK_EXIT = "  4  robot link: the PLC is unreachable, did not acknowledge or is faulted"
+DESCRIPTIONS = {
+    "bvh-send": """\
+Play a motion-capture take (a BVH file) over TCP in the BVH line protocol (docs/motion.md), frame by
+frame at the file's frame rate, as a live motion-capture system would send it: the sender side of
+`pose2robot stream --listen` (paper 000).
+
+exit codes:
+  0  sent
+  2  bad input (the file is not a readable BVH take, --to is not HOST:PORT), or the receiver is
+     unreachable or closed the connection""",
+    "stream": f"""\
+Live teaching: every frame of the source (a BVH file, a live BVH stream, or a video) is mapped onto the
+YuMi twin, filtered, and turned into jerk-limited motion within the robot's speed, acceleration and joint
+limits; with --plc the motion is streamed to the PLC, without it the pipeline runs without a robot. Prints
+a summary (frames, latency, lost frames, limit hits).
+
+exit codes:
+  0  the source ended (or Ctrl-C) and the robot holds
+  2  bad input (a file, --listen or --plc is wrong), or the BVH stream failed
+  3  video: no person found
+{_LINK_EXIT}""",
+    "record": """\
+Record a demonstration: the robot joint angles over time (a time series JSON) that the source's motion
+maps to, at a reduced teaching speed (--teach-speed of the joint limits). `pose2robot fit` reads it.
+
+exit codes:
+  0  recorded
+  2  bad input: a file or option is wrong, or the window is empty
+  3  video: no person found""",
+    "fit": """\
+Fit one polynomial time function per joint to a recorded demonstration (paper 002), choosing each order
+from --orders by held-out error; writes the time functions as JSON and prints the fit errors per joint.
+
+exit codes:
+  0  fitted
+  2  bad input: the demonstration is unreadable, too short, or --orders is wrong""",
+    "optimise": """\
+Make a taught motion faster: shorten its execution time within the robot's speed and acceleration limits
+by (a) paper 002's Algorithm 1, (b) our optimiser and (c) time-optimal path parametrisation (TOPP). Writes a
+report JSON with each method's trajectory (`pose2robot play` plays one) and prints their times.
+
+exit codes:
+  0  optimised
+  2  bad input: the time function JSON is unreadable, or an option is out of range""",
+    "play": f"""\
+Play one trajectory of an optimise report on the robot: stream its joint targets to the PLC at the
+report's time step and time the execution; prints how long it took and how far the robot ended from the
+trajectory's end.
+
+exit codes:
+  0  played, and the robot ended within 0.05 rad of the trajectory's end
+  2  bad input: not an optimise report with that --method
+{_LINK_EXIT}, or the robot ended farther than 0.05 rad from the end""",
+}
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    send = sub.add_parser("bvh-send", help="stream a BVH file over TCP in the BVH line protocol (docs/motion.md)")
+    send = sub.add_parser("bvh-send", description=DESCRIPTIONS["bvh-send"])
     send.add_argument("file", type=Path, help=".bvh or .bvh.gz")
     send.add_argument("--to", required=True, help="HOST:PORT of the receiver (pose2robot stream --listen)")
     send.add_argument("--rate", type=float, default=None, help="frames per second (default: the file's)")
     send.add_argument("--duration", type=float, default=None, help="loop the take for this many seconds")
     send.set_defaults(func=_bvh_send)
 
-    stream = sub.add_parser("stream", help="live: frames -> mapping -> filter -> jerk-limited motion -> PLC")
+    stream = sub.add_parser("stream", description=DESCRIPTIONS["stream"])
     _source_args(stream)
     stream.add_argument("--plc", help="HOST:PORT of the PLC (omit: run the pipeline without a robot)")
     stream.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
     stream.add_argument("--json", action="store_true", help="print the summary as JSON")
     stream.set_defaults(func=_stream)
 
-    rec = sub.add_parser("record", help="record a demonstration (joint time series JSON) from any source")
+    rec = sub.add_parser("record", description=DESCRIPTIONS["record"])
     _source_args(rec)
     rec.add_argument("--out", required=True, type=Path, help="demonstration JSON to write")
     rec.add_argument("--start", type=float, default=0.0, help="window start, s of the source's time")
@@ -36,14 +92,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     rec.add_argument("--teach-speed", type=float, default=0.5, help="fraction of the joint limits while teaching")
     rec.set_defaults(func=_record)
 
-    fit = sub.add_parser("fit", help="fit per-joint polynomial time functions to a demonstration (paper 002)")
+    fit = sub.add_parser("fit", description=DESCRIPTIONS["fit"])
     fit.add_argument("demo", type=Path, help="demonstration JSON (pose2robot record)")
     fit.add_argument("--out", required=True, type=Path, help="time function JSON to write")
     fit.add_argument("--orders", default="5-9", help="candidate orders, e.g. 5-9 (widened if the data say so)")
     fit.add_argument("--json", action="store_true", help="print the fit report as JSON")
     fit.set_defaults(func=_fit)
 
-    opt = sub.add_parser("optimise", help="shorten the execution time: (a) paper 002 Alg. 1, (b) ours, (c) TOPP")
+    opt = sub.add_parser("optimise", description=DESCRIPTIONS["optimise"])
     opt.add_argument("timefn", type=Path, help="time function JSON (pose2robot fit)")
     opt.add_argument("--out", required=True, type=Path, help="report JSON (with the optimised reference)")
     opt.add_argument("--budget", type=int, default=600, help="evaluations for (b) (default 600)")
@@ -52,14 +108,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     opt.add_argument("--sigma", type=float, default=1e-3, help="Algorithm 1 relative coefficient noise")
     opt.add_argument("--skip-a", action="store_true", help="do not run Algorithm 1 (slow: 6000 evaluations)")
     opt.add_argument("--plots", type=Path, default=None, help="folder for the matplotlib figures")
-    opt.add_argument("--seed", type=int, default=0)
+    opt.add_argument("--seed", type=int, default=0, help="random seed of (a) and (b) (default 0)")
     opt.set_defaults(func=_optimise)
 
-    play = sub.add_parser("play", help="stream an optimised trajectory to the PLC and time its execution")
+    play = sub.add_parser("play", description=DESCRIPTIONS["play"])
     play.add_argument("report", type=Path, help="report JSON of pose2robot optimise")
     play.add_argument("--plc", required=True, help="HOST:PORT of the PLC")
     play.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
-    play.add_argument("--method", choices=["ours", "topp", "algorithm1", "taught"], default="ours")
+    play.add_argument(
+        "--method",
+        choices=["ours", "topp", "algorithm1", "taught"],
+        default="ours",
+        help="which trajectory of the report to play (default ours)",
+    )
     play.set_defaults(func=_play)
 
 

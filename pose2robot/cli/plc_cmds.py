@@ -10,11 +10,12 @@ import math
 import signal
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, PlcError, PlcErrorKind
+from pose2robot.errors import InvalidInput
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.emulator import PlcEmulator
 from pose2robot.plc.registers import FaultCode, RegisterMap
@@ -24,46 +25,141 @@ from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 log = logging.getLogger(__name__)
 
 
+PLC_SIM_DESCRIPTION = """\
+Run a simulated robot cell on this computer: a PLC that speaks Modbus TCP (the register map of
+docs/plc.md) with a simulated YuMi behind it that moves at ABB's axis speeds (or --speed-scale of them).
+The PLC checks every command as the real one would (joint limits, step limit, CRC, heartbeat watchdog)
+and latches a fault on a bad one. Use it to try `send`, `stop`, `reset`, `run`, `serve` and `play`
+without hardware: it listens on 127.0.0.1:5020 by default, the port the other commands use by default.
+Runs until Ctrl-C or SIGTERM.
+
+exit codes:
+  0  stopped with Ctrl-C / SIGTERM
+  2  bad option (e.g. the port is in use or not allowed)"""
+
+SEND_DESCRIPTION = """\
+Send one set of YuMi joint targets (14 joints, radians) to the PLC, wait until the PLC has acknowledged
+it and, unless --no-wait, until the robot has arrived; then print the targets and the robot's actual
+joint angles as the PLC reports them. The targets are checked against ABB's joint limits before anything
+is sent. FILE is {"joints": {urdf_joint_name: radians}} (examples/yumi_joints.json) or the JSON that
+`pose2robot map --json` prints.
+
+exit codes:
+  0  delivered (and at the target, unless --no-wait)
+  2  bad input: the joints file is unreadable, a joint is missing or unknown, or outside its limits
+  4  robot link: the PLC is unreachable, did not acknowledge, is faulted (--reset clears a latched fault)
+     or the robot did not arrive in time"""
+
+STOP_DESCRIPTION = """\
+Controlled stop: the PLC discards its current target and the robot decelerates and holds where it is (it
+stays powered and can take the next command). A faulted PLC has already stopped the robot; then nothing is
+written and the fault is printed.
+
+exit codes:
+  0  the robot is stopped (stop acknowledged, or already stopped by a fault)
+  2  bad option (e.g. --plc is not HOST:PORT)
+  4  the PLC is unreachable or did not acknowledge the stop"""
+
+RESET_DESCRIPTION = """\
+Clear a latched PLC fault (docs/plc.md lists the fault codes) once its cause is fixed. The robot does not
+move: the PLC takes the robot's actual position as its target. A PLC without a fault is left as it is.
+
+exit codes:
+  0  the PLC is not faulted (any more)
+  2  bad option (e.g. --plc is not HOST:PORT)
+  4  the PLC is unreachable, did not acknowledge, or is still faulted (the cause persists)"""
+
+#: Where the PLC listens by default: the simulated PLC's port (a real cell's PLC usually listens on 502).
+DEFAULT_PLC_PORT = 5020
+DEFAULT_PLC = f"127.0.0.1:{DEFAULT_PLC_PORT}"
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    sim = sub.add_parser("plc-sim", help="run a Modbus TCP PLC + simulated YuMi (docs/plc.md)")
+    sim = sub.add_parser("plc-sim", description=PLC_SIM_DESCRIPTION)
     sim.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
-    sim.add_argument("--port", type=int, default=5020, help="TCP port, 0 = any free one (default 5020)")
+    sim.add_argument("--port", type=int, default=DEFAULT_PLC_PORT, help="TCP port, 0 = any free one (default 5020)")
     sim.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
-    sim.add_argument("--scan-ms", type=float, default=4.0, help="scan cycle period in ms (default 4)")
-    sim.add_argument("--step-limit-deg", type=float, default=30.0, help="max |target-actual| per command")
-    sim.add_argument("--watchdog-hold-ms", type=float, default=200.0, help="stale PC heartbeat -> hold")
-    sim.add_argument("--watchdog-fault-ms", type=float, default=1000.0, help="stale PC heartbeat -> fault")
+    sim.add_argument("--scan-ms", type=float, default=4.0, help="PLC scan cycle in ms (default 4)")
+    sim.add_argument(
+        "--step-limit-deg",
+        type=float,
+        default=30.0,
+        help="largest |target - actual| one command may ask for, per joint (default 30°)",
+    )
+    sim.add_argument(
+        "--watchdog-hold-ms",
+        type=float,
+        default=200.0,
+        help="the robot holds when the PC heartbeat is older than this (default 200 ms)",
+    )
+    sim.add_argument(
+        "--watchdog-fault-ms",
+        type=float,
+        default=1000.0,
+        help="the PLC faults when the PC heartbeat is older than this (default 1000 ms)",
+    )
     sim.add_argument(
         "--speed-scale",
         type=float,
         default=1.0,
         help="speed override, fraction 0.001..1 of ABB's max axis speeds (published in IR32)",
     )
-    inj = sim.add_argument_group("fault injection (tests)")
-    inj.add_argument("--ack-delay-ms", type=float, default=0.0, help="process each new cmd_seq this late")
+    inj = sim.add_argument_group("fault injection (for testing the PC side)")
+    inj.add_argument("--ack-delay-ms", type=float, default=0.0, help="acknowledge each new command this late")
     inj.add_argument("--never-ack", action="store_true", help="never acknowledge a command")
-    inj.add_argument("--reject", choices=[c.name for c in FaultCode if c], help="refuse every enable command")
+    inj.add_argument("--reject", choices=[c.name for c in FaultCode if c], help="fault on every enable command")
     inj.add_argument("--stall-heartbeat", action="store_true", help="freeze the PLC heartbeat (IR30)")
     sim.set_defaults(func=_plc_sim)
 
-    send = sub.add_parser("send", help="send one YuMi joint set to the PLC and print the read-back")
-    send.add_argument("--joints", required=True, type=Path, help='JSON {"joints": {urdf_name: rad}} or map output')
-    send.add_argument("--plc", required=True, help="HOST:PORT of the PLC's Modbus TCP server")
-    send.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
-    send.add_argument("--timeout", type=float, default=None, help="seconds for the whole move (default: auto)")
-    send.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
+    send = sub.add_parser("send", description=SEND_DESCRIPTION)
+    send.add_argument(
+        "--joints",
+        required=True,
+        type=Path,
+        metavar="FILE",
+        help='JSON {"joints": {urdf_joint_name: radians}} or the output of `map --json`',
+    )
+    _link_args(send, ack_timeout=None)
     send.add_argument("--reset", action="store_true", help="clear a latched PLC fault before sending")
-    send.add_argument("--no-wait", action="store_true", help="return once delivered, not at target")
+    send.add_argument("--no-wait", action="store_true", help="return once the PLC acknowledged, not at the target")
     send.add_argument("--json", action="store_true", help="print the result as JSON")
     send.set_defaults(func=_send)
 
-    stop = sub.add_parser("stop", help="controlled stop of the robot (the PLC discards its target and holds)")
-    stop.add_argument("--plc", required=True, help="HOST:PORT of the PLC's Modbus TCP server")
-    stop.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
-    stop.add_argument("--timeout", type=float, default=0.5, help="seconds to wait for the acknowledgement")
-    stop.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect")
+    stop = sub.add_parser("stop", description=STOP_DESCRIPTION)
+    _link_args(stop, ack_timeout=0.5)
     stop.add_argument("--json", action="store_true", help="print the read-back as JSON")
     stop.set_defaults(func=_stop)
+
+    reset = sub.add_parser("reset", description=RESET_DESCRIPTION)
+    _link_args(reset, ack_timeout=0.5)
+    reset.add_argument("--json", action="store_true", help="print the read-back as JSON")
+    reset.set_defaults(func=_reset)
+
+
+def _link_args(p: argparse.ArgumentParser, ack_timeout: float | None) -> None:
+    """--plc, --unit-id, --timeout and --connect-timeout of the commands that talk to the PLC."""
+    p.add_argument(
+        "--plc",
+        default=DEFAULT_PLC,
+        metavar="HOST:PORT",
+        help=f"the PLC's Modbus TCP server (default {DEFAULT_PLC}, where `pose2robot plc-sim` listens)",
+    )
+    p.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
+    if ack_timeout is None:
+        p.add_argument(
+            "--timeout",
+            type=float,
+            default=None,
+            help="seconds for the whole move (default: from the distance and the robot's reported speed)",
+        )
+    else:
+        p.add_argument(
+            "--timeout",
+            type=float,
+            default=ack_timeout,
+            help=f"seconds to wait for the acknowledgement (default {ack_timeout:g})",
+        )
+    p.add_argument("--connect-timeout", type=float, default=2.0, help="seconds to keep trying to connect (default 2)")
 
 
 def _plc_sim(args: argparse.Namespace) -> int:
@@ -150,20 +246,18 @@ def _plc_client(args: argparse.Namespace) -> PlcClient:
 
 
 def _send(args: argparse.Namespace) -> int:
-    q = load_joints(args.joints)
-    try:
-        with _plc_client(args) as plc:
-            if args.reset:
-                plc.reset()
-            result = plc.move_to(q, timeout_s=args.timeout, wait=not args.no_wait)
-    except PlcError as exc:
-        if exc.kind != PlcErrorKind.FAULTED or exc.fault_code is None or args.reset:
-            raise
-        joint = f" ({exc.fault_joint})" if exc.fault_joint else ""  # the CLI's own remedy
-        raise exc.rephrased(
-            f"PLC {exc.address} is faulted: {FaultCode.describe(exc.fault_code)}{joint} (code {exc.fault_code}); "
-            "add --reset to clear the fault before sending"
-        ) from None
+    q = load_joints(args.joints)  # a bad file fails before any connection
+    log.info("send: joints file %s read and checked", args.joints)
+    started = time.perf_counter()
+    with _plc_client(args) as plc:
+        log.info("send: connected to %s in %.2f s", plc.where, time.perf_counter() - started)
+        if args.reset:
+            plc.reset()
+            log.info("send: fault reset")
+        result = plc.move_to(q, timeout_s=args.timeout, wait=not args.no_wait)
+    log.info(
+        "send: delivered cmd_seq %d, %s after %.2f s", result.cmd_seq, result.state.name, time.perf_counter() - started
+    )
     if args.json:
         json.dump(result.as_dict(), sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -190,4 +284,19 @@ def _stop(args: argparse.Namespace) -> int:
         return 0
     how = f"already stopped by its fault: {fb.fault_text}" if out["fault"] else f"stop acknowledged (ack {fb.ack_seq})"
     print(f"robot stopped and holding; {plc.where} {how}, state {out['state']}")
+    return 0
+
+
+def _reset(args: argparse.Namespace) -> int:
+    """Exit 0 once the PLC is not faulted; a PLC without a fault is only read."""
+    with _plc_client(args) as plc:
+        before = plc.read_feedback()
+        fb = plc.reset(timeout_s=args.timeout) if before.faulted else before
+    out = fb.as_dict()
+    if args.json:
+        json.dump({"was_faulted": bool(before.faulted), **out}, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    how = f"fault cleared ({before.fault_text})" if before.faulted else "no fault to clear"
+    print(f"{plc.where}: {how}; state {out['state']}")
     return 0

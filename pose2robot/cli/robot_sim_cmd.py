@@ -10,13 +10,19 @@ import argparse
 
 from pose2robot.robots import ROBOTS, get_profile
 
+DESCRIPTION = """\
+Run a simulated robot on a TCP port, in the foreground until Ctrl-C: InMoov or NAO behind the robot-PC
+line protocol (docs/robots.md), with the robot's joint limits, a speed-limited motion loop and a
+watchdog that holds the robot when the PC falls silent; or YuMi behind the PLC's Modbus TCP registers (as
+`pose2robot plc-sim`, docs/plc.md).
+
+exit codes:
+  0  stopped with Ctrl-C
+  2  bad option (e.g. the port is in use)"""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "robot-sim",
-        help="run a robot emulator (InMoov/NAO line protocol, YuMi PLC) on a TCP port",
-        description=__doc__.splitlines()[0],
-    )
+    p = sub.add_parser("robot-sim", description=DESCRIPTION)
     p.add_argument("--robot", choices=ROBOTS, default="inmoov", help="which robot to emulate (default inmoov)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="TCP port (default: inmoov 5800, nao 5810, yumi 502)")

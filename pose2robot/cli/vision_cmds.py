@@ -1,21 +1,73 @@
-"""Vision sub-commands: ``estimate`` (image -> skeleton JSON), ``train`` and ``evaluate`` (PoseNet)."""
+"""Vision sub-commands: ``estimate`` (image -> skeleton JSON), ``train``, ``train-lifter`` and ``evaluate``.
+
+Input is validated before anything heavy is imported or loaded: ``estimate`` decodes the photo and checks
+``--box`` against it before torch and the weights load."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 
+log = logging.getLogger(__name__)
+
+ESTIMATE_DESCRIPTION = """\
+Find the person in a photo and estimate their 3D skeleton: 15 joints in the body frame, metres (pelvis at
+the origin; docs/conventions.md). Prints the skeleton JSON that `pose2robot map --skeleton` reads. The
+photo should show one person, most of the body in view; --box (the person's extent in pixels) helps when
+several people or a cluttered scene are in view. The first run after installing takes a few seconds longer
+(the network is compiled once and cached in ~/.cache/pose2robot).
+
+exit codes:
+  0  skeleton printed (or written to --out)
+  2  bad input: not an image, unreadable, too large or too small, or --box outside the photo
+  3  no person found in the photo (or in the --box)"""
+
+TRAIN_DESCRIPTION = """\
+Train the pose network (PoseNet) on LSPET (2D keypoints) and synthetic renders (3D joints); for
+developers (docs/vision.md). Writes checkpoints and metrics.csv to --out; `scripts/train_export_weights.py`
+turns a checkpoint into shippable weights.
+
+exit codes: 0 trained, 2 bad option or data folder"""
+
+TRAIN_LIFTER_DESCRIPTION = """\
+Train the lifter, the small network that turns 2D keypoints into 3D joints, on motion-capture takes
+(BVH) seen from random cameras; for developers (docs/vision.md). Writes lifter.pt and metrics.csv to --out.
+
+exit codes: 0 trained, 2 bad option or data folder"""
+
+EVALUATE_DESCRIPTION = """\
+Measure the pose network on test data; for developers (docs/vision.md): PCK@0.2 on the LSPET validation
+split (2D), MPJPE on held-out synthetic renders (3D, mm) and the latency per image. Writes summary.json,
+per-joint tables and plots to --out and prints the summary.
+
+exit codes: 0 evaluated, 2 bad option or data folder"""
+
 
 def _estimate(args: argparse.Namespace) -> int:
-    from pose2robot.vision.estimator import make_estimator
+    from pose2robot.vision.geometry import clip_box
     from pose2robot.vision.image_io import read_image
 
-    rgb = read_image(args.image)  # bad files fail before the model loads
+    started = time.perf_counter()
+    rgb = read_image(args.image)  # bad files and boxes fail before the model loads
+    h, w = rgb.shape[:2]
+    if args.box is not None:
+        clip_box(args.box, h, w)
+    log.info("estimate: read %s (%dx%d) in %.3f s", args.image, w, h, time.perf_counter() - started)
+    t = time.perf_counter()
+    from pose2robot.vision.estimator import make_estimator
+
+    log.info("estimate: imported the estimator (torch) in %.2f s", time.perf_counter() - t)
+    t = time.perf_counter()
     with make_estimator(args.backend, weights=args.weights, threads=args.threads) as est:
+        log.info("estimate: loaded the %s estimator in %.2f s", args.backend, time.perf_counter() - t)
+        t = time.perf_counter()
         result = est.estimate(rgb, box=args.box)
+        log.info("estimate: person score %.2f, inference %.3f s", result.person_score, time.perf_counter() - t)
     doc = result.to_json()
     text = json.dumps(doc, indent=2)
     if args.out:
@@ -135,18 +187,23 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("estimate", help="RGB image -> 3D skeleton JSON (body frame, metres)")
-    p.add_argument("image", help="image file (JPEG, PNG, ...; at most 40 megapixels)")
+    p = subparsers.add_parser("estimate", description=ESTIMATE_DESCRIPTION)
+    p.add_argument("image", help="photo file (JPEG, PNG, BMP, TIFF or WebP; at most 40 megapixels)")
     p.add_argument("--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)")
     p.add_argument("--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)")
-    p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours")
+    p.add_argument(
+        "--backend",
+        choices=("ours", "mediapipe"),
+        default="ours",
+        help="pose estimator: ours (the shipped network, default) or mediapipe (Google's, if installed)",
+    )
     p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--box", type=person_box_arg, metavar="X0,Y0,X1,Y1",
                    help="the person's extent in pixels when known (skips automatic person finding)")  # fmt: skip
     p.set_defaults(func=_estimate)
 
-    t = subparsers.add_parser("train", help="train PoseNet on LSPET (2D) and synthetic renders (3D)")
+    t = subparsers.add_parser("train", description=TRAIN_DESCRIPTION)
     t.add_argument("--lspet", required=True, help="LSPET folder (annotations.json + images/)")
     t.add_argument("--synth", help="folder of synthetic shards (*.npz from scripts/make_synth.py)")
     t.add_argument("--out", required=True, help="run folder: last.pt, best.pt, metrics.csv")
@@ -173,7 +230,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--input-size", type=int, help="crop side in pixels, a multiple of 16 (default: --init's, else 128)")
     t.set_defaults(func=_train)
 
-    lt = subparsers.add_parser("train-lifter", help="train the 2D -> 3D lifter on motion capture (training takes)")
+    lt = subparsers.add_parser("train-lifter", description=TRAIN_LIFTER_DESCRIPTION)
     lt.add_argument("--mocap", required=True, help="folder of .bvh / .bvh.gz takes (searched recursively)")
     lt.add_argument("--out", required=True, help="run folder: lifter.pt, metrics.csv")
     lt.add_argument("--pairs", type=int, default=150_000, help="2D/3D pairs drawn (random bodies and cameras)")
@@ -192,10 +249,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lt.add_argument("--threads", type=int, default=1)
     lt.set_defaults(func=_train_lifter)
 
-    e = subparsers.add_parser("evaluate", help="PCK@0.2 (LSPET val), MPJPE (held-out renders), latency")
+    e = subparsers.add_parser("evaluate", description=EVALUATE_DESCRIPTION)
     e.add_argument("--lspet", help="LSPET folder; the fixed validation split is used")
     e.add_argument("--synth", help="folder of synthetic shards; held-out takes are used")
-    e.add_argument("--backend", choices=("ours", "mediapipe", "both"), default="ours")
+    e.add_argument(
+        "--backend",
+        choices=("ours", "mediapipe", "both"),
+        default="ours",
+        help="which estimator to measure: ours (default), mediapipe, or both side by side",
+    )
     e.add_argument("--weights", help="PoseNet weights (default: shipped)")
     e.add_argument("--limit", type=int, help="evaluate at most this many images per set")
     e.add_argument("--threads", type=int, default=1)

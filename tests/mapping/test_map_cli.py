@@ -1,7 +1,8 @@
 """``python -m pose2robot map --skeleton FILE [--json] [--mirror]``: good input and bad input.
 
-Bad input must exit 2 with one clear stderr line naming the problem, nothing on stdout (also when only one
-line of a JSON-lines file is bad) and no traceback. Every case runs in a subprocess
+Bad input must exit 2 with one clear stderr line naming the problem, nothing on stdout and no traceback;
+a JSON-lines file is streamed instead (every good line answered, every bad line named on stderr, exit 2
+at the end), unless ``--fail-fast`` asks for the whole file to be checked first. Every case runs in a subprocess
 (``.venv/bin/python -m pose2robot map ...``); an interpreter start costs 0.7-2 s of CPU here, so by default
 only a few cases do, the rest are marked ``slow`` (run them with ``-m slow``) and every case also runs
 in-process through ``pose2robot.cli.main.main`` (an escaping exception = a traceback; Python warnings
@@ -119,11 +120,17 @@ BAD_CASES = [
     Case("nonexistent_path", None, r"does not exist"),
     Case("directory", None, r"cannot read", is_dir=True),
     Case("not_utf8", b"\xff\xfe\x00{bad", r"UTF-8"),
-    Case("jsonl_bad_json_line", "\n".join([*GOOD_LINES[:2], "{oops", *GOOD_LINES[2:]]), r":3: not valid JSON"),
     Case(
-        "jsonl_bad_skeleton_line",
+        "jsonl_bad_json_line_fail_fast",
+        "\n".join([*GOOD_LINES[:2], "{oops", *GOOD_LINES[2:]]),
+        r":3: not valid JSON",
+        args=("--json", "--fail-fast"),
+    ),
+    Case(
+        "jsonl_bad_skeleton_line_fail_fast",
         "\n".join([*GOOD_LINES[:3], _text(_without("head")), GOOD_LINES[3]]),
         r":4: missing joint\(s\) head",
+        args=("--json", "--fail-fast"),
     ),
     Case("bad_input_table_mode", _text(_without("pelvis")), r"missing joint\(s\) pelvis", args=()),
 ]
@@ -169,7 +176,7 @@ GOOD_CASES = [
     ),
 ]
 #: Cases that run in a subprocess by default; every other subprocess run is marked slow.
-DEFAULT_SUBPROCESS = {"jsonl_bad_skeleton_line", "good_jsonl"}
+DEFAULT_SUBPROCESS = {"jsonl_bad_skeleton_line_fail_fast", "good_jsonl", "jsonl_streamed_bad_lines"}
 
 
 @dataclass(frozen=True)
@@ -233,7 +240,7 @@ def run(tmp_path: Path, capsys: pytest.CaptureFixture):
 def _assert_clean_error(case: Case, outcome: Outcome) -> None:
     assert "Traceback" not in outcome.stdout + outcome.stderr, outcome.stderr
     assert outcome.returncode == 2, outcome.stderr
-    assert outcome.stdout == ""  # no partial output, also when only one JSON line is bad
+    assert outcome.stdout == ""  # no partial output (a one-document file, or a JSON-lines file with --fail-fast)
     lines = outcome.stderr.strip().splitlines()
     assert len(lines) == 1, outcome.stderr
     assert lines[0].startswith("pose2robot map: error: ")
@@ -327,3 +334,98 @@ def test_good_table(mode: str, case: Case, run) -> None:
 
 def test_cmu_file_is_readable_as_skeletons() -> None:
     assert len(list(read_skeleton_file(CMU))) == len(CMU_LINES)
+
+
+# ---- issue 13 item 9: JSON lines are streamed ---------------------------------------------------------
+
+#: A JSON-lines file with good lines between bad ones (blank lines are skipped and keep the numbering).
+STREAM_LINES = [
+    GOOD_LINES[0],
+    "{oops",  # line 2
+    GOOD_LINES[1],
+    "",
+    _text(_without("head")),  # line 5
+    _raw("left_wrist", "1e308"),  # line 6: one clear message, not "pelvis and neck coincide"
+    GOOD_LINES[2],
+    "x" * (2 << 20),  # line 8: longer than MAX_LINE_BYTES, skipped without decoding it
+    GOOD_LINES[3],
+]
+STREAM_BAD = {
+    2: r"not valid JSON",
+    5: r"missing joint\(s\) head",
+    6: r"left_wrist: a coordinate of 1e\+308 m",
+    8: "MiB",
+}
+STREAM_CASE = Case("jsonl_streamed_bad_lines", "\n".join(STREAM_LINES) + "\n", "")
+
+
+@pytest.mark.parametrize(("mode", "case"), _mode_params([STREAM_CASE]))
+def test_jsonl_answers_every_good_line_and_names_every_bad_one(mode: str, case: Case, run) -> None:
+    outcome = run(mode, case)
+    assert "Traceback" not in outcome.stderr and outcome.returncode == 2, outcome.stderr
+    answers = outcome.stdout.splitlines()
+    assert len(answers) == len(GOOD_LINES)
+    for in_line, out_line in zip(GOOD_LINES, answers, strict=True):
+        assert np.allclose(_q(json.loads(out_line)), map_skeleton(_p(json.loads(in_line))).q_rad, atol=1e-12)
+    errors = outcome.stderr.strip().splitlines()
+    assert len(errors) == len(STREAM_BAD) + 1, outcome.stderr  # one line per bad line, then the summary
+    for (lineno, pattern), line in zip(STREAM_BAD.items(), errors, strict=False):
+        assert re.match(rf"pose2robot map: error: \S+\.json:{lineno}: ", line), line
+        assert re.search(pattern, line), line
+    assert "coincide" not in outcome.stderr and "RuntimeWarning" not in outcome.stderr
+    assert re.search(r"4 of 8 skeletons .* are bad .* the other 4 were mapped", errors[-1]), errors[-1]
+
+
+def test_fail_fast_prints_nothing_but_the_first_bad_line(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    outcome = run_in_process(Case("ff", STREAM_CASE.content, "", args=("--json", "--fail-fast")), tmp_path, capsys)
+    assert outcome.returncode == 2 and outcome.stdout == ""
+    [line] = outcome.stderr.strip().splitlines()
+    assert re.search(r"ff\.json:2: not valid JSON", line), line
+
+
+@pytest.mark.parametrize("robot", ["yumi", "nao"])
+def test_fail_fast_and_streaming_give_the_same_answers(
+    robot: str, tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    content = "\n".join(GOOD_LINES) + "\n"
+    streamed = run_in_process(Case("s", content, "", args=("--json", "--robot", robot)), tmp_path, capsys)
+    checked = run_in_process(Case("s", content, "", args=("--json", "--robot", robot, "--fail-fast")), tmp_path, capsys)
+    assert streamed.returncode == checked.returncode == 0
+    assert streamed.stdout == checked.stdout and len(streamed.stdout.splitlines()) == len(GOOD_LINES)
+
+
+def test_a_robot_profile_streams_too(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """``--robot inmoov`` runs the same streaming path: the good lines answered, the bad one named."""
+    content = "\n".join([GOOD_LINES[0], _text(_without("neck")), GOOD_LINES[1]])
+    outcome = run_in_process(Case("p", content, "", args=("--robot", "inmoov")), tmp_path, capsys)
+    assert outcome.returncode == 2
+    assert outcome.stdout.count("InMoov joint targets (deg):") == 2
+    assert re.search(r"p\.json:2: missing joint\(s\) neck", outcome.stderr)
+
+
+def test_answers_come_while_the_file_is_still_being_written(tmp_path: Path) -> None:
+    """Streaming, shown by order of events (no timing): through a FIFO, the first answer arrives after two
+    lines are written and before the writer closes the file (the reader looks one line ahead)."""
+    import os
+    import select
+
+    fifo = tmp_path / "live.jsonl"
+    os.mkfifo(fifo)
+    argv = [sys.executable, "-m", "pose2robot", "map", "--skeleton", str(fifo), "--json"]
+    proc = subprocess.Popen(argv, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        with fifo.open("w") as writer:  # blocks until the command opens the FIFO
+            writer.write(GOOD_LINES[0] + "\n" + GOOD_LINES[1] + "\n")
+            writer.flush()
+            ready, _, _ = select.select([proc.stdout], [], [], 120.0)  # generous: a loaded 2-core machine
+            assert ready, "no answer while the file was still open: the command does not stream"
+            first = json.loads(proc.stdout.readline())
+            writer.write(GOOD_LINES[2] + "\n")
+        rest = proc.stdout.read()  # not communicate(): it would skip what readline() has buffered
+        err = proc.stderr.read()
+        proc.wait(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    assert np.allclose(_q(first), map_skeleton(_p(json.loads(GOOD_LINES[0]))).q_rad, atol=1e-12)
+    assert len(rest.splitlines()) == 2

@@ -181,3 +181,53 @@ def test_read_skeleton_file_validates_all_lines_before_yielding(tmp_path: Path) 
     it = read_skeleton_file(bad)
     with pytest.raises(InvalidSkeleton, match=rf"{bad}:2: missing joint\(s\) pelvis"):
         next(it)
+
+
+# ---- issue 13 item 10: absurd coordinates get one clear message and no numpy warning ---------------
+
+
+@pytest.mark.parametrize(
+    "joints",
+    [("left_wrist",), ("pelvis",), ("left_wrist", "right_wrist"), ("head", "left_wrist", "right_wrist")],
+)
+@pytest.mark.parametrize("value", [1e308, -1e308, 3e6])
+def test_a_coordinate_beyond_the_bound_is_named_once_without_warnings(joints: tuple[str, ...], value: float) -> None:
+    """Before: one joint at 1e308 was reported as "pelvis and neck coincide", two of them passed (NaN
+    arithmetic behind overflow warnings) and mapping then crashed with a ValueError traceback."""
+    p = _posed(0)
+    for name in joints:
+        p[JOINT_NAMES.index(name)] = [value, 0.0, 0.0]
+    with _no_warnings(), pytest.raises(InvalidSkeleton) as caught:
+        Skeleton(p)
+    message = str(caught.value)
+    assert f"joint(s) {', '.join(n for n in JOINT_NAMES if n in joints)}: a coordinate of" in message
+    assert "coincide" not in message and "inf" not in message
+
+
+def test_one_misplaced_joint_is_named_not_a_coincident_pair() -> None:
+    """A joint 100 km off (within the coordinate bound) made every other pair "coincide" relative to the
+    skeleton's size; now the misplaced joint is named."""
+    p = _posed(1)
+    p[JOINT_NAMES.index("left_ankle")] += [1e5, 0.0, 0.0]
+    with _no_warnings(), pytest.raises(InvalidSkeleton, match=r"joint\(s\) left_ankle lie far outside the body"):
+        Skeleton(p)
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-6, 1e5])
+def test_tiny_and_large_uniform_scales_stay_valid_without_warnings(scale: float) -> None:
+    with _no_warnings():
+        Skeleton(_posed(2) * scale)
+
+
+class _no_warnings:
+    """Every warning inside is an error (a numpy RuntimeWarning would otherwise leak to stderr)."""
+
+    def __enter__(self) -> None:
+        import warnings
+
+        self._ctx = warnings.catch_warnings()
+        self._ctx.__enter__()
+        warnings.simplefilter("error")
+
+    def __exit__(self, *exc: object) -> None:
+        self._ctx.__exit__(*exc)

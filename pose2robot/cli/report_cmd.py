@@ -54,7 +54,6 @@ def load_transfers(args: argparse.Namespace, config: MappingConfig) -> list[tupl
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "report",
-        help="accuracy report (type I/II, MPJPE, figures) of an image, a skeleton or a folder",
         description="Map an image (or skeleton) to the YuMi twin and write report.json, report.html and "
         "figures to --out. With --ground-truth (a skeleton JSON of the same pose) also accuracy "
         "type I and joint errors. --batch FOLDER reports every image of a folder (ground truth: "

@@ -20,13 +20,16 @@ from pose2robot.vision.image_io import read_image
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run",
-        help="photo -> YuMi joint targets -> PLC (end to end)",
         description="Estimate the person's skeleton, correct the human twin, map it to the YuMi twin and "
         "deliver the targets to the PLC, waiting for its acknowledgement. Exit codes: 0 delivered, "
         "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.",
     )
     p.add_argument("image", help="RGB photo (JPEG, PNG, ...)")
-    p.add_argument("--plc", default="127.0.0.1:502", help="HOST:PORT of the PLC (default 127.0.0.1:502)")
+    p.add_argument(
+        "--plc",
+        default="127.0.0.1:5020",
+        help="HOST:PORT of the PLC (default 127.0.0.1:5020, where `pose2robot plc-sim` listens)",
+    )
     p.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm drives right arm)")
     p.add_argument("--wait", action="store_true", help="wait until the robot reports it is at the target")

@@ -14,9 +14,9 @@ log = logging.getLogger(__name__)
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "serve",
-        help="run the HTTP API and the operator web page",
         description="Serve the API (OpenAPI at /docs) and the operator page at /. Robot-moving endpoints "
-        "need the bearer token from $POSE2ROBOT_TOKEN or --token-file; without one robot control is off.",
+        "need the bearer token from $POSE2ROBOT_TOKEN or --token-file; without one robot control is off. "
+        "Runs until Ctrl-C. Exit 0 stopped, 2 bad option (e.g. --plc is not HOST:PORT).",
     )
     p.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1, loopback only)")
     p.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")

@@ -23,7 +23,6 @@ log = logging.getLogger(__name__)
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "view",
-        help="show the human twin and the YuMi twin side by side in a browser (meshcat)",
         description="Map an image or skeleton and show the human twin, the mapped skeleton, the YuMi twin "
         "and both arms' Bezier curves. Starts meshcat's server on 127.0.0.1, prints its URL and "
         "serves until Ctrl-C (or SIGTERM / SIGHUP; the meshcat server always stops with it); a JSON-lines "

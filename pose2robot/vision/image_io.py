@@ -1,8 +1,14 @@
-"""Reading images safely: size checked from the header before decoding, then OpenCV decodes.
+"""Reading images safely: size checked from the header before decoding, then Pillow decodes.
 
 ``decode_image(data)`` returns an (H, W, 3) uint8 RGB array or raises :class:`InvalidImage` naming the
 problem: empty input, not an image (or corrupt), more than :data:`MAX_PIXELS` pixels (a decompression bomb:
-the pixel count is read from the header with Pillow, which decodes nothing), too small, or too many bytes.
+the pixel count is read from the header, before anything is decoded), too small, or too many bytes.
+
+Pillow rather than OpenCV decodes: libjpeg inside OpenCV writes its warnings ("Corrupt JPEG data: ...")
+straight to the process's stderr, ahead of our own error, and decodes a damaged JPEG to a half-grey image;
+Pillow turns the same damage into an exception, which becomes the one :class:`InvalidImage` line. The
+result matches OpenCV's ``IMREAD_COLOR``: the EXIF orientation is applied, alpha is dropped, grey and
+palette images are expanded to RGB, 16-bit images are scaled to 8 bits.
 """
 
 from __future__ import annotations
@@ -11,9 +17,8 @@ import io
 import re
 from pathlib import Path
 
-import cv2
 import numpy as np
-from PIL import Image, UnidentifiedImageError
+from PIL import Image, ImageOps, UnidentifiedImageError
 
 from pose2robot.errors import InvalidImage
 
@@ -58,17 +63,39 @@ def decode_image(data: bytes, where: str = "image") -> np.ndarray:
     size = _header_size(data, where)
     if size is not None:
         _check_size(*size, where)
-    buf = np.frombuffer(data, dtype=np.uint8)
+    rgb = _decode_rgb(data, where)
+    _check_size(rgb.shape[1], rgb.shape[0], where)
+    return rgb
+
+
+#: Pillow's names of the formats in :data:`_VALID` (MPO: the multi-picture JPEG of many cameras).
+_FORMATS = frozenset({"JPEG", "MPO", "PNG", "BMP", "DIB", "TIFF", "WEBP"})
+
+
+def _decode_rgb(data: bytes, where: str) -> np.ndarray:
     try:
-        bgr = cv2.imdecode(buf, cv2.IMREAD_COLOR)
-    except cv2.error as exc:
-        raise InvalidImage(
-            f"{where}: cannot decode ({exc.msg.strip() if hasattr(exc, 'msg') else exc}); expected {_VALID}"
-        ) from None
-    if bgr is None:
-        raise InvalidImage(f"{where}: not an image or corrupt; expected {_VALID}")
-    _check_size(bgr.shape[1], bgr.shape[0], where)
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+        with Image.open(io.BytesIO(data)) as im:
+            if im.format not in _FORMATS:
+                raise InvalidImage(f"{where}: a {im.format} image is not supported; expected {_VALID}")
+            im.load()
+            upright = ImageOps.exif_transpose(im)
+            return _to_rgb8(upright)
+    except (UnidentifiedImageError, OSError, ValueError, SyntaxError, Image.DecompressionBombError) as exc:
+        detail = str(exc).split("\n")[0][:120]
+        raise InvalidImage(f"{where}: not an image or corrupt ({detail}); expected {_VALID}") from None
+
+
+def _to_rgb8(im: Image.Image) -> np.ndarray:
+    """(H, W, 3) uint8 RGB of a decoded Pillow image of any mode."""
+    if im.mode in ("I;16", "I;16L", "I;16B", "I;16N", "I"):  # 16-bit (or 32-bit) grey: the high byte
+        grey = np.asarray(im).astype(np.int64)
+        shift = 8 if im.mode.startswith("I;16") or int(grey.max(initial=0)) < 65536 else 24
+        grey8 = np.clip(grey >> shift, 0, 255).astype(np.uint8)
+        return np.ascontiguousarray(np.repeat(grey8[..., None], 3, axis=2))
+    if im.mode == "F":
+        grey8 = np.clip(np.nan_to_num(np.asarray(im)), 0, 255).astype(np.uint8)
+        return np.ascontiguousarray(np.repeat(grey8[..., None], 3, axis=2))
+    return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
 
 
 def read_image(path: str | Path) -> np.ndarray:

@@ -103,3 +103,72 @@ def _png_header_only(width: int, height: int) -> bytes:
 def test_decompression_bomb_headers_are_refused_with_their_size(width: int, height: int, match: str) -> None:
     with pytest.raises(InvalidImage, match=match):
         decode_image(_png_header_only(width, height))
+
+
+# ---- issue 13 item 10: Pillow decodes, exactly as OpenCV's IMREAD_COLOR did, and libjpeg stays quiet ----
+
+
+def _cv2_rgb(data: bytes) -> np.ndarray:
+    return cv2.cvtColor(cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+
+
+def _encodings() -> dict[str, bytes]:
+    import io
+
+    from PIL import Image
+
+    rng = np.random.default_rng(0)
+    img = cv2.GaussianBlur(rng.integers(0, 255, (48, 64, 3), dtype=np.uint8), (5, 5), 2)
+    out = {ext: cv2.imencode(ext, img)[1].tobytes() for ext in (".png", ".jpg", ".bmp", ".tiff", ".webp")}
+    out["grey16.png"] = cv2.imencode(".png", rng.integers(0, 65535, (40, 50), dtype=np.uint16))[1].tobytes()
+    out["rgb16.png"] = cv2.imencode(".png", rng.integers(0, 65535, (40, 50, 3), dtype=np.uint16))[1].tobytes()
+    out["rgba.png"] = cv2.imencode(".png", np.dstack([img, np.full(img.shape[:2], 100, np.uint8)]))[1].tobytes()
+    out["grey.jpg"] = cv2.imencode(".jpg", img[..., 0])[1].tobytes()
+    buf = io.BytesIO()
+    Image.fromarray(img).convert("P").save(buf, "PNG")
+    out["palette.png"] = buf.getvalue()
+    buf = io.BytesIO()
+    exif = Image.Exif()
+    exif[0x0112] = 6  # orientation: rotate 90° clockwise to display
+    Image.fromarray(img).save(buf, "JPEG", exif=exif.tobytes())
+    out["exif_rotated.jpg"] = buf.getvalue()
+    return out
+
+
+ENCODINGS = _encodings()
+
+
+@pytest.mark.parametrize("name", sorted(ENCODINGS))
+def test_pillow_decodes_as_opencv_did(name: str) -> None:
+    """The decoder changed from OpenCV to Pillow; the pixels did not (EXIF turn, 16-bit, alpha, palette)."""
+    np.testing.assert_array_equal(decode_image(ENCODINGS[name]), _cv2_rgb(ENCODINGS[name]))
+
+
+def _damaged_jpeg() -> bytes:
+    """A JPEG with a run of bytes overwritten mid-scan: OpenCV printed "Corrupt JPEG data: premature end of
+    data segment" on stderr and returned a half-grey image."""
+    data = bytearray(ENCODINGS[".jpg"])
+    for i in range(len(data) // 2, len(data) // 2 + 50, 7):
+        data[i] = 0xFF
+    return bytes(data)
+
+
+def test_a_damaged_jpeg_is_one_error_and_nothing_on_stderr(capfd: pytest.CaptureFixture) -> None:
+    with pytest.raises(InvalidImage, match="not an image or corrupt"):
+        decode_image(_damaged_jpeg())
+    out, err = capfd.readouterr()  # file descriptors 1 and 2: what libjpeg would write
+    assert (out, err) == ("", "")
+
+
+def test_the_cli_prints_only_its_own_line_for_a_damaged_jpeg(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    path = tmp_path / "damaged.jpg"
+    path.write_bytes(_damaged_jpeg())
+    proc = subprocess.run(
+        [sys.executable, "-m", "pose2robot", "estimate", str(path)], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == 2 and proc.stdout == ""
+    [line] = proc.stderr.splitlines()
+    assert line.startswith("pose2robot estimate: error: ") and "Corrupt JPEG" not in line

@@ -52,7 +52,7 @@ from pose2robot.vision.geometry import (
 )
 from pose2robot.vision.image_io import check_rgb
 from pose2robot.vision.result import PoseEstimate
-from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunner, posenet_from_state, read_weights
+from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunner, read_weights
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
@@ -80,10 +80,10 @@ class PoseEstimator(_Lifecycle):
             raise ValueError(f"refine_passes >= 1 and crop_scale > 1 required, got {refine_passes}, {crop_scale}")
         self.min_person_score = min_person_score
         self.flip_test, self.refine_passes, self.crop_scale = flip_test, refine_passes, crop_scale
-        self._runner = PoseNetRunner(posenet_from_state(state, where), threads=threads)
+        self._runner = PoseNetRunner.from_state(state, where, threads=threads)
         self._finder = self._runner
         if "finder" in state:
-            self._finder = PoseNetRunner(posenet_from_state(state["finder"], where), threads=threads)
+            self._finder = PoseNetRunner.from_state(state["finder"], where, threads=threads)
         self._lifter = LifterRunner(state["lifter"], where) if "lifter" in state else None
 
     def close(self) -> None:

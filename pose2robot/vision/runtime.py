@@ -11,13 +11,26 @@ view of the uint8 NHWC batch (no copy to NCHW); outputs equal eager mode to floa
 this 2-core CPU, one thread, one 128 px crop: 2.4 ms for the 0.28 M network (3.5 ms with
 ``torch.jit.optimize_for_inference``, whose MKLDNN layout conversions cost more than they save at this
 size; 4.7 ms eager), 3.2 ms for the grown 0.6 M one (4.4 ms).
+
+Tracing and freezing cost ~1.6 s per network on that CPU, at every start. The frozen modules are therefore
+cached (:func:`frozen_cached`): ``torch.jit.save`` writes each one to the user's cache folder
+(``$POSE2ROBOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/pose2robot``, else ``~/.cache/pose2robot``), named by a
+SHA-256 of the weights (every tensor and the configuration) and the torch version, and a later start loads
+it (~0.02 s). An unreadable or stale entry is rebuilt; an unwritable folder only costs the trace.
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import json
 import logging
+import os
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -72,15 +85,29 @@ class PoseNetRunner:
     """Runs PoseNet on uint8 RGB crops of the model's input size; ``close()`` frees it."""
 
     def __init__(self, model: PoseNet, threads: int = 2, freeze: bool = True) -> None:
-        torch.set_num_threads(max(1, threads))
-        self.input_size = model.config.input_size
         wrapped = _Outputs(model).eval()
-        example = torch.zeros(1, 3, self.input_size, self.input_size)
-        self._fn: torch.nn.Module | None = wrapped
-        if freeze:
-            with torch.inference_mode(), _quiet_tracer():
-                self._fn = torch.jit.freeze(torch.jit.trace(wrapped, example))
-        self.run(np.zeros((1, self.input_size, self.input_size, 3), np.uint8))  # warm up
+        example = torch.zeros(1, 3, model.config.input_size, model.config.input_size)
+        self._start(_freeze(wrapped, example) if freeze else wrapped, model.config.input_size, threads)
+
+    @classmethod
+    def from_state(cls, state: dict, where: str = "weights", threads: int = 2) -> PoseNetRunner:
+        """The runner of a weights dict (``model`` and ``model_config``), its frozen module from the cache
+        when these weights were frozen before (:func:`frozen_cached`)."""
+        try:
+            size = PoseNetConfig.from_dict(state["model_config"]).input_size
+        except (KeyError, TypeError, ValueError) as exc:
+            raise Pose2RobotError(f"cannot load PoseNet weights from {where}: {exc}") from None
+        example = torch.zeros(1, 3, size, size)
+        fn = frozen_cached("posenet", state, lambda: _Outputs(posenet_from_state(state, where)).eval(), example)
+        runner = cls.__new__(cls)
+        runner._start(fn, size, threads)
+        return runner
+
+    def _start(self, fn: torch.nn.Module, input_size: int, threads: int) -> None:
+        torch.set_num_threads(max(1, threads))
+        self.input_size = input_size
+        self._fn: torch.nn.Module | None = fn
+        self.run(np.zeros((1, input_size, input_size, 3), np.uint8))  # warm up
 
     def run(self, crops: np.ndarray) -> CropPrediction:
         """(n, S, S, 3) uint8 RGB crops -> :class:`CropPrediction`."""
@@ -114,6 +141,86 @@ class _quiet_tracer:
         self._ctx.__exit__(*exc)
 
 
+def _freeze(module: torch.nn.Module, example: torch.Tensor) -> torch.nn.Module:
+    """``module`` traced on ``example`` and frozen (BatchNorm folded, weights constants)."""
+    with torch.inference_mode(), _quiet_tracer():
+        return torch.jit.freeze(torch.jit.trace(module, example))
+
+
+#: Bump when the cached module's construction changes (what is traced, how it is frozen).
+CACHE_FORMAT = 1
+
+
+def _cache_dir() -> Path | None:
+    """Where frozen modules are cached; None when ``$POSE2ROBOT_CACHE_DIR`` is empty (caching off)."""
+    if "POSE2ROBOT_CACHE_DIR" in os.environ:
+        given = os.environ["POSE2ROBOT_CACHE_DIR"]
+        return Path(given) / "torchscript" if given else None
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "pose2robot" / "torchscript"
+
+
+def weights_digest(state: Any) -> str:
+    """SHA-256 (hex) of a weights dict: every tensor's dtype, shape and bytes and every other value, with the
+    torch version and :data:`CACHE_FORMAT` (a new torch may trace differently)."""
+    h = hashlib.sha256(f"{torch.__version__}|{CACHE_FORMAT}".encode())
+
+    def feed(v: Any) -> None:
+        if isinstance(v, torch.Tensor):
+            t = v.detach().cpu().contiguous()
+            h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.numpy().tobytes() if t.dtype != torch.bfloat16 else t.float().numpy().tobytes())
+        elif isinstance(v, dict):
+            h.update(b"{")
+            for k in sorted(v, key=str):
+                h.update(json.dumps(str(k)).encode())
+                feed(v[k])
+            h.update(b"}")
+        elif isinstance(v, list | tuple):
+            h.update(b"[")
+            for x in v:
+                feed(x)
+            h.update(b"]")
+        else:
+            h.update(json.dumps(v, sort_keys=True, default=repr).encode())
+
+    feed(state)
+    return h.hexdigest()
+
+
+def frozen_cached(
+    kind: str, state: dict, build: Callable[[], torch.nn.Module], example: torch.Tensor
+) -> torch.nn.Module:
+    """The frozen TorchScript module of ``build()`` (traced on ``example``), loaded from the cache when the
+    same weights ``state`` were frozen before, else built and written there (module docstring)."""
+    folder = _cache_dir()
+    if folder is None:
+        return _freeze(build(), example)
+    path = folder / f"{kind}-{weights_digest(state)[:40]}.pt"
+    started = time.perf_counter()
+    if path.is_file():
+        try:
+            with _quiet_tracer():  # torch's deprecation notice of jit.load / jit.save
+                module = torch.jit.load(str(path), map_location="cpu")
+            log.info("%s: frozen module loaded from the cache %s in %.3f s", kind, path, time.perf_counter() - started)
+            return module
+        except (RuntimeError, OSError, ValueError) as exc:
+            log.warning("%s: cache entry %s unreadable (%s); rebuilding it", kind, path, exc)
+    module = _freeze(build(), example)
+    log.info("%s: traced and frozen in %.2f s", kind, time.perf_counter() - started)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with _quiet_tracer():
+            torch.jit.save(module, str(tmp))
+        tmp.replace(path)
+    except (OSError, RuntimeError) as exc:
+        log.info("%s: cannot cache the frozen module in %s (%s); it is traced at every start", kind, folder, exc)
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return module
+
+
 def weights_parts(path: Path | str) -> set[str]:
     """Which optional parts (``finder``, ``lifter``) the weights file carries."""
     return OPTIONAL_PARTS & set(read_weights(path))
@@ -130,8 +237,7 @@ class LifterRunner:
             raise Pose2RobotError(f"cannot load the lifter from {where}: {exc}") from None
         self._model: torch.nn.Module = model
         if freeze:  # traced and frozen like PoseNet: no per-module Python dispatch (~0.1 ms of ~0.4 ms)
-            with torch.inference_mode(), _quiet_tracer():
-                self._model = torch.jit.freeze(torch.jit.trace(model, torch.zeros(1, 15, 2)))
+            self._model = frozen_cached("lifter", state, lambda: model, torch.zeros(1, 15, 2))
 
     def run(self, keypoints_px: np.ndarray) -> np.ndarray:
         x = torch.from_numpy(normalise_2d(np.asarray(keypoints_px, np.float64))[None].astype(np.float32))

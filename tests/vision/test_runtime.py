@@ -42,3 +42,67 @@ def test_frozen_lifter_equals_eager() -> None:
         eager = lifter(torch.from_numpy(normalise_2d(kp)[None].astype(np.float32)))[0].numpy()
     np.testing.assert_allclose(LifterRunner(state).run(kp), eager, atol=1e-5)
     np.testing.assert_allclose(LifterRunner(state, freeze=False).run(kp), eager, atol=1e-6)
+
+
+# ---- issue 13 item 11: the frozen modules are cached, not re-traced at every start ---------------------
+
+
+def _state(config: PoseNetConfig, seed: int = 0) -> dict:
+    net = trained_like(config, seed)
+    return {"model": net.state_dict(), "model_config": asdict(config)}
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch: pytest.MonkeyPatch):  # noqa: ANN001, ANN201 - pytest fixtures
+    monkeypatch.setenv("POSE2ROBOT_CACHE_DIR", str(tmp_path))
+    return tmp_path / "torchscript"
+
+
+def _crops(s: int) -> np.ndarray:
+    return np.random.default_rng(3).integers(0, 256, (2, s, s, 3), dtype=np.uint8)
+
+
+def test_a_cached_runner_answers_what_a_freshly_frozen_one_does(cache, monkeypatch: pytest.MonkeyPatch) -> None:
+    from pose2robot.vision import runtime
+
+    config = PoseNetConfig(input_size=96)
+    state = _state(config)
+    fresh = PoseNetRunner(trained_like(config), threads=1).run(_crops(96))
+    first = PoseNetRunner.from_state(state, threads=1).run(_crops(96))  # traces, writes the cache
+    assert len(list(cache.glob("posenet-*.pt"))) == 1
+
+    def no_tracing(*_: object) -> None:
+        raise AssertionError("traced again although the frozen module is cached")
+
+    monkeypatch.setattr(runtime, "_freeze", no_tracing)
+    second = PoseNetRunner.from_state(state, threads=1).run(_crops(96))  # loads it
+    for got in (first, second):
+        for field in ("coords", "joints_3d", "confidence", "person"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(fresh, field))
+
+
+def test_other_weights_get_their_own_entry_and_a_bad_entry_is_rebuilt(cache) -> None:
+    config = PoseNetConfig(input_size=96)
+    a, b = _state(config, seed=0), _state(config, seed=1)
+    PoseNetRunner.from_state(a, threads=1)
+    PoseNetRunner.from_state(b, threads=1)
+    entries = sorted(cache.glob("posenet-*.pt"))
+    assert len(entries) == 2
+    for entry in entries:
+        entry.write_bytes(b"not a TorchScript archive")
+    got = PoseNetRunner.from_state(a, threads=1).run(_crops(96))
+    want = PoseNetRunner(trained_like(config, 0), threads=1).run(_crops(96))
+    np.testing.assert_array_equal(got.joints_3d, want.joints_3d)
+    assert (
+        entries[0].read_bytes() != b"not a TorchScript archive"
+        or entries[1].read_bytes() != b"not a TorchScript archive"
+    )
+
+
+def test_an_unwritable_cache_only_costs_the_trace(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:  # noqa: ANN001
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the cache folder would be")
+    monkeypatch.setenv("POSE2ROBOT_CACHE_DIR", str(blocker))
+    config = PoseNetConfig(input_size=96)
+    got = PoseNetRunner.from_state(_state(config), threads=1).run(_crops(96))
+    np.testing.assert_array_equal(got.coords, PoseNetRunner(trained_like(config), threads=1).run(_crops(96)).coords)

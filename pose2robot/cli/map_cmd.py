@@ -13,12 +13,14 @@ import logging
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 from pose2robot.errors import InvalidSkeleton, Pose2RobotError
 from pose2robot.robots import ROBOTS
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from pose2robot.robots.base import RobotMapping
     from pose2robot.twins.human.skeleton import Skeleton, SkeletonRecord
 
@@ -78,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
     profile = get_profile(args.robot)
     mirror = bool(args.mirror)
 
-    def mapper(p: Skeleton) -> RobotMapping:
-        return profile.map_skeleton(p, mirror=mirror)
+    def mapper(p: Skeleton) -> RobotMapping:  # a Skeleton is array-like and already validated
+        return profile.map_skeleton(cast("np.ndarray", p), mirror=mirror)
 
     start = time.perf_counter()
     records = iter_skeleton_file(args.skeleton)

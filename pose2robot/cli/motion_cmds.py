@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pose2robot.errors import InvalidInput, PlcError
+from pose2robot.errors import InvalidInput, PlcError, PlcErrorKind
 
 _LINK_EXIT = "  4  robot link: the PLC is unreachable, did not acknowledge or is faulted"
 DESCRIPTIONS = {
@@ -312,6 +312,8 @@ def _play(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         result = play_reference(client, q_ref, dt)
     if result["final_error_rad"] > 0.05:
-        raise PlcError(f"robot ended {result['final_error_rad']:.3f} rad from the trajectory's end")
+        raise PlcError(
+            PlcErrorKind.TIMEOUT, args.plc, f"robot ended {result['final_error_rad']:.3f} rad from the trajectory's end"
+        )
     print(f"played {len(q_ref)} targets in {time.perf_counter() - t0:.3f} s; {json.dumps(result)}")
     return 0

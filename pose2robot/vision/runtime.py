@@ -137,7 +137,7 @@ class _quiet_tracer:
         warnings.simplefilter("ignore", torch.jit.TracerWarning)
         warnings.simplefilter("ignore", DeprecationWarning)  # jit.freeze: still the fastest CPU path here
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, *exc: Any) -> None:
         self._ctx.__exit__(*exc)
 
 
@@ -223,7 +223,7 @@ def frozen_cached(
 
 def weights_parts(path: Path | str) -> set[str]:
     """Which optional parts (``finder``, ``lifter``) the weights file carries."""
-    return OPTIONAL_PARTS & set(read_weights(path))
+    return set(OPTIONAL_PARTS & set(read_weights(path)))
 
 
 class LifterRunner:

@@ -84,7 +84,8 @@ class _SummarisedSubparsers:
 
     def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
         kwargs["help"] = COMMANDS[name].summary
-        kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
+        if "\n" in kwargs.get("description", ""):  # laid out by its author (exit-code tables): keep as written
+            kwargs.setdefault("formatter_class", argparse.RawDescriptionHelpFormatter)
         return cast(argparse.ArgumentParser, self._action.add_parser(name, **kwargs))
 
 

@@ -188,3 +188,22 @@ def test_plc_restart_mid_send_exits_4_state_changed(tmp_path):
             s.stop()
     assert proc.returncode == 4, stderr
     assert "state changed underneath" in stderr and "Traceback" not in stderr
+
+
+def reset(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, "reset", *args], cwd=REPO, text=True, capture_output=True, timeout=20)
+
+
+def test_reset_clears_a_latched_fault_and_leaves_a_healthy_plc_alone(tmp_path):
+    """`pose2robot reset`: the remedy the CLI names for a latched fault (before: "call reset() first")."""
+    proc, port = start_sim("--reject", "ROBOT_FAULT")
+    try:
+        assert send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}").returncode == 4
+        res = reset("--plc", f"127.0.0.1:{port}", "--json")
+        assert res.returncode == 0, res.stderr
+        out = json.loads(res.stdout)
+        assert out["was_faulted"] is True and out["fault"] is None
+        res = reset("--plc", f"127.0.0.1:{port}")
+        assert res.returncode == 0 and "no fault to clear" in res.stdout, res.stderr
+    finally:
+        assert stop_sim(proc) == 0

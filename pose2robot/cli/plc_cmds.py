@@ -18,6 +18,7 @@ import numpy as np
 from pose2robot.errors import InvalidInput
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.emulator import PlcEmulator
+from pose2robot.plc.motion import checked_targets
 from pose2robot.plc.registers import FaultCode, RegisterMap
 from pose2robot.plc.safety import SafetyConfig
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
@@ -246,7 +247,8 @@ def _plc_client(args: argparse.Namespace) -> PlcClient:
 
 
 def _send(args: argparse.Namespace) -> int:
-    q = load_joints(args.joints)  # a bad file fails before any connection
+    q = load_joints(args.joints)
+    checked_targets(q, SafetyConfig())  # bad values and limits fail before any connection
     log.info("send: joints file %s read and checked", args.joints)
     started = time.perf_counter()
     with _plc_client(args) as plc:

@@ -70,6 +70,7 @@ def checked_targets(q_rad: ArrayLike, safety: SafetyConfig) -> np.ndarray:
     q = np.asarray(q_rad, dtype=float)
     if q.shape != (len(URDF_JOINT_NAMES),):
         raise InvalidInput(f"expected 14 joint targets in order {list(URDF_JOINT_NAMES)}, got shape {q.shape}")
+    check_joint_limits(q, safety.limit_tol_rad, "refusing to send joint targets")  # before float32 could overflow
     q32 = q.astype(np.float32).astype(float)  # what travels in the registers
     check_joint_limits(q32, safety.limit_tol_rad, "refusing to send joint targets")
     return q32

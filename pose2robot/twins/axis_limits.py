@@ -8,6 +8,7 @@ value, value out of range) for messages; :func:`range_violations` gives the out-
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -16,10 +17,8 @@ from pose2robot.errors import InvalidInput, JointLimitError, LimitViolation
 
 
 def _violation_text(name: str, v: float, lo: float, hi: float) -> str:
-    return (
-        f"{name} = {v:.6f} rad ({np.rad2deg(v):.2f}°) is outside [{lo:.6f}, {hi:.6f}] rad "
-        f"([{np.rad2deg(lo):.1f}°, {np.rad2deg(hi):.1f}°])"
-    )
+    value = f"{v:.6f} rad ({math.degrees(v):.2f}°)" if abs(v) < 1e6 else f"{v:.6g} rad"  # no 300-digit numbers
+    return f"{name} = {value} is outside [{lo:.6f}, {hi:.6f}] rad ([{np.rad2deg(lo):.1f}°, {np.rad2deg(hi):.1f}°])"
 
 
 def range_violations(

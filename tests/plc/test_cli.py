@@ -207,3 +207,15 @@ def test_reset_clears_a_latched_fault_and_leaves_a_healthy_plc_alone(tmp_path):
         assert res.returncode == 0 and "no fault to clear" in res.stdout, res.stderr
     finally:
         assert stop_sim(proc) == 0
+
+
+def test_a_joint_at_1e308_is_refused_before_connecting_with_one_clear_line(tmp_path):
+    """Before: 1e308 rad overflowed the float32 cast (a numpy RuntimeWarning on stderr) and was reported
+    as "is inf", after a connection attempt; now the value itself is named, before any connection."""
+    q = np.zeros(14)
+    q[YumiJoint.J1_L] = 1e308
+    res = send("--joints", str(joints_file(tmp_path, q)), "--plc", "127.0.0.1:1", "--connect-timeout", "0.3")
+    assert res.returncode == 2, res.stderr
+    [line] = res.stderr.splitlines()
+    assert "yumi_joint_1_l = 1e+308 rad is outside" in line
+    assert "inf" not in line and "unreachable" not in line

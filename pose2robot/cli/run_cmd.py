@@ -21,7 +21,6 @@ from pose2robot.vision.image_io import read_image
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "run",
-        help="photo -> YuMi joint targets -> PLC (end to end)",
         description="Estimate the person's skeleton, correct the human twin, map it to the YuMi twin and "
         "deliver the targets to the PLC, waiting for its acknowledgement. Exit codes: 0 delivered, "
         "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.",
@@ -35,7 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="HOST:PORT",
         help="the robot's controller: YuMi's PLC, InMoov's / NAO's robot PC (default 127.0.0.1 and the "
-        "robot's port: yumi 502, inmoov 5800, nao 5810, as robot-sim)",
+        "robot's port, where `pose2robot plc-sim` / `robot-sim` listen: yumi 5020, inmoov 5800, nao 5810; "
+        "a real PLC usually listens on 502)",
     )
     p.add_argument("--unit-id", type=int, default=1, help="Modbus unit id (default 1)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm drives right arm)")

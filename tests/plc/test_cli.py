@@ -188,3 +188,34 @@ def test_plc_restart_mid_send_exits_4_state_changed(tmp_path):
             s.stop()
     assert proc.returncode == 4, stderr
     assert "state changed underneath" in stderr and "Traceback" not in stderr
+
+
+def reset(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([*CLI, "reset", *args], cwd=REPO, text=True, capture_output=True, timeout=20)
+
+
+def test_reset_clears_a_latched_fault_and_leaves_a_healthy_plc_alone(tmp_path):
+    """`pose2robot reset`: the remedy the CLI names for a latched fault (before: "call reset() first")."""
+    proc, port = start_sim("--reject", "ROBOT_FAULT")
+    try:
+        assert send("--joints", str(joints_file(tmp_path, TARGET)), "--plc", f"127.0.0.1:{port}").returncode == 4
+        res = reset("--plc", f"127.0.0.1:{port}", "--json")
+        assert res.returncode == 0, res.stderr
+        out = json.loads(res.stdout)
+        assert out["was_faulted"] is True and out["fault"] is None
+        res = reset("--plc", f"127.0.0.1:{port}")
+        assert res.returncode == 0 and "no fault to clear" in res.stdout, res.stderr
+    finally:
+        assert stop_sim(proc) == 0
+
+
+def test_a_joint_at_1e308_is_refused_before_connecting_with_one_clear_line(tmp_path):
+    """Before: 1e308 rad overflowed the float32 cast (a numpy RuntimeWarning on stderr) and was reported
+    as "is inf", after a connection attempt; now the value itself is named, before any connection."""
+    q = np.zeros(14)
+    q[YumiJoint.J1_L] = 1e308
+    res = send("--joints", str(joints_file(tmp_path, q)), "--plc", "127.0.0.1:1", "--connect-timeout", "0.3")
+    assert res.returncode == 2, res.stderr
+    [line] = res.stderr.splitlines()
+    assert "yumi_joint_1_l = 1e+308 rad is outside" in line
+    assert "inf" not in line and "unreachable" not in line

@@ -84,7 +84,7 @@ class BlazePoseGhum(nn.Module):
                 out += block.convs()  # type: ignore[operator]
         out += [*self.tail8, *self.reg_in]
         for block in (*self.reg4, *self.reg2):
-            out += block.convs()  # type: ignore[operator]
+            out += block.convs()
         return out + [self.head_landmarks, self.head_world, self.head_flag]
 
     def trunk(self, x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:

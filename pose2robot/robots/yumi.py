@@ -43,7 +43,7 @@ class YumiProfile(RobotProfile):
     home_rad = np.zeros(14)
     chest_link = "yumi_body"
     urdf_parts = ("models", "yumi", "yumi.urdf")
-    default_port = 502
+    default_port = 5020  # where `pose2robot plc-sim` listens; a real cell's PLC usually listens on 502
 
     def __init__(self) -> None:
         self.home_rad.setflags(write=False)

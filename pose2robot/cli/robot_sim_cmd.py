@@ -25,7 +25,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("robot-sim", description=DESCRIPTION)
     p.add_argument("--robot", choices=ROBOTS, default="inmoov", help="which robot to emulate (default inmoov)")
     p.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
-    p.add_argument("--port", type=int, default=None, help="TCP port (default: inmoov 5800, nao 5810, yumi 5020 as plc-sim)")
+    p.add_argument(
+        "--port", type=int, default=None, help="TCP port (default: inmoov 5800, nao 5810, yumi 5020 as plc-sim)"
+    )
     p.add_argument("--rate-hz", type=float, default=100.0, help="motion loop rate (InMoov/NAO; default 100)")
     p.add_argument("--watchdog-s", type=float, default=0.5, help="hold after this much silence (default 0.5)")
     p.set_defaults(func=run)

@@ -33,6 +33,7 @@ import torch
 import torch.nn.functional as F
 
 from pose2robot.errors import NoPersonDetected
+from pose2robot.metrics import pck_hits
 from pose2robot.vision.augment import SWAP
 from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
@@ -42,7 +43,6 @@ from pose2robot.vision.blazepose.weights import read_state, skeleton_from_state,
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
-from pose2robot.vision.metrics import pck_hits
 
 log = logging.getLogger(__name__)
 

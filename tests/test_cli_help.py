@@ -59,8 +59,13 @@ def test_plc_commands_default_to_the_port_plc_sim_listens_on() -> None:
     parsers = _subparsers()
     sim_port = parsers["plc-sim"].parse_args([]).port
     assert sim_port == 5020
-    for name, argv in (("send", ["--joints", "x.json"]), ("stop", []), ("reset", []), ("run", ["photo.jpg"])):
+    for name, argv in (("send", ["--joints", "x.json"]), ("stop", []), ("reset", [])):
         assert parsers[name].parse_args(argv).plc == f"127.0.0.1:{sim_port}", name
+    # run and robot-sim depend on --robot: without an address they use the robot's own port (YuMi: plc-sim's)
+    from pose2robot.robots import get_profile
+
+    assert parsers["run"].parse_args(["photo.jpg"]).plc is None
+    assert get_profile("yumi").default_port == sim_port
 
 
 def test_verbose_logs_each_stage_with_its_time(tmp_path, caplog: pytest.LogCaptureFixture) -> None:  # noqa: ANN001

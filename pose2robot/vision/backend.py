@@ -18,6 +18,9 @@ from pose2robot.vision.result import PoseEstimate
 #: ``PoseEstimator``, which a weights file may override with its own measured ``crop_scale``).
 CROP_SCALE = 1.5
 
+#: The shipped weights of our PoseNet backend (weights/), also the person finder of the BlazePose backend.
+WEIGHTS_FILE = "posenet.pt"
+
 
 class Estimator(Protocol):
     """What every backend offers (ours, MediaPipe)."""

@@ -39,7 +39,7 @@ import numpy as np
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
 from pose2robot.vision.augment import SWAP
-from pose2robot.vision.backend import CROP_SCALE, _Lifecycle
+from pose2robot.vision.backend import CROP_SCALE, WEIGHTS_FILE, _Lifecycle
 from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,
@@ -56,7 +56,6 @@ from pose2robot.vision.runtime import CropPrediction, LifterRunner, PoseNetRunne
 from pose2robot.vision.skeleton3d import camera_to_body
 
 log = logging.getLogger(__name__)
-WEIGHTS_FILE = "posenet.pt"
 
 
 class PoseEstimator(_Lifecycle):
@@ -186,7 +185,7 @@ def make_estimator(
 
         return MediaPipeEstimator()
     if backend == "blazepose":
-        from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # imports this module
+        from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
 
         path = Path(weights) if weights is not None else asset_path("weights", BLAZEPOSE_WEIGHTS_FILE)
         return BlazePoseEstimator(path, threads=threads, engine=engine)

@@ -64,7 +64,9 @@ def test_page_runs_the_demo_and_the_slider_moves_the_robot(server):
     assert dom.body.get("data-state") == "ready" and dom.body.get("data-demo") == "done"
     assert dom.body.get("data-slider") == "left_elbow.y:-120"
     assert dom.by_id["photo"]["data-keypoints"] == "15"
-    assert estimator.calls == calls + loads  # the demo photo went through the estimator (once per load)
+    # the demo photo went through the estimator: once, or once per load when a load ran out of virtual time
+    # before or after its upload (the reload under load in _dump_when_ready)
+    assert calls + 1 <= estimator.calls <= calls + loads
 
     session = app.state.service.session
     shown = session.get(dom.text["result-id"].strip())

@@ -21,11 +21,11 @@ import numpy as np
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
+from pose2robot.vision.backend import WEIGHTS_FILE, _Lifecycle
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import Roi, roi_from_joints, rotate_world_to_camera
 from pose2robot.vision.blazepose.runtime import SkeletonRunner
 from pose2robot.vision.blazepose.weights import load_skeleton
-from pose2robot.vision.estimator import WEIGHTS_FILE, _Lifecycle
 from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,

@@ -101,6 +101,10 @@ def _wait_until(condition, timeout_s: float) -> bool:  # noqa: ANN001
     return condition()
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @contextlib.contextmanager
 def _serving_viewer(skeleton_path: Path):
     """``pose2robot view`` as a subprocess, once it printed its URL: (process, url, meshcat server pid)."""
@@ -110,6 +114,9 @@ def _serving_viewer(skeleton_path: Path):
         stderr=subprocess.PIPE,
         bufsize=0,
         env=dict(os.environ),
+        # Ctrl-C must reach the viewer even when the test runner itself was started as a background job
+        # (a non-interactive shell's `cmd &` ignores SIGINT, and the child would inherit that)
+        preexec_fn=_default_sigint,
     )
     try:
         url = None

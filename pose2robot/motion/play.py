@@ -14,6 +14,7 @@ import numpy as np
 
 from pose2robot.errors import PlcError, PlcErrorKind
 from pose2robot.motion.online import OnlineLimiter
+from pose2robot.sequences.pacing import Pacer
 
 
 def play_reference(client, q_ref: np.ndarray, dt_s: float, arrive_tol_rad: float = 0.01) -> dict[str, float]:  # noqa: ANN001
@@ -31,16 +32,11 @@ def play_reference(client, q_ref: np.ndarray, dt_s: float, arrive_tol_rad: float
         if np.max(np.abs(client.read_feedback().q_actual_rad - q_ref[0])) <= arrive_tol_rad:
             break
         time.sleep(dt_s)
-    late = 0
     t0 = time.perf_counter()
-    for k, q in enumerate(q_ref):
-        due = t0 + k * dt_s
-        now = time.perf_counter()
-        if now < due:
-            time.sleep(due - now)
-        elif now - due > dt_s:
-            late += 1
-        client.send_targets(q)
+    pacer = Pacer(len(q_ref), dt_s)
+    for k in pacer:
+        client.send_targets(q_ref[k])
+    late = pacer.late
     while True:
         err = float(np.max(np.abs(client.read_feedback().q_actual_rad - q_ref[-1])))
         if err <= arrive_tol_rad or time.perf_counter() - t0 > len(q_ref) * dt_s + 10.0:

@@ -34,6 +34,7 @@ from pose2robot.sequences.bvh_protocol import (
 )
 from pose2robot.sequences.frames import Frame, SourceBase
 from pose2robot.sequences.mocap import MocapCalibration, load_mocap
+from pose2robot.sequences.pacing import Pacer
 
 log = logging.getLogger(__name__)
 
@@ -198,20 +199,16 @@ def send_bvh(
     except OSError as exc:
         raise StreamError(f"cannot connect to the BVH receiver at {host}:{port} ({exc})") from None
     sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-    late, period = 0, 1.0 / rate
+    period = 1.0 / rate
     bar = _progress(n, progress)
     try:
         sock.sendall(header.encode())
         t0 = time.perf_counter()
-        for k in range(n):
-            due = t0 + k * period
-            now = time.perf_counter()
-            if now < due:
-                time.sleep(due - now)
-            elif now - due > period:
-                late += 1
+        pacer = Pacer(n, period)
+        for k in pacer:
             sock.sendall(encode_frame(k, motion[k % len(motion)]).encode())
             bar.update(1)
+        late = pacer.late
         sock.sendall(encode_end(n).encode())
         sent_s = time.perf_counter() - t0
     except OSError as exc:

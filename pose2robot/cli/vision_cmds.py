@@ -84,6 +84,10 @@ def _train(args: argparse.Namespace) -> int:
         from pose2robot.vision.blazepose.cli import train_from_args
 
         return train_from_args(args)
+    if args.trainable:
+        from pose2robot.errors import InvalidInput
+
+        raise InvalidInput("train --trainable applies to --arch blazepose (PoseNet trains all its layers)")
     from pose2robot.vision.losses import LossWeights
     from pose2robot.vision.train import TrainConfig, role_settings, train
 
@@ -146,6 +150,13 @@ def _blocks(text: str) -> tuple[int, ...]:
     if len(blocks) != 4 or min(blocks) < 1:
         raise argparse.ArgumentTypeError(f"expected 4 positive block counts like 2,3,3,3, got {text!r}")
     return blocks
+
+
+def _parts(text: str) -> tuple[str, ...]:
+    parts = tuple(p.strip() for p in text.split(",") if p.strip())
+    if not parts:
+        raise argparse.ArgumentTypeError(f"expected comma-separated trunk part names like stage8,tail8, got {text!r}")
+    return parts
 
 
 def _train_lifter(args: argparse.Namespace) -> int:
@@ -235,6 +246,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--expand", type=int, help="inverted-residual expansion (default: --init's, else 3)")
     t.add_argument("--blocks", type=_blocks, help="blocks at stride 4,8,16,16 (default: --init's, else 2,3,3,3)")
     t.add_argument("--input-size", type=int, help="crop side in pixels, a multiple of 16 (default: --init's, else 128)")
+    t.add_argument("--trainable", type=_parts, metavar="PART[,PART]",
+                   help="blazepose: trunk parts to fine-tune besides the tail and heads (stem, block128, stage64, "
+                        "stage32, stage16, stage8, tail8; default none: the trunk stays frozen)")  # fmt: skip
     t.set_defaults(func=_train)
 
     lt = subparsers.add_parser("train-lifter", description=TRAIN_LIFTER_DESCRIPTION)

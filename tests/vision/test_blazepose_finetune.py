@@ -69,3 +69,22 @@ def test_swap_tolerant_2d_loss() -> None:
         tolerant = losses(model, model, x, labels, vis, swap_tolerant=True)["2d"]
         exact = losses(model, model, x, pred, vis, swap_tolerant=True)["2d"]
     assert float(plain) > 1e-3 and float(tolerant) < 1e-6 and float(exact) < 1e-6
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--arch", "blazepose", "--trainable", "stage8,bogus"], "unknown trunk part(s) bogus; valid: stem"),
+        (["--arch", "posenet", "--trainable", "stage8"], "--trainable applies to --arch blazepose"),
+    ],
+)
+def test_train_trainable_parts_are_checked_before_training(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from pose2robot.cli.main import main
+
+    init = tmp_path / "init.pt"
+    code = main(["train", "--lspet", str(tmp_path), "--out", str(tmp_path / "run"), "--init", str(init), *argv])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

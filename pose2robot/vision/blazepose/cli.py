@@ -12,11 +12,16 @@ DEFAULT_LR = 1e-4
 
 
 def train_from_args(args: argparse.Namespace) -> int:
-    from pose2robot.vision.blazepose.finetune import FinetuneConfig, finetune
+    from pose2robot.vision.blazepose.finetune import TRUNK, FinetuneConfig, finetune
 
     if not args.init:
         raise InvalidInput("train --arch blazepose needs --init: the converted BlazePose weights "
                            "(scripts/import_blazepose.py) or a fine-tuning checkpoint")  # fmt: skip
+    trainable: tuple[str, ...] = getattr(args, "trainable", None) or ()
+    unknown = sorted(set(trainable) - set(TRUNK))
+    if unknown:
+        raise InvalidInput(f"train --trainable: unknown trunk part(s) {', '.join(unknown)}; "
+                           f"valid: {', '.join(TRUNK)}")  # fmt: skip
     device = args.device
     if device == "auto":
         import torch
@@ -28,6 +33,7 @@ def train_from_args(args: argparse.Namespace) -> int:
             epochs=args.epochs, batch_size=args.batch_size, lr=args.lr if args.lr is not None else DEFAULT_LR,
             seed=args.seed, device=device, threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
             resume=args.resume, input_size=args.input_size or 256,
+            frozen=tuple(p for p in TRUNK if p not in trainable),
         )  # fmt: skip
     except (TypeError, ValueError) as exc:
         raise InvalidInput(f"train --arch blazepose: {exc}") from None

@@ -62,7 +62,7 @@ def test_swap_tolerant_2d_loss() -> None:
     x = torch.rand(2, 3, 160, 160)
     with torch.no_grad():
         pred = model(x).coords
-    labels = pred[:, torch.from_numpy(SWAP)]  # the prediction is the mirrored label on both photos
+    labels = pred[:, torch.from_numpy(SWAP.copy())]  # the prediction is the mirrored label on both photos
     vis = torch.ones(2, 15, dtype=torch.bool)
     with torch.no_grad():
         plain = losses(model, model, x, labels, vis, swap_tolerant=False)["2d"]

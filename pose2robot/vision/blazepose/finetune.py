@@ -119,7 +119,7 @@ def losses(
     w = vis.float()
     err = (out.coords - coords).abs().sum(-1) * w  # (n, 15)
     if swap_tolerant:  # a photo whose label fits better mirrored counts with the mirrored label
-        swap = torch.from_numpy(SWAP).to(x.device)
+        swap = torch.from_numpy(SWAP.copy()).to(x.device)
         err_swapped = (out.coords - coords[:, swap]).abs().sum(-1) * w[:, swap]
         mirrored = err_swapped.sum(-1) < err.sum(-1)
         err = torch.where(mirrored[:, None], err_swapped, err)
@@ -276,7 +276,7 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
             step += 1
             count += 1
             for k, term in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(term)
+                sums[k] = sums.get(k, 0.0) + float(term.detach())
             if step % 20 == 0:
                 log.info("epoch %d batch %d/%d %s", epoch, b + 1, n_batches,
                          " ".join(f"{k} {v / count:.4f}" for k, v in sums.items()))  # fmt: skip

@@ -187,13 +187,21 @@ def _device(name: str) -> str:
     return "cuda" if torch.cuda.is_available() else "cpu"
 
 
+#: ``evaluate --backend`` names that measure several estimators side by side.
+EVALUATE_BACKENDS = {"both": ("ours", "mediapipe"), "all": ("ours", "blazepose", "mediapipe")}
+
+
 def _evaluate(args: argparse.Namespace) -> int:
+    from pose2robot.errors import InvalidInput
     from pose2robot.vision.evaluate import EvalConfig, run_evaluation
 
+    if args.weights and args.backend in EVALUATE_BACKENDS:
+        raise InvalidInput(f"evaluate --weights names one backend's weights; --backend {args.backend} measures "
+                           f"several ({', '.join(EVALUATE_BACKENDS[args.backend])}): choose one of them")  # fmt: skip
     cfg = EvalConfig(
         lspet_dir=Path(args.lspet) if args.lspet else None,
         synth_dir=Path(args.synth) if args.synth else None,
-        out_dir=Path(args.out), backends=("ours", "mediapipe") if args.backend == "both" else (args.backend,),
+        out_dir=Path(args.out), backends=EVALUATE_BACKENDS.get(args.backend, (args.backend,)),
         weights=Path(args.weights) if args.weights else None, limit=args.limit, threads=args.threads,
     )  # fmt: skip
     summary = run_evaluation(cfg)
@@ -275,11 +283,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--synth", help="folder of synthetic shards; held-out takes are used")
     e.add_argument(
         "--backend",
-        choices=("ours", "mediapipe", "both"),
+        choices=("ours", "blazepose", "mediapipe", "both", "all"),
         default="ours",
-        help="which estimator to measure: ours (default), mediapipe, or both side by side",
+        help="which estimator to measure: ours (PoseNet, default), blazepose, mediapipe, both (ours and "
+        "mediapipe) or all three side by side",
     )
-    e.add_argument("--weights", help="PoseNet weights (default: shipped)")
+    e.add_argument("--weights", help="the weights file of a single measured backend (default: the shipped one)")
     e.add_argument("--limit", type=int, help="evaluate at most this many images per set")
     e.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     e.add_argument("--out", required=True, help="folder for summary.json, per-joint tables and plots")

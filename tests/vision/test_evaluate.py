@@ -108,6 +108,24 @@ def test_evaluate_command_writes_its_outputs(tiny_lspet: Path, tmp_path: Path,
     assert (out / "pck_per_joint.png").stat().st_size > 1000
 
 
+def test_evaluate_blazepose_backend_on_renders(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--backend blazepose`` measures the shipped BlazePose skeleton network on held-out renders (the wiring:
+    these tiny stick-figure renders are not judged)."""
+    _render_shard(tmp_path / "synth", n=2)
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--synth", str(tmp_path / "synth"), "--backend", "blazepose", "--out", str(out)]) == 0
+    res = json.loads(capsys.readouterr().out)["backends"]["blazepose"]["synth_heldout"]
+    assert res["renders"] == 2 and 0.0 <= res["detected"] <= 1.0 and 0.0 <= res["pck02_2d"] <= 1.0
+
+
+def test_evaluate_refuses_one_weights_file_for_several_backends(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = main(["evaluate", "--synth", str(tmp_path), "--backend", "all", "--weights", "w.pt", "--out", str(tmp_path)])
+    assert code == 2
+    assert "--backend all measures several (ours, blazepose, mediapipe)" in capsys.readouterr().err
+
+
 class CountingBackend:
     """Finds a person only in images whose first pixel is non-zero; records the boxes it was given."""
 

@@ -39,8 +39,14 @@ def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> N
     torch.manual_seed(0)
     init = tmp_path / "converted.pt"
     torch.save({"model": BlazePoseGhum().state_dict(), "model_config": {"heatmaps": False}}, init)
+    rng = np.random.default_rng(0)
+    kp3d = np.concatenate([rng.uniform(-0.6, 0.6, (3, 15, 2)), np.full((3, 15, 1), 3.0)], axis=-1)
+    np.savez(tmp_path / "synth_train_0_0000.npz", images=rng.integers(0, 255, (3, 128, 128, 3), np.uint8),
+             kp2d=(50 * kp3d[..., :2] + 64).astype(np.float32), kp3d_cam=kp3d.astype(np.float32),
+             vis=np.ones((3, 15), np.uint8))  # fmt: skip
     cfg = FinetuneConfig(lspet_dir=tiny_lspet, out_dir=tmp_path / "run", init=init, epochs=1, batch_size=4,
-                         train_images=8, val_images=1, warmup_steps=1)  # fmt: skip
+                         train_images=8, val_images=1, warmup_steps=1, synth_dir=tmp_path,
+                         synth_per_batch=2)  # fmt: skip
     best = finetune(cfg)
     assert best.is_file() and (tmp_path / "run" / "last.pt").is_file()
     assert read_state(tmp_path / "run" / "last.pt")["epoch"] == 1
@@ -49,6 +55,7 @@ def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> N
     assert last["epoch"] == 2 and last["step"] == 4
     rows = list(csv.DictReader((tmp_path / "run" / "metrics.csv").open()))
     assert [r["epoch"] for r in rows] == ["0", "1", "2"]
+    assert float(rows[1]["loss_3d_render"]) > 0  # the renders' 3D loss ran
     assert "resumed" in (tmp_path / "run" / "train.log").read_text()
 
 
@@ -88,3 +95,38 @@ def test_train_trainable_parts_are_checked_before_training(
     assert code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_render_joints_follow_the_crop(tmp_path: Path) -> None:
+    """Render crops carry 3D joints in the crop's axes: for joints at one depth their (x, y) from the hips is
+    proportional to the crop's 2D offsets, through the upright turn, the jitter and the mirror."""
+    from pose2robot.vision.blazepose.finetune_data import RenderCrops, joints_in_crop_axes
+    from pose2robot.vision.blazepose.landmarks import rotate_world_to_camera
+
+    rng = np.random.default_rng(3)
+    n, f, c = 6, 150.0, 64.0
+    xy = rng.uniform(-0.6, 0.6, (n, 15, 2))
+    kp3d = np.concatenate([xy, np.full((n, 15, 1), 3.0)], axis=-1)  # every joint 3 m away
+    kp2d = f * xy / 3.0 + c
+    images = rng.integers(0, 255, (n, 128, 128, 3), np.uint8)
+    np.savez(tmp_path / "synth_train_0_0000.npz", images=images, kp2d=kp2d.astype(np.float32),
+             kp3d_cam=kp3d.astype(np.float32), vis=np.ones((n, 15), np.uint8))  # fmt: skip
+    renders = RenderCrops(tmp_path, 96, 0, CropAugment(p_flip=0.5))
+    crops, coords, _, joints = renders.batch(np.arange(n), (0, 0))
+    assert crops.shape == (n, 96, 96, 3) and joints.shape == (n, 15, 3)
+    mid = 0.5 * (coords[:, J.LEFT_HIP] + coords[:, J.RIGHT_HIP])
+    offsets_2d = coords - mid[:, None]
+    for i in range(n):  # one scale per sample maps the 3D (x, y) onto the 2D offsets
+        k = np.sum(offsets_2d[i] * joints[i, :, :2]) / np.sum(joints[i, :, :2] ** 2)
+        np.testing.assert_allclose(offsets_2d[i], k * joints[i, :, :2], atol=1e-4)
+        assert k > 0
+    # no flip: the estimator's turn back to the camera axes undoes it
+    back = rotate_world_to_camera(joints_in_crop_axes(kp3d[0], 30.0, False), 30.0)
+    np.testing.assert_allclose(back, kp3d[0] - 0.5 * (kp3d[0, J.LEFT_HIP] + kp3d[0, J.RIGHT_HIP]), atol=1e-6)
+
+
+def test_render_shards_are_required_when_named(tmp_path: Path) -> None:
+    from pose2robot.vision.blazepose.finetune_data import RenderCrops
+
+    with pytest.raises(FileNotFoundError, match="no synth_train_"):
+        RenderCrops(tmp_path, 96, 0, None)

@@ -34,8 +34,18 @@ def train_from_args(args: argparse.Namespace) -> int:
             seed=args.seed, device=device, threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
             resume=args.resume, input_size=args.input_size or 256,
             frozen=tuple(p for p in TRUNK if p not in trainable),
+            synth_dir=Path(args.synth) if getattr(args, "synth", None) else None,
+            synth_per_batch=_renders_per_batch(args),
         )  # fmt: skip
     except (TypeError, ValueError) as exc:
         raise InvalidInput(f"train --arch blazepose: {exc}") from None
     print(f"best checkpoint: {finetune(cfg)}", file=sys.stderr)
     return 0
+
+
+def _renders_per_batch(args: argparse.Namespace) -> int:
+    """Renders joining each batch of photos so that they are ``--synth-fraction`` of it."""
+    fraction = float(getattr(args, "synth_fraction", 0.25))
+    if not 0.0 <= fraction < 1.0:
+        raise InvalidInput(f"train --synth-fraction must be in [0, 1), got {fraction}")
+    return round(fraction * args.batch_size / (1.0 - fraction))

@@ -35,7 +35,7 @@ import torch.nn.functional as F
 from pose2robot.errors import NoPersonDetected
 from pose2robot.metrics import pck_hits
 from pose2robot.vision.augment import SWAP
-from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops
+from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops, RenderCrops
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import TO_OURS
 from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
@@ -53,6 +53,10 @@ class FinetuneConfig:
     out_dir: Path
     init: Path
     finder_weights: Path | None = None
+    #: Synthetic renders (``synth_train_*.npz``, scripts/make_synth.py): exact 2D and 3D labels; None: photos
+    #: only. ``synth_per_batch`` renders join each batch of ``batch_size`` photos.
+    synth_dir: Path | None = None
+    synth_per_batch: int = 4
     epochs: int = 30
     batch_size: int = 16
     lr: float = 1e-4
@@ -77,6 +81,9 @@ class FinetuneConfig:
     w_2d: float = 1.0
     w_conf: float = 0.05
     w_3d: float = 1.0
+    #: The 3D loss on renders (against their exact joints); with renders, ``w_3d`` weighs the distillation
+    #: of the photos' 3D from the original network.
+    w_3d_render: float = 1.0
     w_person: float = 0.05
     w_aux: float = 0.1
     augment: CropAugment = CropAugment()
@@ -100,11 +107,14 @@ def losses(
     vis: torch.Tensor,
     shared_trunk: bool = False,
     swap_tolerant: bool = False,
+    joints_3d: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
     """The loss terms of one batch (module docstring). ``shared_trunk``: the trunk is frozen, so the teacher's
     trunk output is the model's: computed once. ``swap_tolerant``: each photo's 2D loss against its label or
     the left/right-swapped label, whichever is smaller (LSPET's crowd-sourced labels swap sides on some
-    photos: 7.8 % of 128 training crops fit the swapped label twice as well, zero-shot)."""
+    photos: 7.8 % of 128 training crops fit the swapped label twice as well, zero-shot). ``joints_3d``: (k, 15, 3)
+    exact joints (m, crop axes) of the batch's last k samples (renders): their 3D is judged against those
+    ("3d_render"), the others' against the original network ("3d")."""
     if shared_trunk:
         with torch.no_grad():
             enc8 = model.net.trunk(x)[0]
@@ -127,11 +137,16 @@ def losses(
     l2d = err.sum() / w.sum().clamp(min=1.0)
     conf = F.binary_cross_entropy_with_logits(out.confidence_logits, w)
     j3_ref = torch.einsum("jl,nld->njd", to_ours, ref.world)
-    l3d = (out.joints_3d - j3_ref).abs().mean()
+    k = 0 if joints_3d is None else int(joints_3d.shape[0])
+    n = out.joints_3d.shape[0] - k
+    l3d = (out.joints_3d[:n] - j3_ref[:n]).abs().mean()
+    terms_3d = {"3d": l3d}
+    if joints_3d is not None:
+        terms_3d["3d_render"] = (out.joints_3d[n:] - joints_3d).abs().mean()
     person = F.binary_cross_entropy_with_logits(out.person_logit, torch.sigmoid(ref.flag_logit))
     aux = (out.aux.landmarks[..., :2] - ref.landmarks[..., :2]).abs().mean() / GRAPH_INPUT_SIZE + (
         out.aux.world - ref.world).abs().mean() + (out.aux.flag_logit - ref.flag_logit).abs().mean() * 0.01  # fmt: skip
-    return {"2d": l2d, "conf": conf, "3d": l3d, "person": person, "aux": aux}
+    return {"2d": l2d, "conf": conf, **terms_3d, "person": person, "aux": aux}
 
 
 def _label_box(kp: np.ndarray, vis: np.ndarray) -> tuple[float, float, float, float]:
@@ -210,6 +225,9 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
     val_sub = val_idx[: cfg.val_images]
     train_idx = train_idx[: cfg.train_images] if cfg.train_images else train_idx
     train_set = LspetCrops(data.subset(train_idx), cfg.input_size, cfg.seed, cfg.augment)
+    renders = RenderCrops(cfg.synth_dir, cfg.input_size, cfg.seed, cfg.augment) if cfg.synth_dir else None
+    if renders is not None:
+        log.info("%d synthetic renders from %s, %d per batch", len(renders), cfg.synth_dir, cfg.synth_per_batch)
 
     init_state = read_state(cfg.init)
     teacher, size = skeleton_from_state(init_state, str(cfg.init))
@@ -247,13 +265,13 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
     metrics_path = out / "metrics.csv"
     if not metrics_path.is_file():
         metrics_path.write_text(
-            "epoch,step,loss_2d,loss_conf,loss_3d,loss_person,loss_aux,val_pck02,val_pck02_box,minutes\n"
+            "epoch,step,loss_2d,loss_conf,loss_3d,loss_3d_render,loss_person,loss_aux,val_pck02,val_pck02_box,minutes\n"
         )
     if epoch == 0 and batch0 == 0 and not (cfg.resume and last.is_file()):
         v = validate(model, cfg, val_sub, data)
         log.info("epoch 0 (init) %s", json.dumps(v))
         with metrics_path.open("a", newline="") as fh:
-            csv.writer(fh).writerow([0, 0, "", "", "", "", "", f"{v['val_pck02']:.4f}", f"{v['val_pck02_box']:.4f}", 0])
+            csv.writer(fh).writerow([0, 0, *[""] * 6, f"{v['val_pck02']:.4f}", f"{v['val_pck02_box']:.4f}", 0])
     t_start = time.monotonic()
     t_ck = time.monotonic()
     while epoch < cfg.epochs:
@@ -263,10 +281,17 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
         for b in range(batch0, n_batches):
             idx = order[b * cfg.batch_size : (b + 1) * cfg.batch_size]
             crops, coords, vis = train_set.batch(idx, epoch)
+            joints = None
+            if renders is not None and cfg.synth_per_batch > 0:
+                pick = np.random.default_rng([cfg.seed, epoch, b, 1]).choice(len(renders), cfg.synth_per_batch)
+                r_crops, r_coords, r_vis, r_joints = renders.batch(pick, (epoch, b))
+                crops, coords, vis = (np.concatenate(p) for p in ((crops, r_crops), (coords, r_coords), (vis, r_vis)))
+                joints = torch.from_numpy(r_joints).to(cfg.device)
             x = _to_tensor(crops, cfg.device)
             labels, visible = torch.from_numpy(coords).to(cfg.device), torch.from_numpy(vis).to(cfg.device)
-            terms = losses(model, teacher, x, labels, visible, shared, cfg.swap_tolerant)
+            terms = losses(model, teacher, x, labels, visible, shared, cfg.swap_tolerant, joints)
             total = (cfg.w_2d * terms["2d"] + cfg.w_conf * terms["conf"] + cfg.w_3d * terms["3d"]
+                     + cfg.w_3d_render * terms.get("3d_render", torch.zeros(())).to(terms["3d"])
                      + cfg.w_person * terms["person"] + cfg.w_aux * terms["aux"])  # fmt: skip
             for group in opt.param_groups:
                 group["lr"] = cfg.lr * group["lr_mult"] * min(1.0, (step + 1) / max(cfg.warmup_steps, 1))
@@ -297,7 +322,8 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
         mean = {k: s / max(count, 1) for k, s in sums.items()}
         log.info("epoch %d done: %s %s", epoch, json.dumps(mean), json.dumps(v))
         with metrics_path.open("a", newline="") as fh:
-            losses_mean = [f"{mean.get(k, float('nan')):.5f}" for k in ("2d", "conf", "3d", "person", "aux")]
+            names = ("2d", "conf", "3d", "3d_render", "person", "aux")
+            losses_mean = [f"{mean[k]:.5f}" if k in mean else "" for k in names]
             minutes = f"{(time.monotonic() - t_start) / 60:.1f}"
             csv.writer(fh).writerow(
                 [epoch, step, *losses_mean, f"{v['val_pck02']:.4f}", f"{v['val_pck02_box']:.4f}", minutes]

@@ -14,6 +14,7 @@ Labels: ``coords`` (15, 2) normalised crop units, ``visible`` (15,) bool.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -48,20 +49,32 @@ def crop_geometry(kp: np.ndarray, vis: np.ndarray) -> tuple[np.ndarray, float, f
     return centre, radius, upright_rotation_deg(centre, top)
 
 
+def _crop_params(
+    kp: np.ndarray, vis: np.ndarray, rng: np.random.Generator, aug: CropAugment | None
+) -> tuple[np.ndarray, float, float, bool]:
+    """(centre px, side px, rotation deg, flip) of one sample's crop (the module docstring's rule)."""
+    centre, radius, rot = crop_geometry(kp, vis)
+    if aug is None:
+        return centre, 2.0 * radius * float(np.mean(CropAugment().scale_range)), rot, False
+    side = 2.0 * radius * float(rng.uniform(*aug.scale_range))
+    centre = centre + rng.normal(0.0, aug.shift * side, 2)
+    rot = 0.0 if rng.random() < aug.p_axis_aligned else rot + float(rng.normal(0.0, aug.rotation_sigma_deg))
+    return centre, side, rot, bool(rng.random() < aug.p_flip)
+
+
 def make_crop(
     rgb: np.ndarray, kp: np.ndarray, vis: np.ndarray, size: int, rng: np.random.Generator, aug: CropAugment | None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(crop (S, S, 3) uint8, coords (15, 2) normalised, visible (15,)) of one labelled photo; ``aug`` None:
     the plain crop at the middle of the scale range."""
-    centre, radius, rot = crop_geometry(kp, vis)
-    flip = False
-    if aug is None:
-        side = 2.0 * radius * float(np.mean(CropAugment().scale_range))
-    else:
-        side = 2.0 * radius * float(rng.uniform(*aug.scale_range))
-        centre = centre + rng.normal(0.0, aug.shift * side, 2)
-        rot = 0.0 if rng.random() < aug.p_axis_aligned else rot + float(rng.normal(0.0, aug.rotation_sigma_deg))
-        flip = bool(rng.random() < aug.p_flip)
+    crop, coords, visible, _, _ = _make_crop(rgb, kp, vis, size, rng, aug)
+    return crop, coords, visible
+
+
+def _make_crop(
+    rgb: np.ndarray, kp: np.ndarray, vis: np.ndarray, size: int, rng: np.random.Generator, aug: CropAugment | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
+    centre, side, rot, flip = _crop_params(kp, vis, rng, aug)
     affine = crop_transform(centre, side, size, rot, flip)
     crop = warp_downscale(rgb, affine, size)
     coords = to_normalised(apply_affine(affine, kp), size).astype(np.float32)
@@ -73,7 +86,22 @@ def make_crop(
         bias = 255.0 * rng.uniform(-aug.colour, aug.colour) / 2
         crop = cv2.convertScaleAbs(crop, alpha=gain, beta=bias)
     inside = np.all((coords >= 0.0) & (coords <= 1.0), axis=-1)
-    return crop, coords, visible & inside
+    return crop, coords, visible & inside, rot, flip
+
+
+def joints_in_crop_axes(joints_camera_m: np.ndarray, rotation_deg: float, flip: bool) -> np.ndarray:
+    """(15, 3) camera-frame joints (m) -> the crop's world axes, hip-centred, as the network's 3D head predicts
+    them: the inverse of :func:`~.landmarks.rotate_world_to_camera`, then mirrored (x and left/right) for
+    a flipped crop."""
+    j = np.asarray(joints_camera_m, np.float64)
+    j = j - 0.5 * (j[J.LEFT_HIP] + j[J.RIGHT_HIP])
+    t = np.radians(rotation_deg)
+    rot = np.array([[np.cos(t), np.sin(t)], [-np.sin(t), np.cos(t)]])  # image -> crop (crop_transform)
+    j[:, :2] = j[:, :2] @ rot.T
+    if flip:
+        j[:, 0] = -j[:, 0]
+        j = j[SWAP]
+    return j.astype(np.float32)
 
 
 class LspetCrops:
@@ -96,3 +124,40 @@ class LspetCrops:
             coords.append(k)
             vis.append(v)
         return np.stack(crops), np.stack(coords), np.stack(vis)
+
+
+class RenderCrops:
+    """Samples of synthetic renders (``synth_train_*.npz`` shards from ``scripts/make_synth.py``, held in
+    memory) cropped and augmented as the photos are, with their exact 3D joints in the crop's axes."""
+
+    def __init__(self, synth_dir: Path, size: int, seed: int, aug: CropAugment | None) -> None:
+        files = sorted(Path(synth_dir).glob("synth_train_*.npz"))
+        if not files:
+            raise FileNotFoundError(f"no synth_train_*.npz render shards in {synth_dir} (scripts/make_synth.py)")
+        parts: dict[str, list[np.ndarray]] = {"images": [], "kp2d": [], "kp3d_cam": [], "vis": []}
+        for f in files:
+            with np.load(f) as z:
+                for k, v in parts.items():
+                    v.append(z[k])
+        self.images, self.kp2d, self.kp3d, vis = (
+            np.concatenate(parts[k]) for k in ("images", "kp2d", "kp3d_cam", "vis")
+        )
+        self.visible = vis.astype(bool)
+        self.size, self.seed, self.aug = size, seed, aug
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    def batch(self, indices: np.ndarray, key: tuple[int, ...]) -> tuple[np.ndarray, ...]:
+        """(n, S, S, 3) uint8 crops, (n, 15, 2) coords, (n, 15) visible, (n, 15, 3) joints (m, crop axes);
+        sample ``i`` drawn from the seed ``[seed, *key, i]``."""
+        crops, coords, vis, joints = [], [], [], []
+        for i in indices:
+            rng = np.random.default_rng([self.seed, *key, int(i)])
+            c, k, v, rot, flip = _make_crop(self.images[i], self.kp2d[i].astype(np.float64), self.visible[i],
+                                            self.size, rng, self.aug)  # fmt: skip
+            crops.append(c)
+            coords.append(k)
+            vis.append(v)
+            joints.append(joints_in_crop_axes(self.kp3d[i], rot, flip))
+        return np.stack(crops), np.stack(coords), np.stack(vis), np.stack(joints)

@@ -22,11 +22,15 @@ The paper leaves units and normalisation open; pose2robot fixes them as follows 
    human twin with the robot. E is not clipped: an accuracy below 0 means a very different pose.
 3. Beside it: the mean sample-point distance in millimetres (same normalised arms), and the angle
    between corresponding upper arms and forearms in degrees.
+4. Where the person's hand frame is known (``twins/human/hands.py``): the angle between the person's hand
+   direction and the robot's (flange approach axis), and between the palm normal and the robot's
+   corresponding flange axis, in degrees. They stand beside E, not in it: Eq. 20's curve runs from the
+   shoulder to the wrist, so the hand is not part of the paper's type II (docs/mapping.md).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -47,6 +51,8 @@ class ArmAccuracy:
     mean_position_error_mm: float  # mean |P_i - P'_i| over the 7 sample points, normalised arms
     upper_arm_direction_error_deg: float
     forearm_direction_error_deg: float
+    hand_direction_error_deg: float | None = None  # None: the person's hand was not seen
+    palm_normal_error_deg: float | None = None
 
     @property
     def accuracy_pct(self) -> float:
@@ -75,6 +81,17 @@ class Accuracy:
                 s: {"upper_arm": a.upper_arm_direction_error_deg, "forearm": a.forearm_direction_error_deg}
                 for s, a in arms.items()
             },
+            **self._hands_json(),
+        }
+
+    def _hands_json(self) -> dict[str, Any]:
+        arms = {"left": self.left, "right": self.right}
+        seen = {s: a for s, a in arms.items() if a.hand_direction_error_deg is not None}
+        if not seen:
+            return {}
+        return {
+            "hand_direction_error_deg": {s: a.hand_direction_error_deg for s, a in seen.items()},
+            "palm_normal_error_deg": {s: a.palm_normal_error_deg for s, a in seen.items()},
         }
 
 
@@ -141,6 +158,18 @@ def accuracy(
     other_arms: dict[str, np.ndarray],
     d: float = DEFAULT_D,
     arm_length_cm: float = DEFAULT_ARM_LENGTH_CM,
+    hands: dict[str, np.ndarray] | None = None,
+    other_hands: dict[str, np.ndarray] | None = None,
 ) -> Accuracy:
-    """Accuracy of ``other_arms`` against ``reference_arms`` (dicts side -> (3, 3))."""
-    return Accuracy(*(arm_accuracy(reference_arms[s], other_arms[s], d, arm_length_cm) for s in SIDES))
+    """Accuracy of ``other_arms`` against ``reference_arms`` (dicts side -> (3, 3)); with hand frames
+    (side -> (3, 3), columns direction, y, palm normal, in the arms' frames) on the sides both have, the
+    hand-direction and palm-normal errors too."""
+    out = []
+    for s in SIDES:
+        arm = arm_accuracy(reference_arms[s], other_arms[s], d, arm_length_cm)
+        if hands and other_hands and s in hands and s in other_hands:
+            h, o = hands[s], other_hands[s]
+            arm = replace(arm, hand_direction_error_deg=_angle_deg(h[:, 0], o[:, 0]),
+                          palm_normal_error_deg=_angle_deg(h[:, 2], o[:, 2]))  # fmt: skip
+        out.append(arm)
+    return Accuracy(*out)

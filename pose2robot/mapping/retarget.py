@@ -19,8 +19,12 @@ Steps for one skeleton (15, 3), any rigid frame and uniform scale:
    limits and refine it by a bounded minimisation of the Bezier-sample distance (projected
    Levenberg–Marquardt over joints 1, 2, 7, 3 inside their limits); the best one wins and the joints left
    at a limit are reported as ``saturated`` (the accuracy figures show how far the pose is from the
-   person's). Wrist joints 4, 5, 6 carry no information in a 15-joint skeleton and are set to
-   ``MappingConfig.wrist_rad`` (default 0, 0, 0: hand in line with the forearm).
+   person's).
+6. Wrist joints 4, 5, 6: where the skeleton has hand points (the twin a hand frame), they turn the flange
+   so that its approach axis (tool0 z) points along the person's hand and its x axis along the palm
+   normal (``wrist.py``; closed form, within limits, joint 5 reported as saturated where the hand is bent
+   beyond its range). An arm without a hand frame keeps ``MappingConfig.wrist_rad`` (default 0, 0, 0:
+   hand in line with the forearm), exactly as a 15-joint skeleton always did.
 
 Every returned joint vector is within ABB's limits by construction and checked again before returning.
 """
@@ -43,10 +47,11 @@ from pose2robot.mapping.accuracy import (
     accuracy,
 )
 from pose2robot.mapping.ik import ArmGeometry, aim_arm, arm_bones, arm_geometry, pointing_axes
+from pose2robot.mapping.wrist import HAND_TO_FLANGE, flange_rotation, solve_wrist
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import ARM_JOINTS, SIDES, HumanJoint
 from pose2robot.twins.human.model import HumanTwin, TwinPose
-from pose2robot.twins.human.skeleton import Skeleton, mirror_skeleton
+from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.twins.yumi.joints import (
     LOWER_RAD,
     UPPER_RAD,
@@ -61,7 +66,8 @@ from pose2robot.vecmath import norm3
 
 @dataclass(frozen=True)
 class MappingConfig:
-    """Options of the mapping. ``wrist_rad``: joints 4, 5, 6 of both arms (rad, within limits)."""
+    """Options of the mapping. ``wrist_rad``: joints 4, 5, 6 of an arm whose hand is not seen (rad, within
+    limits; an arm with a hand frame takes its wrist from the hand)."""
 
     mirror: bool = False
     d: float = DEFAULT_D
@@ -86,6 +92,8 @@ class MappingResult:
     human_arms_chest: dict[str, np.ndarray]  # side -> (3, 3) shoulder, elbow, wrist (m, chest frame)
     robot_arms_body: dict[str, np.ndarray]  # side -> (3, 3) bones (ik.arm_bones; m, yumi_body)
     saturated: tuple[str, ...] = field(default=())
+    human_hands_chest: dict[str, np.ndarray] = field(default_factory=dict)  # side -> (3, 3) hand frame, chest
+    robot_hands_body: dict[str, np.ndarray] = field(default_factory=dict)  # side -> (3, 3) flange as hand frame
 
     def robot_joints(self) -> dict[str, float]:
         return {name: float(v) for name, v in zip(URDF_JOINT_NAMES, self.q_rad, strict=True)}
@@ -105,6 +113,19 @@ def chest_arms(twin: TwinPose) -> dict[str, np.ndarray]:
     chest = twin.g[HumanJoint.NECK]
     origin = twin.p_m[HumanJoint.NECK]
     return {side: (twin.p_m[list(ARM_JOINTS[side])] - origin) @ chest for side in SIDES}
+
+
+def chest_hands(twin: TwinPose) -> dict[str, np.ndarray]:
+    """Each seen hand's frame (3, 3: direction, y, palm normal) in the twin's chest frame."""
+    chest = twin.g[HumanJoint.NECK]
+    return {side: chest.T @ frame for side, frame in twin.hand_frames.items()}
+
+
+def robot_hand_frames(q_rad: np.ndarray, sides: tuple[str, ...] = SIDES) -> dict[str, np.ndarray]:
+    """The robot's "hand frames" (yumi_body, 3, 3) of a (14,) joint vector: each flange frame turned into
+    hand axes (``R_flange @ HAND_TO_FLANGE.T``: x = approach direction, z = the flange x)."""
+    q = np.asarray(q_rad, dtype=float)
+    return {side: flange_rotation(arm_geometry(side), q[arm_slice(side)]) @ HAND_TO_FLANGE.T for side in sides}
 
 
 def map_skeleton(
@@ -133,26 +154,31 @@ def map_twin(
     :func:`map_skeleton`)."""
     model = model or YumiModel.default()
     human = chest_arms(twin_pose)
-    q, saturated = _map_arms(human, config, q_seed_rad)
+    hands = chest_hands(twin_pose)
+    q, saturated = _map_arms(human, config, q_seed_rad, hands)
     robot_arms = robot_arm_bones(q, model)
-    acc = accuracy(human, robot_arms, config.d, config.arm_length_cm)
-    return MappingResult(twin_pose, q, acc, human, robot_arms, saturated)
+    robot_hands = robot_hand_frames(q, tuple(hands))
+    acc = accuracy(human, robot_arms, config.d, config.arm_length_cm, hands, robot_hands)
+    return MappingResult(twin_pose, q, acc, human, robot_arms, saturated, hands, robot_hands)
 
 
 def map_joints(
-    p: np.ndarray, config: MappingConfig = MappingConfig(), q_seed_rad: np.ndarray | None = None
+    p: Skeleton | ArrayLike, config: MappingConfig = MappingConfig(), q_seed_rad: np.ndarray | None = None
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     """Only the joints of :func:`map_skeleton` — ``(q (14,) rad, saturated joint names)`` — without the robot
     arms' forward kinematics and the accuracy figures (a sequence needs only the joints, every frame).
     With a seed the refinement of an unreachable pose is capped at ``SEED_REFINE_ITERATIONS`` (see
     ``_choose``); the same answer as ``map_skeleton(p, config, q_seed_rad=...).q_rad``."""
-    p = np.asarray(p, dtype=float)
-    twin_pose = correct_twin(mirror_skeleton(p) if config.mirror else p)
-    return _map_arms(chest_arms(twin_pose), config, q_seed_rad)
+    skeleton = Skeleton.of(p)
+    twin_pose = correct_twin(skeleton.mirrored() if config.mirror else skeleton)
+    return _map_arms(chest_arms(twin_pose), config, q_seed_rad, chest_hands(twin_pose))
 
 
 def _map_arms(
-    human: dict[str, np.ndarray], config: MappingConfig, q_seed_rad: np.ndarray | None
+    human: dict[str, np.ndarray],
+    config: MappingConfig,
+    q_seed_rad: np.ndarray | None,
+    hands: dict[str, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, tuple[str, ...]]:
     q = np.zeros(14)
     saturated: list[str] = []
@@ -162,6 +188,10 @@ def _map_arms(
         d_upper, d_fore = _robot_directions(human[side])
         seed = None if q_seed_rad is None else np.asarray(q_seed_rad, dtype=float)[sl]
         q_arm, clipped = _choose(geom, side, d_upper, d_fore, np.asarray(config.wrist_rad), seed)
+        if hands and side in hands:
+            wrist_seed = None if seed is None else seed[4:7]
+            q_arm[4:7], held = solve_wrist(geom, q_arm[:4], hands[side] @ HAND_TO_FLANGE, wrist_seed)
+            clipped = [*clipped, 5] if held else clipped
         q[sl] = q_arm
         saturated += [URDF_JOINT_NAMES[sl][i] for i in clipped]
     # unreachable by construction; a wrong robot command must never leave this function
@@ -179,8 +209,11 @@ def robot_arm_bones(q_rad: np.ndarray, model: YumiModel | None = None) -> dict[s
 
 
 def robot_pose_accuracy(result: MappingResult, q_actual_rad: np.ndarray, model: YumiModel | None = None) -> Accuracy:
-    """Accuracy type II of a robot pose (e.g. the PLC's read-back) against the mapped human twin."""
-    return accuracy(result.human_arms_chest, robot_arm_bones(q_actual_rad, model))
+    """Accuracy type II of a robot pose (e.g. the PLC's read-back) against the mapped human twin (with the
+    hand-direction errors where the twin has hands)."""
+    hands = result.human_hands_chest
+    robot_hands = robot_hand_frames(q_actual_rad, tuple(hands))
+    return accuracy(result.human_arms_chest, robot_arm_bones(q_actual_rad, model), hands=hands, other_hands=robot_hands)
 
 
 def _robot_directions(arm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -14,6 +14,9 @@ segment lengths. The rotations are resolved with the theorem (``theorem.py``):
   hyperextension range (10°) may instead be read as hyperextension, whichever needs less twist.
   A straight limb (bend below 1e-6 rad) has no plane; the line rotation alone is used.
 * every other segment: the line rotation (Eqs. 10–11), i.e. no twist relative to its parent.
+* hands (when the skeleton has hand points): the hand frame of ``hands.hand_frame`` relative to the
+  forearm segment frame. The twin has no hand segment to correct: the frame is read off the skeleton
+  (the twin's forearm points along the skeleton's, so the global hand frame is the skeleton's).
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pose2robot.twins.human.anthropometry import Anthropometry
-from pose2robot.twins.human.joints import PARENT_INDEX, HumanJoint
+from pose2robot.twins.human.hands import hand_frame
+from pose2robot.twins.human.joints import ARM_JOINTS, PARENT_INDEX, HumanJoint
 from pose2robot.twins.human.model import N_JOINTS, HumanTwin, TwinPose
 from pose2robot.twins.human.skeleton import Skeleton
 from pose2robot.twins.human.theorem import frame_from_line_and_plane, line_rotation, plane_line_rotation_from_frame
@@ -62,7 +66,8 @@ def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) ->
     :class:`Skeleton` is used as it is (validated where it was made); a (15, 3) array is validated here
     and raises ``InvalidSkeleton`` when malformed or degenerate.
     """
-    target_p = Skeleton.of(target).p_m
+    skeleton = Skeleton.of(target)
+    target_p = skeleton.p_m
     twin = twin or HumanTwin.default()
     p_root = target_p[J.PELVIS].copy()
     # only directions matter: work on a centred, unit-size copy so that any finite scale is safe
@@ -93,7 +98,11 @@ def correct_twin(target: Skeleton | ArrayLike, twin: HumanTwin | None = None) ->
         else:
             g[j] = g_min()
         r_local[j] = g[parent].T @ g[j]
-    return TwinPose(twin, r_local, p_root)
+    hands = {}
+    for side, points in skeleton.hands_m.items():
+        wrist = ARM_JOINTS[side][2]
+        hands[side] = g[wrist].T @ hand_frame(side, skeleton.p_m[wrist], points)
+    return TwinPose(twin, r_local, p_root, hands)
 
 
 @lru_cache(maxsize=8)

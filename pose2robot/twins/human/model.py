@@ -14,6 +14,7 @@ y left, z up), so "the upper arm swings towards +x" means flexion, for either ar
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -22,7 +23,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pose2robot.twins.human.anthropometry import Anthropometry
-from pose2robot.twins.human.joints import JOINT_NAMES, MIRROR_INDEX, PARENT_INDEX
+from pose2robot.twins.human.joints import ARM_JOINTS, JOINT_NAMES, MIRROR_INDEX, PARENT_INDEX
 from pose2robot.twins.human.limits import rom_violations
 
 N_JOINTS = len(JOINT_NAMES)
@@ -83,11 +84,16 @@ def _default_twin() -> HumanTwin:
 
 @dataclass(frozen=True)
 class TwinPose:
-    """A posed twin: local rotations (15, 3, 3) and the root position (3,), with FK results cached."""
+    """A posed twin: local rotations (15, 3, 3) and the root position (3,), with FK results cached.
+
+    ``hand_local``: optional hand orientation per side (side -> (3, 3)), relative to that side's forearm
+    segment frame (``g[wrist]``) like every other joint rotation; the global hand frame (columns: hand
+    direction, y, palm normal; ``twins/human/hands.py``) is :attr:`hand_frames`. Empty without hands."""
 
     twin: HumanTwin
     r_local: np.ndarray
     p_root_m: np.ndarray
+    hand_local: Mapping[str, np.ndarray] = field(default_factory=dict)
     p_m: np.ndarray = field(init=False, repr=False)
     g: np.ndarray = field(init=False, repr=False)
 
@@ -96,11 +102,14 @@ class TwinPose:
         object.__setattr__(self, "p_m", p)
         object.__setattr__(self, "g", g)
 
+    @property
+    def hand_frames(self) -> dict[str, np.ndarray]:
+        """Side -> (3, 3) global hand frame (same outer frame as ``g``): ``g[wrist] @ hand_local[side]``."""
+        return {side: self.g[ARM_JOINTS[side][2]] @ r for side, r in self.hand_local.items()}
+
     def quaternions_wxyz(self) -> np.ndarray:
         """(15, 4) unit quaternions [w, x, y, z] of the local rotations, w >= 0."""
-        xyzw = Rotation.from_matrix(self.r_local).as_quat()
-        wxyz = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
-        return wxyz * np.where(wxyz[:, :1] < 0, -1.0, 1.0)
+        return _wxyz(self.r_local)
 
     def positions_in_body_frame(self) -> np.ndarray:
         """(15, 3) joint positions in the twin's own pelvis frame (origin pelvis)."""
@@ -119,7 +128,27 @@ class TwinPose:
             "units": "m",
             "range_of_motion_ok": not violations,
             "range_of_motion_violations": violations,
+            **({"hands": self._hands_json()} if self.hand_local else {}),
         }
+
+    def _hands_json(self) -> dict[str, Any]:
+        frames = self.hand_frames
+        return {
+            side: {
+                "quaternion_local": [float(v) for v in _wxyz(np.asarray(self.hand_local[side])[None])[0]],
+                "direction": [float(v) for v in frames[side][:, 0]],
+                "palm_normal": [float(v) for v in frames[side][:, 2]],
+            }
+            for side in self.hand_local
+        }
+
+
+def _wxyz(r: np.ndarray) -> np.ndarray:
+    """(n, 4) unit quaternions [w, x, y, z], w >= 0, of rotation matrices (n, 3, 3)."""
+    xyzw = Rotation.from_matrix(r).as_quat()
+    wxyz = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
+    out: np.ndarray = wxyz * np.where(wxyz[:, :1] < 0, -1.0, 1.0)
+    return out
 
 
 #: Reflection through the twin's sagittal plane (body frame y -> -y) and through the outer frame's x.
@@ -132,9 +161,12 @@ def mirror_twin(pose: TwinPose) -> TwinPose:
 
     With reflections ``M_b`` (body frame, y -> -y) and ``M_o`` (outer frame, x -> -x, as
     ``mirror_skeleton``): local rotations ``R'[mirror(j)] = M_b R[j] M_b`` for every non-root joint, the
-    root ``R'[root] = M_o R[root] M_b`` and ``p'_root = M_o p_root``. Needs a left/right symmetric twin.
+    root ``R'[root] = M_o R[root] M_b`` and ``p'_root = M_o p_root``; hand rotations like the non-root
+    joints (the mirrored hand frame is ``M_o H M_b``, ``hands.py``). Needs a left/right symmetric twin.
     """
     r = pose.r_local[MIRROR_INDEX]
     r_new = _M_BODY @ r @ _M_BODY
     r_new[0] = _M_OUTER @ pose.r_local[0] @ _M_BODY
-    return TwinPose(pose.twin, r_new, _M_OUTER @ pose.p_root_m)
+    other = {"left": "right", "right": "left"}
+    hands = {other[side]: _M_BODY @ h @ _M_BODY for side, h in pose.hand_local.items()}
+    return TwinPose(pose.twin, r_new, _M_OUTER @ pose.p_root_m, hands)

@@ -5,9 +5,12 @@ uniform scale (the twin keeps its own segment lengths). It is validated once, wh
 estimator's result, a caller's array: :meth:`Skeleton.of`), and travels inward as a :class:`Skeleton`, so
 the stages behind that boundary never check it again. JSON form::
 
-    {"joints": {"pelvis": [x, y, z], "neck": [...], ...15 names...}, "units": "m"}
+    {"joints": {"pelvis": [x, y, z], "neck": [...], ...15 names...}, "units": "m",
+     "hands": {"left": {"index": [x, y, z], "pinky": [...], "thumb": [...]}, "right": {...}}}
 
-``units`` is one of :data:`UNIT_TO_M` (default ``m``); positions are converted to metres.
+``units`` is one of :data:`UNIT_TO_M` (default ``m``); positions are converted to metres. ``hands`` is
+optional (either side may be absent): three hand points per side in the joints' frame and units, from
+which the twin builds a hand frame (:mod:`.hands`).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import itertools
 import json
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, DTypeLike
 
 from pose2robot.errors import InvalidSkeleton
+from pose2robot.twins.human.hands import hands_to_json, mirror_hands, parse_hands_json, validate_hands
 from pose2robot.twins.human.joints import JOINT_NAMES, MIRROR_INDEX, PARENT, HumanJoint
 
 #: Length units a skeleton (JSON ``units``, a BVH file's unit guess in ``sequences.mocap``) may be in.
@@ -45,16 +49,22 @@ class Skeleton:
     """Joint positions ``p_m`` (15, 3, read-only), metres, ``HumanJoint`` order, frame given by the producer.
 
     Constructing one validates it (``InvalidSkeleton`` otherwise, see :func:`validate_positions`); it is
-    array-like (``np.asarray(skeleton)`` is ``p_m``) so numpy code reads it directly.
+    array-like (``np.asarray(skeleton)`` is ``p_m``) so numpy code reads it directly. ``hands_m``: optional
+    hand points per side (side -> (3, 3) index, pinky, thumb; same frame, metres; :mod:`.hands`), validated
+    against the joints (:func:`.hands.validate_hands`); empty when the producer saw no hands.
     """
 
     p_m: np.ndarray
+    hands_m: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         p = np.array(self.p_m, dtype=float)
         validate_positions(p)
         p.setflags(write=False)
         object.__setattr__(self, "p_m", p)
+        if self.hands_m:
+            size = float(np.max(np.linalg.norm(p - p.mean(axis=0), axis=1)))
+            object.__setattr__(self, "hands_m", validate_hands(p, self.hands_m, size))
 
     @classmethod
     def of(cls, p: Skeleton | ArrayLike) -> Skeleton:
@@ -71,11 +81,17 @@ class Skeleton:
         return self.p_m if dtype is None else self.p_m.astype(dtype, copy=False)
 
     def mirrored(self) -> Skeleton:
-        """The mirror image (:func:`mirror_skeleton`)."""
-        return Skeleton(mirror_skeleton(self.p_m))
+        """The mirror image (:func:`mirror_skeleton`), hands mirrored and swapped too."""
+        return Skeleton(mirror_skeleton(self.p_m), mirror_hands(self.hands_m))
 
     def to_json(self) -> dict[str, Any]:
-        return {"joints": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)}, "units": "m"}
+        doc: dict[str, Any] = {
+            "joints": {name: [float(v) for v in self.p_m[i]] for i, name in enumerate(JOINT_NAMES)},
+            "units": "m",
+        }
+        if self.hands_m:
+            doc["hands"] = hands_to_json(self.hands_m)
+        return doc
 
 
 def mirror_skeleton(p: ArrayLike) -> np.ndarray:
@@ -194,8 +210,10 @@ def parse_skeleton_json(obj: Any, where: str = "skeleton") -> Skeleton:
             )
         rows.append(v)
     del unknown_keys  # other top-level keys (e.g. "confidence" from `estimate`) are allowed and ignored
+    hands = parse_hands_json(obj["hands"], where) if "hands" in obj else {}
+    scale = UNIT_TO_M[units]
     try:
-        return Skeleton(np.asarray(rows, dtype=float) * UNIT_TO_M[units])
+        return Skeleton(np.asarray(rows, dtype=float) * scale, {side: h * scale for side, h in hands.items()})
     except InvalidSkeleton as exc:
         raise InvalidSkeleton(f"{where}: {exc}") from None
 

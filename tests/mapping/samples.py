@@ -122,3 +122,13 @@ def has_margin_tie(p: np.ndarray, tol: float = 1e-9) -> bool:
         if len(margins) >= 2 and margins[0] - margins[1] < tol:
             return True
     return False
+
+
+def hand_points(side: str, wrist: np.ndarray, frame: np.ndarray) -> np.ndarray:
+    """(3, 3) index, pinky, thumb of a hand with ``frame`` (columns x = direction, y, z = palm normal) at
+    ``wrist``: index and pinky either side of the direction, the thumb on the thumb side (+y for the left
+    hand, -y for the right, docs/mapping.md); the same rule as tests/twins/human/test_hands.py."""
+    x, y, _ = frame.T
+    thumb_side = y if side == "left" else -y
+    return np.array([wrist + 0.15 * x + 0.03 * thumb_side, wrist + 0.14 * x - 0.03 * thumb_side,
+                     wrist + 0.06 * x + 0.05 * thumb_side])  # fmt: skip

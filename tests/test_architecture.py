@@ -54,6 +54,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 ADAPTERS: dict[tuple[str, str], str] = {
     ("vision", "twins.human.joints"): "the 15-joint vocabulary the vision stage writes its skeletons in",
     ("vision", "twins.human.skeleton"): "the stage's output type (PoseEstimate.skeleton)",
+    ("vision", "twins.human.hands"): "the skeleton's optional hand points (JSON form, validation) BlazePose fills",
     ("sequences", "twins.human.joints"): "the 15-joint vocabulary motion capture is converted to",
     ("sequences", "twins.human.skeleton"): "the one length-unit table (UNIT_TO_M)",
     ("vision.synth", "twins.human"): "synthetic training images are rendered from posed human twins",

@@ -9,7 +9,8 @@
 3. ``passes`` = 2: a second crop, the ROI of the first pass's joints (``track_scale``), and step 2 again.
 
 The 3D joints are turned from the crop's axes to the camera's, rescaled to the nominal stature and turned
-into the body frame. The person score is ``(p1 + p2) / 2``.
+into the body frame. The person score is ``(p1 + p2) / 2``. Hands: the last pass's hand landmarks, where
+visible, become the skeleton's optional hand points the same way (:mod:`.hands`).
 """
 
 from __future__ import annotations
@@ -22,9 +23,10 @@ import numpy as np
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
 from pose2robot.vision.backend import WEIGHTS_FILE, _Lifecycle
+from pose2robot.vision.blazepose.hands import hands_in_body_frame
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
-from pose2robot.vision.blazepose.landmarks import Roi, roi_from_joints, rotate_world_to_camera
-from pose2robot.vision.blazepose.runtime import SkeletonRunner
+from pose2robot.vision.blazepose.landmarks import Roi, roi_from_joints, rotate_world_to_camera, to_ours
+from pose2robot.vision.blazepose.runtime import LandmarkCropPrediction, SkeletonRunner
 from pose2robot.vision.blazepose.weights import load_skeleton
 from pose2robot.vision.geometry import (
     apply_affine,
@@ -38,7 +40,7 @@ from pose2robot.vision.geometry import (
 from pose2robot.vision.image_io import check_rgb
 from pose2robot.vision.result import PoseEstimate
 from pose2robot.vision.runtime import CropPrediction, PoseNetRunner, posenet_from_state, read_weights
-from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
+from pose2robot.vision.skeleton3d import NOMINAL_STATURE_CHAIN_M, camera_to_body, normalise_root_relative, stature_chain
 
 #: Crop side / (2 x radius) from the finder's joints: rougher than MediaPipe's detector, so a larger crop
 #: than MediaPipe's 1.25 (measured, docs/vision.md); the second pass's; crop / box with a given box.
@@ -74,7 +76,7 @@ class BlazePoseEstimator(_Lifecycle):
         self.passes, self.roi_scale, self.track_scale, self.box_scale = passes, roi_scale, track_scale, box_scale
         self.min_person_score = min_person_score
         model, size = load_skeleton(weights) if isinstance(weights, (str, Path)) else weights
-        self._net = SkeletonRunner(model, size, threads, engine, channels_last, freeze)
+        self._net = SkeletonRunner(model, size, threads, engine, channels_last, freeze, landmarks=True)
         finder_path = Path(finder_weights) if finder_weights is not None else asset_path("weights", WEIGHTS_FILE)
         state = read_weights(finder_path)
         self._finder = PoseNetRunner(posenet_from_state(state.get("finder", state), str(finder_path)), threads)
@@ -110,6 +112,9 @@ class BlazePoseEstimator(_Lifecycle):
         pred = self._net.run(warp_downscale(rgb, affine, s)[None])
         px = apply_affine(invert_affine(affine), from_normalised(pred.coords[0], s))
         j3 = rotate_world_to_camera(pred.joints_3d, roi.rotation_deg)
+        if isinstance(pred, LandmarkCropPrediction):  # the hands' world landmarks turned like the joints
+            world = rotate_world_to_camera(pred.world_landmarks, roi.rotation_deg)
+            return LandmarkCropPrediction(pred.coords, j3, pred.confidence, pred.person, pred.landmarks, world), px
         return CropPrediction(pred.coords, j3, pred.confidence, pred.person), px
 
     def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
@@ -134,4 +139,9 @@ class BlazePoseEstimator(_Lifecycle):
             j3_body = camera_to_body(j3_cam)
         except Pose2RobotError as exc:
             raise NoPersonDetected(f"the estimated skeleton is degenerate ({exc})") from None
-        return PoseEstimate(j3_body, px, pred.confidence[0], score, j3_cam, self.name)
+        hands = {}
+        if isinstance(pred, LandmarkCropPrediction):
+            world = pred.world_landmarks[0]  # scaled like the joints: the landmarks' own stature chain
+            scale = NOMINAL_STATURE_CHAIN_M / max(float(stature_chain(to_ours(world))), 1e-6)
+            hands = hands_in_body_frame(world, pred.landmarks[0, :, 3], j3_cam, j3_body, scale)
+        return PoseEstimate(j3_body, px, pred.confidence[0], score, j3_cam, self.name, hands)

@@ -4,7 +4,8 @@ Engines: ``"torch"`` (default): traced and frozen (``torch.jit.freeze``) for the
 (measured faster here, docs/vision.md); ``"onnxruntime"``: the module exported to ONNX in memory at load
 (needs the ``onnxruntime`` and ``onnx`` packages, not pinned dependencies yet) and run by onnxruntime's CPU
 provider. Outputs are :class:`pose2robot.vision.runtime.CropPrediction` (normalised crop coords, 3D in the
-crop's axes, probabilities).
+crop's axes, probabilities); with ``landmarks=True`` a :class:`LandmarkCropPrediction`, which adds the
+imported heads' 39 landmarks (the hands' among them).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import io
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -25,14 +27,25 @@ from pose2robot.vision.runtime import CropPrediction
 ENGINES = ("torch", "onnxruntime")
 
 
+@dataclass(frozen=True)
+class LandmarkCropPrediction(CropPrediction):
+    """A :class:`CropPrediction` plus the imported heads' ``landmarks`` (n, 39, 5: x, y in crop px of the
+    input size, z, visibility logit, presence logit) and ``world_landmarks`` (n, 39, 3: metres, crop axes)."""
+
+    landmarks: np.ndarray
+    world_landmarks: np.ndarray
+
+
 class _Outputs(nn.Module):
-    def __init__(self, model: BlazePoseSkeleton) -> None:
+    def __init__(self, model: BlazePoseSkeleton, landmarks: bool = False) -> None:
         super().__init__()
         self.model = model
+        self.landmarks = landmarks
 
-    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        o = self.model(x)
-        return o.coords, o.joints_3d, torch.sigmoid(o.confidence_logits), torch.sigmoid(o.person_logit)
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        o = self.model(x, aux=self.landmarks)
+        out = (o.coords, o.joints_3d, torch.sigmoid(o.confidence_logits), torch.sigmoid(o.person_logit))
+        return out + (o.aux.landmarks, o.aux.world) if o.aux is not None else out
 
 
 def _onnx_session(wrapped: nn.Module, size: int, threads: int) -> Callable[[np.ndarray], list[np.ndarray]]:
@@ -52,7 +65,8 @@ def _onnx_session(wrapped: nn.Module, size: int, threads: int) -> Callable[[np.n
 
 
 class SkeletonRunner:
-    """``run((n, S, S, 3) uint8 RGB) -> CropPrediction``; ``close()`` frees it."""
+    """``run((n, S, S, 3) uint8 RGB) -> CropPrediction`` (a :class:`LandmarkCropPrediction` with
+    ``landmarks=True``); ``close()`` frees it."""
 
     def __init__(
         self,
@@ -62,6 +76,7 @@ class SkeletonRunner:
         engine: str = "torch",
         channels_last: bool = True,
         freeze: bool = True,
+        landmarks: bool = False,
     ) -> None:
         if input_size not in SUPPORTED_INPUT_SIZES:
             raise ValueError(f"input_size must be one of {SUPPORTED_INPUT_SIZES}, got {input_size}")
@@ -69,7 +84,7 @@ class SkeletonRunner:
             raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
         torch.set_num_threads(max(1, threads))
         self.input_size, self.engine, self.channels_last = input_size, engine, channels_last and engine == "torch"
-        wrapped = _Outputs(model.eval()).eval()
+        wrapped = _Outputs(model.eval(), landmarks).eval()
         self._ort: Callable[[np.ndarray], list[np.ndarray]] | None = None
         self._fn: nn.Module | None = None
         if engine == "onnxruntime":
@@ -93,14 +108,18 @@ class SkeletonRunner:
             raise ValueError(f"expected (n, {s}, {s}, 3) uint8 crops, got {crops.shape} {crops.dtype}")
         if self._ort is not None:
             nchw = np.ascontiguousarray(crops.transpose(0, 3, 1, 2), np.float32) * np.float32(1.0 / 255.0)
-            return CropPrediction(*self._ort(nchw))
+            return _prediction(self._ort(nchw))
         if self._fn is None:
             raise Pose2RobotError("SkeletonRunner is closed")
         with torch.inference_mode():
             x = torch.from_numpy(np.ascontiguousarray(crops)).permute(0, 3, 1, 2).float().div_(255.0)
             x = x.contiguous(memory_format=torch.channels_last if self.channels_last else torch.contiguous_format)
-            coords, j3, conf, person = self._fn(x)
-        return CropPrediction(coords.numpy(), j3.numpy(), conf.numpy(), person.numpy())
+            outs = self._fn(x)
+        return _prediction([t.numpy() for t in outs])
 
     def close(self) -> None:
         self._fn = self._ort = None
+
+
+def _prediction(outs: list[np.ndarray]) -> CropPrediction:
+    return LandmarkCropPrediction(*outs) if len(outs) == 6 else CropPrediction(*outs)

@@ -60,6 +60,7 @@ ADAPTERS: dict[tuple[str, str], str] = {
     ("vision.synth", "twins.human"): "synthetic training images are rendered from posed human twins",
     ("mapping", "twins.yumi"): "the mapping solves the YuMi twin's arm joints: it bridges the two twins",
     ("vision.skeleton3d", "twins.human.frames"): "the stage writes its 3D output in the twin's body frame",
+    ("vision.blazepose.hands", "twins.human.frames"): "hand points go into the same body frame as the joints",
     ("vision.evaluate", "metrics"): "evaluation scores with the project's one metric definitions",
     ("vision.monitor", "metrics"): "the training monitor scores with the project's one metric definitions",
     ("vision.lifter", "metrics"): "the lifter's training loss reports the project's MPJPE",

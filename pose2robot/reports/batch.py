@@ -72,6 +72,7 @@ def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None) ->
         "mpjpe_twin_mm": None,
         "timings_ms": None,
         "saturated": [],
+        "hand_direction_error_deg": None,
     }
     pics: dict[str, bytes] = {}
     try:
@@ -91,6 +92,7 @@ def _row(image: Path, pipeline: Any, config: MappingConfig, out: Path | None) ->
         type_ii=_arms(ev.type_ii),
         saturated=list(transfer.mapping.saturated),
         timings_ms={k: transfer.timings_ms.get(k) for k in TIMING_KEYS},
+        hand_direction_error_deg=ev.type_ii.to_json().get("hand_direction_error_deg"),
     )
     if gt is not None:
         skeleton_mm = ev.skeleton_errors.mpjpe_twin_mm if ev.skeleton_errors is not None else None
@@ -115,6 +117,7 @@ def summarise(rows: list[dict]) -> dict[str, Any]:
             ("type_i", ("left", "right", "mean")),
             ("type_ii", ("left", "right", "mean")),
             ("mpjpe_twin_mm", ("skeleton", "twin")),
+            ("hand_direction_error_deg", ("left", "right")),
             ("timings_ms", TIMING_KEYS),
         )
     }
@@ -164,10 +167,12 @@ def _cells(r: dict) -> list[str]:
 
     mp = r.get("mpjpe_twin_mm") or {}
     tm = r.get("timings_ms") or {}
+    hand = r.get("hand_direction_error_deg") or {}
     return (
         trio(r.get("type_i"))
         + trio(r.get("type_ii"))
         + [H.fmt(mp.get("skeleton"), 1), H.fmt(mp.get("twin"), 1)]
+        + [f"{H.fmt(hand.get('left'), 1)} / {H.fmt(hand.get('right'), 1)}"]
         + [H.fmt(tm.get(k), 1) for k in TIMING_KEYS]
     )
 
@@ -185,6 +190,7 @@ def batch_html(doc: dict[str, Any], pics: list[dict[str, bytes]]) -> str:
         "type II %",
         "MPJPE est. mm",
         "MPJPE twin mm",
+        "hand dir. L / R °",
         "estimate ms",
         "map ms",
         "total ms",
@@ -204,6 +210,7 @@ def batch_html(doc: dict[str, Any], pics: list[dict[str, bytes]]) -> str:
     note = (
         f"<p>{s['ok']} transferred, {s['no_person']} without a person, {s['invalid']} unreadable. "
         "Type I: ground truth vs human twin; type II: human twin vs robot (Eqs. 20–22 of paper 001, "
-        "docs/reports.md). MPJPE: root-aligned, scaled to the twin's stature, 14 non-root joints.</p>"
+        "docs/reports.md). MPJPE: root-aligned, scaled to the twin's stature, 14 non-root joints. "
+        "Hand dir.: robot flange approach vs the person's hand direction where the hand was seen (– otherwise).</p>"
     )
     return H.page("pose2robot batch report", note + H.table(header, rows, classes))

@@ -73,6 +73,15 @@ def accuracy_table(acc: dict[str, Any]) -> str:
     )
 
 
+def hand_table(type_ii: dict[str, Any] | None) -> str:
+    """The hand-direction and palm-normal errors (deg) of type II's sides with a seen hand; "" without hands."""
+    if not type_ii or not type_ii.get("hand_direction_error_deg"):
+        return ""
+    hand, palm = type_ii["hand_direction_error_deg"], type_ii["palm_normal_error_deg"]
+    rows = [[side, fmt(hand.get(side), 1), fmt(palm.get(side), 1)] for side in ("left", "right")]
+    return table(["robot arm", "hand direction °", "palm normal °"], rows)
+
+
 def joint_error_table(errors: dict[str, Any]) -> str:
     """Per joint: position error (mm), segment direction error and interior angle error (deg)."""
     kinds = [k for k in ("skeleton", "twin") if errors.get(k)]

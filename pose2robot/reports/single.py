@@ -188,6 +188,14 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
         " mm = mean distance of the 7 sample points; ° = upper arm / forearm direction error. "
         "Definitions: docs/reports.md and docs/mapping.md.</p>"
     )
+    hands = H.hand_table(acc.get("type_ii"))
+    if hands:
+        parts.append(
+            "<h2>Hands</h2>" + hands + '<p class="note">Angle between the person\'s hand direction (wrist → '
+            "knuckles, from the skeleton's hand points) and the robot's (flange approach axis), and between the "
+            "palm normal and the flange x axis; – = that hand was not seen, its wrist joints stay at 0. Beside "
+            "type II, not part of it (docs/mapping.md).</p>"
+        )
     if doc.get("errors_vs_ground_truth"):
         errs = doc["errors_vs_ground_truth"]
         parts.append("<h2>Errors against the ground truth</h2>" + H.joint_error_table(errs))

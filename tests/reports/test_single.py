@@ -148,3 +148,19 @@ def test_report_output_in_the_repo_is_ignored_by_git() -> None:
         pytest.skip("not a git checkout")
     done = subprocess.run(["git", "check-ignore", "-q", "report/report.html"], cwd=root, check=False)
     assert done.returncode == 0
+
+
+def test_hands_section_only_with_hands(skeleton) -> None:
+    from pose2robot.twins.human.hands import hand_frame
+    from pose2robot.twins.human.skeleton import Skeleton
+
+    w = skeleton[8]  # right wrist
+    points = np.array([w + [0.02, 0.03, -0.15], w + [0.0, -0.03, -0.14], w + [0.02, 0.05, -0.06]])
+    hand_frame("right", w, points)  # a valid hand
+    pipe = Pipeline()
+    with_hand = build_report(pipe.from_skeleton(Skeleton(skeleton, {"right": points})), scene_html=False)
+    acc = with_hand.json["accuracy"]["type_ii"]
+    assert set(acc["hand_direction_error_deg"]) == {"right"} and acc["hand_direction_error_deg"]["right"] < 0.1
+    assert "<h2>Hands</h2>" in with_hand.html
+    plain = build_report(pipe.from_skeleton(skeleton), scene_html=False)
+    assert "hand_direction_error_deg" not in plain.json["accuracy"]["type_ii"] and "<h2>Hands</h2>" not in plain.html

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from pose2robot.errors import InvalidSkeleton
+from pose2robot.twins.human.frames import body_frame
 from pose2robot.twins.human.hands import validate_hands
 from pose2robot.twins.human.joints import ARM_JOINTS
 
@@ -45,11 +46,10 @@ def hands_in_body_frame(
 ) -> dict[str, np.ndarray]:
     """Side -> (3, 3) hand points (index, pinky, thumb) in the body frame of ``joints_body_m`` (15, 3), for
     the hands seen well enough. ``world_cam_m`` (39, 3): world landmarks in camera axes; ``joints_cam_m``
-    (15, 3): the same joints root-relative in camera axes (the rotation between the two is the body frame's,
-    recovered exactly by least squares, since ``joints_body = joints_cam @ R``); ``scale``: the factor of the
+    (15, 3): the same joints in camera axes, whose body frame (``frames.body_frame``, the one
+    ``skeleton3d.camera_to_body`` turns the joints into) turns the hands too; ``scale``: the factor of the
     world landmarks to the nominal stature."""
-    rel_joints = joints_cam_m - joints_cam_m[0]
-    r_cam_body = np.linalg.lstsq(rel_joints, joints_body_m - joints_body_m[0], rcond=None)[0]
+    r_cam_body = body_frame(np.asarray(joints_cam_m, np.float64))
     seen = hand_visibility(visibility_logit)
     out: dict[str, np.ndarray] = {}
     size = float(np.max(np.linalg.norm(joints_body_m - joints_body_m.mean(axis=0), axis=1)))

@@ -79,16 +79,17 @@ def wrist_candidates(geom: ArmGeometry, q4: np.ndarray, r_target: np.ndarray) ->
     return out
 
 
-def _variants(q: np.ndarray) -> list[np.ndarray]:
-    """The same flange orientation: (q4 + π, -q5, q6 + π) and 2π shifts of q4 and q6."""
-    base = [q, np.array([q[0] + math.pi, -q[1], q[2] + math.pi])]
-    out = []
-    for b in base:
-        b4 = (b[0] + math.pi) % (2 * math.pi) - math.pi
-        b6 = (b[2] + math.pi) % (2 * math.pi) - math.pi
-        for s4 in (-2 * math.pi, 0.0, 2 * math.pi):
-            for s6 in (-2 * math.pi, 0.0, 2 * math.pi):
-                out.append(np.array([b4 + s4, b[1], b6 + s6]))
+_SHIFTS = np.array(
+    [[s4, 0.0, s6] for s4 in (-2 * math.pi, 0.0, 2 * math.pi) for s6 in (-2 * math.pi, 0.0, 2 * math.pi)]
+)
+
+
+def _variants(q: np.ndarray) -> np.ndarray:
+    """(18, 3): the same flange orientation as ``q`` — itself and (q4 + π, -q5, q6 + π), each with q4 and q6
+    wrapped to [-π, π) and shifted by -2π, 0, 2π."""
+    base = np.array([q, [q[0] + math.pi, -q[1], q[2] + math.pi]])
+    base[:, [0, 2]] = (base[:, [0, 2]] + math.pi) % (2 * math.pi) - math.pi
+    out: np.ndarray = (base[:, None, :] + _SHIFTS[None]).reshape(-1, 3)
     return out
 
 
@@ -100,27 +101,18 @@ def solve_wrist(
     sl = arm_slice(geom.side)
     lo, hi = LOWER_RAD[sl][4:], UPPER_RAD[sl][4:]
     ref = np.zeros(3) if seed is None else np.asarray(seed, dtype=float)
-    inside = [
-        v
-        for cand in wrist_candidates(geom, q4, r_target)
-        for v in _variants(cand)
-        if np.all(v >= lo) and np.all(v <= hi)
-    ]
-    if inside:
-        return min(inside, key=lambda v: float(np.sum((v - ref) ** 2))), False
-    # joint 5 beyond its range on both branches: hold it at the nearer limit, aim and roll as far as possible
+    variants = np.concatenate([_variants(c) for c in wrist_candidates(geom, q4, r_target)])
+    inside = variants[np.all((variants >= lo) & (variants <= hi), axis=1)]
+    if len(inside):
+        return inside[int(np.argmin(np.sum((inside - ref) ** 2, axis=1)))].copy(), False
+    # joint 5 beyond its range on both branches: hold it at a limit, aim and roll as far as possible there
     best: tuple[float, np.ndarray] | None = None
-    for cand in wrist_candidates(geom, q4, r_target):
-        for v in _variants(cand):
-            v5 = float(np.clip(v[1], lo[1], hi[1]))
-            t = np.array([v[0], v5, v[2]])
-            if not (lo[0] <= t[0] <= hi[0] and lo[2] <= t[2] <= hi[2]):
-                continue
-            t = _best_at_bend(geom, q4, r_target, t)
-            err = _angle(flange_rotation(geom, np.concatenate([q4, t]))[:, 2], r_target[:, 2])
-            if best is None or err < best[0] - 1e-12:
-                best = (err, t)
-    assert best is not None  # q4, q6 ranges exceed ±π: some variant is always inside them
+    for q5 in (float(lo[1]), float(hi[1])):
+        t = _best_at_bend(geom, q4, r_target, np.array([0.0, q5, 0.0]))
+        err = _angle(flange_rotation(geom, np.concatenate([q4, t]))[:, 2], r_target[:, 2])
+        if best is None or err < best[0] - 1e-12:
+            best = (err, t)
+    assert best is not None
     return best[1], True
 
 

@@ -54,11 +54,13 @@ LAYERS: tuple[tuple[str, ...], ...] = (
 ADAPTERS: dict[tuple[str, str], str] = {
     ("vision", "twins.human.joints"): "the 15-joint vocabulary the vision stage writes its skeletons in",
     ("vision", "twins.human.skeleton"): "the stage's output type (PoseEstimate.skeleton)",
+    ("vision", "twins.human.hands"): "the skeleton's optional hand points (JSON form, validation) BlazePose fills",
     ("sequences", "twins.human.joints"): "the 15-joint vocabulary motion capture is converted to",
     ("sequences", "twins.human.skeleton"): "the one length-unit table (UNIT_TO_M)",
     ("vision.synth", "twins.human"): "synthetic training images are rendered from posed human twins",
     ("mapping", "twins.yumi"): "the mapping solves the YuMi twin's arm joints: it bridges the two twins",
     ("vision.skeleton3d", "twins.human.frames"): "the stage writes its 3D output in the twin's body frame",
+    ("vision.blazepose.hands", "twins.human.frames"): "hand points go into the same body frame as the joints",
     ("vision.evaluate", "metrics"): "evaluation scores with the project's one metric definitions",
     ("vision.monitor", "metrics"): "the training monitor scores with the project's one metric definitions",
     ("vision.lifter", "metrics"): "the lifter's training loss reports the project's MPJPE",

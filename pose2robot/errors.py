@@ -128,6 +128,24 @@ class NoPersonDetected(Pose2RobotError):
         return {"person_score": self.person_score, "min_score": self.min_score}
 
 
+class UncertainPose(Pose2RobotError):
+    """A transfer's verdict is ``uncertain`` (``pose2robot/verdict.py``) and sending it was not confirmed;
+    nothing was sent. Fields: ``transfer_id`` and ``reasons`` (each ``{"cause", "measured", "threshold",
+    "message"[, "joints"]}``, as ``Verdict.to_json()``)."""
+
+    exit_code = 5
+
+    def __init__(self, message: str, *, transfer_id: str, reasons: list[dict[str, Any]]) -> None:
+        super().__init__(message)
+        self.transfer_id, self.reasons = transfer_id, reasons
+
+    def rephrased(self, message: str) -> UncertainPose:
+        return UncertainPose(message, transfer_id=self.transfer_id, reasons=self.reasons)
+
+    def details(self) -> dict[str, Any]:
+        return {"transfer_id": self.transfer_id, "verdict": {"status": "uncertain", "reasons": self.reasons}}
+
+
 class PlcErrorKind(StrEnum):
     """What went wrong on the robot link (``PlcError.kind``)."""
 

@@ -17,7 +17,7 @@ allowed only through an entry of ``ADAPTERS``, each with its reason::
     6 plc                                      targets -> PLC
     7 robots                                   robot profiles: model + mapping + transport (YuMi, NAO, InMoov)
     8 motion                                   joint trajectories: online limits, time functions, optimisation
-    9 pipeline                                 composition root of one transfer
+    9 pipeline, verdict                        composition root of one transfer; its ok / uncertain verdict
     10 viewer      11 reports    12 service    13 cli, __main__
 """
 
@@ -43,7 +43,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("plc",),
     ("robots",),
     ("motion",),
-    ("pipeline",),
+    ("pipeline", "verdict"),
     ("viewer",),
     ("reports",),
     ("service",),

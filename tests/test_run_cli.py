@@ -1,7 +1,8 @@
 """`pose2robot run IMAGE`: image -> skeleton -> twin -> YuMi -> PLC, against the real emulator on loopback.
 
-Exit codes: 0 delivered, 2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault. Uses the
-shipped weights and the committed synthetic test images (tests/data/vision).
+Exit codes: 0 delivered, 2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault, 5 uncertain
+pose not sent. Uses the shipped weights and the committed synthetic test images (tests/data/vision); the
+uncertain inputs are genuinely uncertain: a committed image cut to its top half, a box beside the person.
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
     # the skeleton JSON is rounded to 1e-5 m; near-straight arms amplify that to ~1e-4 rad (0.01 deg)
     assert np.allclose(q_target, expected, atol=1e-3)
     assert set(result["timings_ms"]) >= {"estimate", "map", "plc", "total"}
+    assert result["verdict"] == {"status": "ok", "basis": "estimate", "reasons": []}
 
 
 def test_dry_run_needs_no_plc(person_image, capsys) -> None:
@@ -167,3 +169,72 @@ def test_line_robot_unreachable_exits_4(person_image, capsys) -> None:
         port = s.getsockname()[1]
     rc, out, err = _run(capsys, str(person_image), "--robot", "nao", "--robot-address", f"127.0.0.1:{port}")
     assert rc == 4 and out == "" and "cannot connect" in err and "Traceback" not in err
+
+
+# ---- the verdict: an uncertain pose is not sent without --confirm-uncertain ---------------------------------
+
+
+@pytest.fixture(scope="module")
+def half_person(tmp_path_factory) -> Path:
+    """person_a.png cut to its top half: the shipped estimator still finds a person, with low confidences."""
+    from PIL import Image
+
+    from pose2robot.vision.image_io import read_image
+
+    rgb = read_image(DATA / "person_a.png")
+    path = tmp_path_factory.mktemp("verdict") / "person_a_top_half.png"
+    Image.fromarray(rgb[: rgb.shape[0] // 2]).save(path)
+    return path
+
+
+def test_uncertain_pose_is_refused_and_nothing_reaches_the_plc(sim, half_person, capsys) -> None:
+    rc, out, err = _run(capsys, str(half_person), "--plc", f"127.0.0.1:{sim.port}", "--json")
+    assert rc == 5, err
+    verdict = json.loads(out)["verdict"]  # the computed transfer is printed, with its verdict
+    assert verdict["status"] == "uncertain"
+    reason = next(r for r in verdict["reasons"] if r["cause"] == "low_confidence_joints")
+    assert reason["measured"] < reason["threshold"] and reason["joints"]
+    assert "plc" not in json.loads(out)
+    assert err.startswith("pose2robot run: error: ") and "uncertain" in err and "--confirm-uncertain" in err
+    assert "mean confidence" in err and reason["joints"][0] in err and "Traceback" not in err
+    assert sim.writes == 0 and np.allclose(sim.q_actual_rad(), 0.0)  # nothing was written to the PLC
+
+
+def test_confirmed_uncertain_pose_is_sent(sim, half_person, capsys) -> None:
+    rc, out, err = _run(
+        capsys, str(half_person), "--plc", f"127.0.0.1:{sim.port}", "--json", "--wait", "--confirm-uncertain"
+    )
+    assert rc == 0, err
+    result = json.loads(out)
+    assert result["verdict"]["status"] == "uncertain"  # still said, but sent as confirmed
+    q_target = np.array([result["robot"]["joints"][n] for n in URDF_JOINT_NAMES])
+    assert sim.writes >= 1 and result["plc"]["state"] == "AT_TARGET"
+    assert np.allclose(sim.q_actual_rad(), q_target, atol=1e-5)
+
+
+def test_box_beside_the_person_is_uncertain(sim, person_image, capsys) -> None:
+    """A --box that barely overlaps the person: the estimate lies outside it, the verdict says so."""
+    with PoseEstimator() as est:
+        kp = est.estimate_file(person_image).keypoints_2d_px
+    x1, y0, y1 = float(kp[:, 0].max()), float(kp[:, 1].min()), float(kp[:, 1].max())
+    box = f"{x1},{y0},{x1 + (y1 - y0)},{y1}"  # from the person's right-most keypoint outwards
+    rc, out, err = _run(capsys, str(person_image), "--plc", f"127.0.0.1:{sim.port}", "--box", box)
+    assert rc == 5 and "box" in err and "overlaps" in err
+    assert "verdict: uncertain" in out and "not sent" in out
+    assert sim.writes == 0
+
+
+def test_line_robot_refuses_an_uncertain_pose(half_person, capsys) -> None:
+    from pose2robot.robots import get_profile
+    from pose2robot.robots.link.emulator import RobotEmulator
+
+    with RobotEmulator(get_profile("nao"), port=0) as emulator:
+        rc, _, err = _run(capsys, str(half_person), "--robot", "nao", "--plc", f"127.0.0.1:{emulator.port}")
+        assert rc == 5 and "uncertain" in err
+        assert emulator.accepted_sets == 0 and emulator.refused_sets == 0
+
+
+def test_dry_run_of_an_uncertain_pose_says_so(half_person, capsys) -> None:
+    rc, out, err = _run(capsys, str(half_person), "--dry-run")
+    assert rc == 0, err
+    assert "verdict: uncertain" in out and "mean confidence" in out

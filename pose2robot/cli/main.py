@@ -62,6 +62,7 @@ EXIT_CODES = {
     2: "bad input: a file, option or value is wrong (the message names it and what would be valid)",
     3: "no person found in the photo",
     4: "robot link: PLC unreachable, not acknowledging, faulted, or the move did not finish",
+    5: "the pose is uncertain and was not sent (the reasons are named; `run --confirm-uncertain` sends it)",
     130: "interrupted (Ctrl-C)",
 }
 

@@ -11,7 +11,7 @@ import numpy as np
 from pose2robot.cli.plc_cmds import parse_host_port
 from pose2robot.cli.vision_cmds import person_box_arg
 from pose2robot.mapping.retarget import MappingConfig
-from pose2robot.pipeline import Pipeline, Transfer, deliver
+from pose2robot.pipeline import Pipeline, Transfer, deliver, refuse_uncertain
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.registers import PlcState, RegisterMap
 from pose2robot.robots import ROBOTS, get_profile
@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "run",
         description="Estimate the person's skeleton, correct the human twin, map it to the YuMi twin and "
         "deliver the targets to the PLC, waiting for its acknowledgement. Exit codes: 0 delivered, "
-        "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault.",
+        "2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault, 5 the pose is uncertain and was "
+        "not sent (the verdict's reasons are on stderr; look at the pose, then --confirm-uncertain sends it).",
     )
     p.add_argument("image", help="RGB photo (JPEG, PNG, ...)")
     p.add_argument("--robot", choices=ROBOTS, default="yumi", help="robot profile (default yumi; docs/robots.md)")
@@ -41,6 +42,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm drives right arm)")
     p.add_argument("--wait", action="store_true", help="wait until the robot reports it is at the target")
     p.add_argument("--dry-run", action="store_true", help="compute the targets but do not contact the PLC")
+    p.add_argument(
+        "--confirm-uncertain",
+        action="store_true",
+        help="send the pose even when its verdict is uncertain (low confidence, implausible skeleton, robot "
+        "cannot reach it, ...; docs/vision.md, Verdict); without it an uncertain pose is not sent (exit 5)",
+    )
     p.add_argument("--backend", choices=("ours", "mediapipe", "blazepose"), default="ours", help="pose estimator")
     p.add_argument("--weights", default=None, help="PoseNet weights file (default: the shipped weights/)")
     p.add_argument(
@@ -63,21 +70,25 @@ def run(args: argparse.Namespace) -> int:
     with make_estimator(args.backend, weights=args.weights) as estimator:
         pipeline = Pipeline(estimator, MappingConfig(mirror=args.mirror), robot=args.robot)
         transfer = pipeline.from_image(rgb, box=args.box)
+    if not args.dry_run and not transfer.verdict.ok and not args.confirm_uncertain:
+        _print(transfer, args.json)  # what was computed, with its verdict; then refused before any connection
+        refuse_uncertain(transfer, False, "look at the pose, then run again with --confirm-uncertain")
     if not args.dry_run and args.robot == "yumi":
         if not args.verbose:
             logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
         with PlcClient(
             host, port, register_map=RegisterMap(unit_id=args.unit_id), reconnect_timeout_s=args.connect_timeout
         ) as plc:
-            transfer = deliver(transfer, plc, wait=args.wait)
+            transfer = deliver(transfer, plc, wait=args.wait, confirm_uncertain=args.confirm_uncertain)
     elif not args.dry_run:  # the robot PC's line protocol: limits checked before sending, step-limited approach
         with profile.client(host, port, connect_timeout_s=args.connect_timeout) as robot:
-            transfer = deliver(transfer, robot, wait=args.wait)
-    if args.json:
-        print(json.dumps(transfer.to_json(), allow_nan=False))
-    else:
-        print(_summary(transfer))
+            transfer = deliver(transfer, robot, wait=args.wait, confirm_uncertain=args.confirm_uncertain)
+    _print(transfer, args.json)
     return 0
+
+
+def _print(transfer: Transfer, as_json: bool) -> None:
+    print(json.dumps(transfer.to_json(), allow_nan=False) if as_json else _summary(transfer), flush=True)
 
 
 def _summary(t: Transfer) -> str:
@@ -86,6 +97,7 @@ def _summary(t: Transfer) -> str:
     lines = [
         f"transfer {t.id}: person score {t.estimate.person_score if t.estimate is not None else float('nan'):.2f}",
         f"  accuracy type II (twin -> robot twin{robot}): {acc.mean_pct:.2f} %",
+        f"  verdict: {t.verdict.explain()}",
     ]
     if t.delivery is not None and t.robot_accuracy is not None:
         d = t.delivery
@@ -97,6 +109,6 @@ def _summary(t: Transfer) -> str:
         for name, qt, qa in zip(t.mapping.robot_joints(), t.mapping.q_rad, d.q_actual_rad, strict=True):
             lines.append(f"    {name:<{width}} target {np.degrees(qt):9.3f}°  actual {np.degrees(qa):9.3f}°")
     else:
-        lines.append("  not sent (--dry-run)")
+        lines.append("  not sent" + (" (--dry-run)" if t.verdict.ok else " (uncertain: --confirm-uncertain sends it)"))
     lines.append("  timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in t.timings_ms.items()))
     return "\n".join(lines)

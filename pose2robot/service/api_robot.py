@@ -90,12 +90,13 @@ async def robot_send(request: Request, body: RobotSend) -> dict[str, Any]:
     """``{"transfer_id": ...}``: drive to a stored transfer's targets (mapped onto the cell's robot; 409
     otherwise), answer the transfer with the read-back. ``{"joints": {urdf_name: rad}}``: drive to these
     values (every joint of the cell's robot), answer the read-back. The move is step-limited and waits for
-    arrival; unsafe targets are refused before anything is written."""
+    arrival; unsafe targets are refused before anything is written. A transfer whose verdict is uncertain is
+    refused (409, its reasons in ``error.details.verdict``) unless ``"confirm_uncertain": true``."""
     service = service_of(request)
     robot = service.require_robot()
     if body.transfer_id is not None:
         transfer = service.session.get(body.transfer_id)
-        return transfer_json(await run_in_threadpool(service.deliver, transfer))
+        return transfer_json(await run_in_threadpool(service.deliver, transfer, body.confirm_uncertain))
     q = _joint_vector(body.joints or {}, robot.robot)
     result = await run_in_threadpool(robot.move_to, q)
     return {**result.as_dict(), "units": "rad", "fault": None, "plc": robot.address}

@@ -32,8 +32,18 @@ def service_of(request: Request) -> Service:
     return request.app.state.service
 
 
-async def send_if_asked(service: Service, transfer: Transfer, send: bool) -> Transfer:
-    """Deliver when ``send``; a PLC / robot-PC failure keeps the computed transfer and says how to retry."""
+ConfirmUncertain = Annotated[
+    bool,
+    Query(
+        description="with send=true: send even when the transfer's verdict is uncertain (without it an uncertain "
+        "transfer is kept, not sent: 409 with the reasons)"
+    ),
+]
+
+
+async def send_if_asked(service: Service, transfer: Transfer, send: bool, confirm_uncertain: bool = False) -> Transfer:
+    """Deliver when ``send``; a PLC / robot-PC failure keeps the computed transfer and says how to retry; an
+    uncertain transfer without ``confirm_uncertain`` is kept and refused (409, the reasons, how to confirm)."""
     if not send:
         return transfer
     retry = (
@@ -41,7 +51,7 @@ async def send_if_asked(service: Service, transfer: Transfer, send: bool) -> Tra
         f'/api/robot/send {{"transfer_id": "{transfer.id}"}}'
     )
     try:
-        return await run_in_threadpool(service.deliver, transfer)
+        return await run_in_threadpool(service.deliver, transfer, confirm_uncertain)
     except PlcError as exc:
         raise exc.rephrased(f"{exc}. {retry}") from None
     except RobotLinkError as exc:
@@ -73,11 +83,13 @@ async def create_transfer(
         str | None,
         Query(description="the person's extent X0,Y0,X1,Y1 in pixels when known (skips person finding)"),
     ] = None,
+    confirm_uncertain: ConfirmUncertain = False,
 ) -> dict[str, Any]:
     """Upload one photo (multipart field ``image``). Answers the 3D + 2D skeleton with confidences, the
-    corrected human twin, the 14 YuMi joint targets, accuracy type II and per-stage timings. With
-    ``?send=true`` (robot token) the robot is also driven there and the read-back is attached. ``?box=``
-    gives the person's box when the client knows it."""
+    corrected human twin, the 14 YuMi joint targets, accuracy type II, the verdict (ok / uncertain and why)
+    and per-stage timings. With ``?send=true`` (robot token) the robot is also driven there and the
+    read-back is attached; an uncertain transfer only with ``&confirm_uncertain=true`` (else 409 with the
+    reasons; the transfer is kept). ``?box=`` gives the person's box when the client knows it."""
     person_box = parse_box(box) if box is not None else None
     if image is None or not hasattr(image, "read"):
         raise await _missing_image(request)
@@ -85,7 +97,7 @@ async def create_transfer(
     service = service_of(request)
     where = f"upload {image.filename or _FIELD!r}"
     transfer = await run_in_threadpool(service.from_image, data, where, person_box)
-    return transfer_json(await send_if_asked(service, transfer, send))
+    return transfer_json(await send_if_asked(service, transfer, send, confirm_uncertain))
 
 
 _SKELETON_EXAMPLE = {
@@ -110,13 +122,14 @@ async def map_skeleton_json(
     robot: Annotated[
         str | None, Query(description="yumi, inmoov or nao (default: the robot chosen with PUT /api/robots/selected)")
     ] = None,
+    confirm_uncertain: ConfirmUncertain = False,
 ) -> dict[str, Any]:
     """The skeleton format of ``pose2robot map --skeleton`` (15 named joints, ``units`` m/cm/mm/inch); the same
     validation and the same numbers as the CLI (``pose2robot map --robot``) and the robot profile's mapping."""
     parsed = parse_skeleton_json(skeleton, "skeleton")
     service = service_of(request)
     transfer = await run_in_threadpool(service.from_skeleton, parsed, mirror, robot)
-    return transfer_json(await send_if_asked(service, transfer, send))
+    return transfer_json(await send_if_asked(service, transfer, send, confirm_uncertain))
 
 
 @router.get(

@@ -16,7 +16,7 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 from pose2robot.mapping.retarget import MappingConfig
-from pose2robot.pipeline import Pipeline, Transfer, deliver
+from pose2robot.pipeline import Pipeline, Transfer, deliver, refuse_uncertain
 from pose2robot.robots import LABELS, ROBOTS
 from pose2robot.service.config import ServiceConfig
 from pose2robot.service.errors import ServiceError, unavailable
@@ -150,9 +150,10 @@ class Service:
             )
         return self.robot
 
-    def deliver(self, transfer: Transfer) -> Transfer:
+    def deliver(self, transfer: Transfer, confirm_uncertain: bool = False) -> Transfer:
         """Drive the robot to the transfer's targets (step-limited, waits for arrival); stores and returns
-        the transfer with the PLC's read-back and its accuracy attached."""
+        the transfer with the PLC's read-back and its accuracy attached. An ``uncertain`` transfer is refused
+        (``UncertainPose``: 409 with the reasons, nothing sent) unless ``confirm_uncertain``."""
         robot = self.require_robot()
         if transfer.mapping.robot != robot.robot:
             raise ServiceError(
@@ -162,7 +163,9 @@ class Service:
                 f"{LABELS[robot.robot]} (pose2robot serve --robot {robot.robot}); choose {LABELS[robot.robot]} on "
                 "the page (PUT /api/robots/selected) and map the pose again",
             )
-        delivered = deliver(transfer, robot, timeout_s=None, wait=True)
+        how = f'POST /api/robot/send {{"transfer_id": "{transfer.id}", "confirm_uncertain": true}}'
+        refuse_uncertain(transfer, confirm_uncertain, how)
+        delivered = deliver(transfer, robot, timeout_s=None, wait=True, confirm_uncertain=confirm_uncertain)
         self.session.add(delivered)
         return delivered
 

@@ -3,8 +3,9 @@ person can act on: the project's exceptions, FastAPI's request validation, 404/4
 unexpected bugs (logged with their traceback, answered without it).
 
 Status codes: InvalidInput (InvalidImage, InvalidSkeleton, ...) 400; JointLimitError and NoPersonDetected
-422; request validation 422; missing/wrong token 401; robot control disabled 403; body too large 413;
-PlcError, RobotLinkError (InMoov / NAO robot PC) and an unavailable estimator or PLC 503; anything else 500.
+422; UncertainPose (an uncertain transfer sent without confirmation) 409; request validation 422;
+missing/wrong token 401; robot control disabled 403; body too large 413; PlcError, RobotLinkError (InMoov /
+NAO robot PC) and an unavailable estimator or PLC 503; anything else 500.
 """
 
 from __future__ import annotations
@@ -21,7 +22,14 @@ from starlette.datastructures import Headers
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from pose2robot.errors import InvalidInput, JointLimitError, NoPersonDetected, PlcError, Pose2RobotError
+from pose2robot.errors import (
+    InvalidInput,
+    JointLimitError,
+    NoPersonDetected,
+    PlcError,
+    Pose2RobotError,
+    UncertainPose,
+)
 
 log = logging.getLogger(__name__)
 
@@ -64,6 +72,8 @@ def _status_of(exc: Pose2RobotError) -> int:
         return 503
     if isinstance(exc, JointLimitError | NoPersonDetected):
         return 422
+    if isinstance(exc, UncertainPose):
+        return 409
     if isinstance(exc, InvalidInput):
         return 400
     return 500

@@ -68,6 +68,11 @@ class TransferOut(_Open):
     )
     limits_ok: bool
     saturated: list[str]
+    verdict: dict[str, Any] = Field(
+        description='{"status": "ok" | "uncertain", "basis", "reasons": [{"cause", "measured", "threshold", '
+        '"message", "joints"?}]}; an uncertain transfer is sent only with confirm_uncertain (docs/service.md)'
+    )
+    box: list[float] | None = Field(None, description="the person box the estimate was made with (image px)")
     timings_ms: dict[str, float] = Field(description="per stage: decode, estimate, map, plc, total")
     plc: dict[str, Any] | None = Field(
         None, description="the robot controller's acknowledged read-back once sent (YuMi: PLC; InMoov, NAO: robot PC)"
@@ -132,6 +137,11 @@ class RobotSend(BaseModel):
         None, description="every joint of the cell's robot by URDF name (YuMi: 14), rad"
     )
     transfer_id: str | None = None
+    confirm_uncertain: bool = Field(
+        False,
+        strict=True,
+        description="send a transfer whose verdict is uncertain (without it: 409 with the reasons, nothing sent)",
+    )
 
     @model_validator(mode="after")
     def _exactly_one(self) -> RobotSend:

@@ -6,6 +6,11 @@
 //   &slider=left_elbow.y:-60     then move that slider (joint.axis:degrees; several separated by commas)
 //   &fail=1                      then upload a photo without a person (blank grey): a failed recognition
 //   &robot=nao                   before the demo photo, choose that robot in the robot select (as a user does)
+//   &crop=top                    upload the demo photo's top half instead (an uncertain estimate: half a person)
+//   &token=T&send=1              then type the robot token and press "Send to robot"
+//   &confirm=1                   then, if the pose is uncertain, press "Send the uncertain pose"
+// An uncertain transfer (its verdict, shown with its reasons) is sent only after a second, separate click:
+// "Send to robot" then shows the reasons and "Send the uncertain pose", which sends with confirm_uncertain.
 // What the page shows always belongs to the photo on show (or to a twin set by hand on this page): nothing
 // from an earlier user of the service is shown on load, and a new photo clears the previous one's results.
 "use strict";
@@ -21,6 +26,7 @@ const state = {
   box: null, drag: null, // person box [x0, y0, x1, y1] in image px (drawn on the photo); the drag in progress
   usedBox: null, // the box the shown recognition was made with
   robots: null, // GET /api/robots: the robots to map onto, the chosen one and the cell's
+  sending: null, // the promise of the send in progress (a click on Send or on the confirmation)
 };
 const MIN_BOX_PX = 8; // as the API: at least 8 px on the longer side
 
@@ -158,6 +164,7 @@ async function uploadBlob(blob, name, box = null) {
 function forgetTransfer() {
   state.transfer = null;
   $("send-btn").disabled = true;
+  showVerdict(null);
   for (const id of ["result-id", "result-source", "acc-left", "acc-right", "acc-mean", "acc-actual-left",
     "acc-actual-right", "acc-actual-mean", "timings", "saturated"]) $(id).textContent = "–";
   for (const id of ["report-link", "viewer-link"]) $(id).hidden = true;
@@ -265,7 +272,9 @@ function setupBoxDrawing() {
 
 // ---- result -------------------------------------------------------------------------------------
 function showTransfer(t) {
+  if (!state.transfer || state.transfer.id !== t.id) hideConfirm(); // a confirmation is for one transfer
   state.transfer = t;
+  showVerdict(t.verdict);
   $("result-id").textContent = t.id;
   $("result-source").textContent = t.source;
   for (const [id, url] of [["report-link", t.report_url], ["viewer-link", `/api/transfers/${t.id}/viewer`]]) {
@@ -283,6 +292,27 @@ function showTransfer(t) {
   updateRobotControls();
   drawViews(t.view);
   showScene(t.id);
+}
+
+// The verdict: "ok", or "uncertain" with each reason (what was measured against which threshold).
+function reasonItems(list, reasons) {
+  list.innerHTML = "";
+  for (const r of reasons) {
+    const li = document.createElement("li");
+    li.dataset.cause = r.cause;
+    li.textContent = r.message;
+    list.appendChild(li);
+  }
+}
+function showVerdict(v) {
+  $("verdict").dataset.status = v ? v.status : "";
+  $("verdict-status").textContent = v ? v.status : "–";
+  $("verdict-basis").textContent = v ? `(judged: ${v.basis})` : "";
+  reasonItems($("verdict-reasons"), v ? v.reasons : []);
+}
+function hideConfirm() {
+  $("confirm-box").hidden = true;
+  $("confirm-reasons").innerHTML = "";
 }
 
 function fillJoints(target, actual) {
@@ -458,6 +488,25 @@ async function robotCall(method, path, json) {
   } catch (e) { showError(e); }
 }
 
+// "Send to robot": an ok transfer is sent; an uncertain one is not: its reasons and a separate confirmation
+// button are shown, and only that button sends it (with confirm_uncertain; the server refuses it otherwise).
+function sendClicked() {
+  const t = state.transfer;
+  if (!t) return;
+  if (t.verdict.status !== "ok") {
+    reasonItems($("confirm-reasons"), t.verdict.reasons);
+    $("confirm-box").hidden = false;
+    $("robot-status").textContent = `transfer ${t.id} is uncertain: not sent; confirm below or cancel`;
+    return;
+  }
+  state.sending = robotCall("POST", "/api/robot/send", { transfer_id: t.id });
+}
+function confirmClicked() {
+  const t = state.transfer;
+  hideConfirm();
+  if (t) state.sending = robotCall("POST", "/api/robot/send", { transfer_id: t.id, confirm_uncertain: true });
+}
+
 // ---- start --------------------------------------------------------------------------------------
 async function demo(params) {
   if (params.get("robot")) {
@@ -469,7 +518,8 @@ async function demo(params) {
       await new Promise((r) => setTimeout(r, 20));
     }
   }
-  const blob = await (await fetch("/static/demo.jpg")).blob();
+  let blob = await (await fetch("/static/demo.jpg")).blob();
+  if (params.get("crop") === "top") blob = await topHalf(blob);
   await uploadBlob(blob, "demo.jpg");
   document.body.dataset.demo = "done";
   if (params.get("drag")) await demoDrag(params.get("drag").split(",").map(Number));
@@ -488,6 +538,31 @@ async function demo(params) {
     document.body.dataset.slider = key + ":" + $(`s-${joint}-${axis}`).value;
   }
   if (params.get("fail") === "1") await demoFail();
+  if (params.get("send") === "1") await demoSend(params);
+}
+
+// The demo photo's top half (a PNG), as a cropped photo an operator might upload.
+async function topHalf(blob) {
+  const photo = await createImageBitmap(blob);
+  const canvas = document.createElement("canvas");
+  canvas.width = photo.width; canvas.height = Math.floor(photo.height / 2);
+  canvas.getContext("2d").drawImage(photo, 0, 0);
+  return new Promise((r) => canvas.toBlob(r, "image/png"));
+}
+
+// Type the token, press "Send to robot" as a user does, and (&confirm=1) then the confirmation button.
+async function demoSend(params) {
+  $("token").value = params.get("token") || "";
+  if ($("send-btn").disabled) throw new Error("Send to robot is disabled (no PLC, or not the cell's robot)");
+  state.sending = null;
+  $("send-btn").click();
+  if (state.sending) await state.sending;
+  document.body.dataset.send = $("confirm-box").hidden ? "sent" : "needs-confirm";
+  if (params.get("confirm") === "1" && !$("confirm-box").hidden) {
+    $("confirm-send-btn").click();
+    if (state.sending) await state.sending;
+    document.body.dataset.confirm = "done";
+  }
 }
 
 // A photo without a person (blank grey, 64 x 64) after the demo: recognition fails, nothing of the demo
@@ -526,9 +601,9 @@ async function main() {
     .then((b) => uploadBlob(b, "demo.jpg")).catch(() => {}));
   $("reset-last").addEventListener("click", () => resetTwin("last"));
   $("reset-neutral").addEventListener("click", () => resetTwin("neutral"));
-  $("send-btn").addEventListener("click", () => {
-    if (state.transfer) robotCall("POST", "/api/robot/send", { transfer_id: state.transfer.id });
-  });
+  $("send-btn").addEventListener("click", sendClicked);
+  $("confirm-send-btn").addEventListener("click", confirmClicked);
+  $("confirm-cancel-btn").addEventListener("click", hideConfirm);
   $("stop-btn").addEventListener("click", () => robotCall("POST", "/api/robot/stop"));
   $("fault-reset-btn").addEventListener("click", () => robotCall("POST", "/api/robot/reset"));
   $("state-btn").addEventListener("click", () => robotCall("GET", "/api/robot/state"));

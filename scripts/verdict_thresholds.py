@@ -254,7 +254,8 @@ def main(argv: list[str] | None = None) -> int:
             p.error("--lspet and --out are needed to collect (or --analyse FILE)")
         d = collect(args.lspet, args.backend, args.limit, args.threads)
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(args.out, **d)
+        save: Any = np.savez_compressed  # numpy's stub reads **arrays as its allow_pickle flag
+        save(args.out, **d)
         print(f"wrote {args.out} ({float(d['seconds']):.0f} s)")
         args.analyse = args.out
     data = dict(np.load(args.analyse))

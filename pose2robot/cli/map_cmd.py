@@ -23,6 +23,7 @@ if TYPE_CHECKING:
 
     from pose2robot.robots.base import RobotMapping
     from pose2robot.twins.human.skeleton import Skeleton, SkeletonRecord
+    from pose2robot.verdict import Verdict
 
 log = logging.getLogger(__name__)
 #: How the table names each robot.
@@ -38,7 +39,8 @@ FILE is one JSON object {"joints": {name: [x, y, z]}, "units": "m"} with the 15 
 neck, head, left_/right_ shoulder, elbow, wrist, hip, knee, ankle), as `pose2robot estimate --out` writes
 it, or JSON lines: one such object per line. JSON lines are streamed: one answer per line as it is read;
 a bad line is reported on stderr with its line number and reason and skipped, the good lines are still
-mapped.
+mapped. Each answer carries a verdict ("verdict" in the JSON, the table's last line): ok, or uncertain
+with its reasons (implausible proportions, a pose the robot cannot reach; docs/vision.md, "Verdict").
 
 exit codes:
   0  every skeleton mapped
@@ -76,12 +78,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from pose2robot.robots import get_profile
     from pose2robot.twins.human.skeleton import iter_skeleton_file
+    from pose2robot.verdict import judge
 
     profile = get_profile(args.robot)
     mirror = bool(args.mirror)
 
-    def mapper(p: Skeleton) -> RobotMapping:  # a Skeleton is array-like and already validated
-        return profile.map_skeleton(cast("np.ndarray", p), mirror=mirror)
+    def mapper(p: Skeleton) -> Mapped:  # a Skeleton is array-like and already validated
+        mapping = profile.map_skeleton(cast("np.ndarray", p), mirror=mirror)
+        return mapping, judge(p_m=p.p_m, saturated=mapping.saturated, type_ii_pct=mapping.accuracy.mean_pct)
 
     start = time.perf_counter()
     records = iter_skeleton_file(args.skeleton)
@@ -96,7 +100,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"pose2robot map: error: {error}", file=sys.stderr, flush=True)
             continue
         assert result is not None
-        text = json.dumps(result.to_json(), allow_nan=False) if args.json else _table(where, result)
+        mapping, verdict = result
+        as_json = {**mapping.to_json(), "verdict": verdict.to_json()}
+        text = json.dumps(as_json, allow_nan=False) if args.json else _table(where, mapping, verdict)
         print(text, flush=True)
     elapsed = time.perf_counter() - start
     log.info("map: %d skeleton(s) in %.2f s (%.1f ms each), %d bad", done, elapsed, 1e3 * elapsed / max(done, 1), bad)
@@ -107,10 +113,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-Answer = tuple[str, "RobotMapping | None", "Pose2RobotError | None"]
+Mapped = tuple["RobotMapping", "Verdict"]
+Answer = tuple[str, "Mapped | None", "Pose2RobotError | None"]
 
 
-def _answers(records: Iterable[SkeletonRecord], mapper: Callable[[Skeleton], RobotMapping]) -> Iterator[Answer]:
+def _answers(records: Iterable[SkeletonRecord], mapper: Callable[[Skeleton], Mapped]) -> Iterator[Answer]:
     """``(where, mapping, None)`` or ``(where, None, error)`` per record. A whole-file document's error is
     raised (the file is the one input); a mapping error of one line is that line's error."""
     for record in records:
@@ -137,7 +144,7 @@ def _checked_first(answers: Iterator[Answer]) -> Iterator[Answer]:
     yield from held
 
 
-def _table(where: str, r: RobotMapping) -> str:
+def _table(where: str, r: RobotMapping, verdict: Verdict) -> str:
     import numpy as np
 
     acc = r.accuracy
@@ -156,4 +163,5 @@ def _table(where: str, r: RobotMapping) -> str:
         )
     if r.saturated:
         lines.append(f"  at joint limits (pose not fully reachable): {', '.join(r.saturated)}")
+    lines.append(f"  verdict: {verdict.explain()}")
     return "\n".join(lines)

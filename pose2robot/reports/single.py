@@ -100,6 +100,7 @@ def build_report(
             ),
         },
         **ev.to_json(),
+        "verdict": transfer.verdict.to_json(),
         "transfer": transfer.to_json(),
         "timings_ms": dict(transfer.timings_ms),
         "files": sorted(files),
@@ -161,6 +162,15 @@ def twins_caption(doc: dict[str, Any]) -> str:
     )
 
 
+def _verdict_html(verdict: dict[str, Any]) -> str:
+    """The transfer's verdict (pose2robot/verdict.py): ok, or uncertain with each reason."""
+    head = f"<h2>Verdict: {H.fmt(verdict['status'])}</h2><p>judged: {H.fmt(verdict['basis'])}"
+    if not verdict["reasons"]:
+        return head + "</p>"
+    items = "".join(f"<li>{H.fmt(r['message'])}</li>" for r in verdict["reasons"])
+    return head + " · not sent to a robot without a confirmation</p><ul>" + items + "</ul>"
+
+
 def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
     """The HTML page of a report document (images embedded)."""
     tr = doc["transfer"]
@@ -180,6 +190,7 @@ def report_html(doc: dict[str, Any], files: dict[str, bytes]) -> str:
         )
     pics.append(f"<td>{H.img(files['twins.png'], f'human twin and {label} twin')}<br>{twins_caption(doc)}</td>")
     parts.append(f"<table><tr>{''.join(pics)}</tr></table>")
+    parts.append(_verdict_html(doc["verdict"]))
     parts.append("<h2>Accuracy</h2>" + H.accuracy_table(doc["accuracy"]))
     acc = doc["accuracy"]
     parts.append(

@@ -216,7 +216,7 @@ def refuse_uncertain(transfer: Transfer, confirmed: bool, how: str = "confirm_un
     raise UncertainPose(
         f"transfer {transfer.id} is uncertain, not sent to the robot: "
         + "; ".join(r.message for r in v.reasons)
-        + f". Check the pose; to send it anyway: {how}",
+        + f". To send it anyway: {how}",
         transfer_id=transfer.id,
         reasons=[r.to_json() for r in v.reasons],
     )

@@ -161,7 +161,7 @@ def person_score_rule(score: float, t: Thresholds = DEFAULT_THRESHOLDS) -> Reaso
         Cause.LOW_PERSON_SCORE,
         score,
         t.min_person_score,
-        f"person score {score:.2f} is below {t.min_person_score:.2f}: the estimator is unsure a person is there",
+        f"person score {score:.3f} is below {t.min_person_score:g}: the estimator is unsure a person is there",
     )
 
 
@@ -178,8 +178,8 @@ def confidence_rule(confidence: np.ndarray, t: Thresholds = DEFAULT_THRESHOLDS) 
         Cause.LOW_CONFIDENCE_JOINTS,
         mean,
         t.min_mean_confidence,
-        f"the joints that move the robot have a mean confidence of {mean:.2f}, below {t.min_mean_confidence:.2f}; "
-        f"below it: {values}",
+        f"the joints that move the robot have a mean confidence of {mean:.3f}, below {t.min_mean_confidence:g}; "
+        f"below {t.min_mean_confidence:g}: {values}",
         low,
     )
 
@@ -197,7 +197,7 @@ def candidates_rule(scores: Sequence[float] | None, t: Thresholds = DEFAULT_THRE
         ratio,
         t.max_runner_up_ratio,
         f"{len(scores)} people found and the runner-up scores {ratio:.2f} of the chosen one (ambiguous from "
-        f"{t.max_runner_up_ratio:.2f}): the pose may be another person's; give --box to choose",
+        f"{t.max_runner_up_ratio:g}): the pose may be another person's; give a person box to choose",
     )
 
 

@@ -57,7 +57,7 @@ def test_person_score_rule_fires_below_the_threshold_only() -> None:
     assert person_score_rule(0.8, t) is None and person_score_rule(0.95, t) is None
     r = person_score_rule(0.62, t)
     assert r is not None and r.cause == Cause.LOW_PERSON_SCORE
-    assert (r.measured, r.threshold) == (0.62, 0.8) and "0.62" in r.message and "0.80" in r.message
+    assert (r.measured, r.threshold) == (0.62, 0.8) and "0.620 is below 0.8" in r.message
 
 
 def test_confidence_rule_reads_only_the_joints_that_move_the_robot() -> None:
@@ -88,7 +88,7 @@ def test_candidates_rule_fires_when_the_runner_up_is_close(scores, fires) -> Non
     r = candidates_rule(scores, Thresholds(max_runner_up_ratio=0.8))
     assert (r is not None) == fires
     if r is not None:
-        assert r.cause == Cause.AMBIGUOUS_PERSON and r.measured >= 0.8 and "--box" in r.message
+        assert r.cause == Cause.AMBIGUOUS_PERSON and r.measured >= 0.8 and "person box" in r.message
 
 
 def test_the_rest_pose_has_exactly_the_anthropometric_proportions() -> None:

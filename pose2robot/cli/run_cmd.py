@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         transfer = pipeline.from_image(rgb, box=args.box)
     if not args.dry_run and not transfer.verdict.ok and not args.confirm_uncertain:
         _print(transfer, args.json)  # what was computed, with its verdict; then refused before any connection
-        refuse_uncertain(transfer, False, "look at the pose, then run again with --confirm-uncertain")
+        refuse_uncertain(transfer, False, "check the pose, then run again with --confirm-uncertain")
     if not args.dry_run and args.robot == "yumi":
         if not args.verbose:
             logging.getLogger("pymodbus").setLevel(logging.CRITICAL)
@@ -83,15 +83,15 @@ def run(args: argparse.Namespace) -> int:
     elif not args.dry_run:  # the robot PC's line protocol: limits checked before sending, step-limited approach
         with profile.client(host, port, connect_timeout_s=args.connect_timeout) as robot:
             transfer = deliver(transfer, robot, wait=args.wait, confirm_uncertain=args.confirm_uncertain)
-    _print(transfer, args.json)
+    _print(transfer, args.json, args.dry_run)
     return 0
 
 
-def _print(transfer: Transfer, as_json: bool) -> None:
-    print(json.dumps(transfer.to_json(), allow_nan=False) if as_json else _summary(transfer), flush=True)
+def _print(transfer: Transfer, as_json: bool, dry_run: bool = False) -> None:
+    print(json.dumps(transfer.to_json(), allow_nan=False) if as_json else _summary(transfer, dry_run), flush=True)
 
 
-def _summary(t: Transfer) -> str:
+def _summary(t: Transfer, dry_run: bool = False) -> str:
     acc = t.mapping.accuracy
     robot = "" if t.mapping.robot == "yumi" else f" ({t.mapping.robot})"
     lines = [
@@ -109,6 +109,6 @@ def _summary(t: Transfer) -> str:
         for name, qt, qa in zip(t.mapping.robot_joints(), t.mapping.q_rad, d.q_actual_rad, strict=True):
             lines.append(f"    {name:<{width}} target {np.degrees(qt):9.3f}°  actual {np.degrees(qa):9.3f}°")
     else:
-        lines.append("  not sent" + (" (--dry-run)" if t.verdict.ok else " (uncertain: --confirm-uncertain sends it)"))
+        lines.append("  not sent (--dry-run)" if dry_run else "  not sent (uncertain: --confirm-uncertain sends it)")
     lines.append("  timings (ms): " + ", ".join(f"{k} {v:.2f}" for k, v in t.timings_ms.items()))
     return "\n".join(lines)

@@ -163,7 +163,7 @@ class Service:
                 f"{LABELS[robot.robot]} (pose2robot serve --robot {robot.robot}); choose {LABELS[robot.robot]} on "
                 "the page (PUT /api/robots/selected) and map the pose again",
             )
-        how = f'POST /api/robot/send {{"transfer_id": "{transfer.id}", "confirm_uncertain": true}}'
+        how = f'check the pose, then POST /api/robot/send {{"transfer_id": "{transfer.id}", "confirm_uncertain": true}}'
         refuse_uncertain(transfer, confirm_uncertain, how)
         delivered = deliver(transfer, robot, timeout_s=None, wait=True, confirm_uncertain=confirm_uncertain)
         self.session.add(delivered)

@@ -8,12 +8,13 @@ import subprocess
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from html.parser import HTMLParser
 
 import uvicorn
 from browser_peer import CHROMIUM, FLAGS, artifacts_dir, chromium
 
-__all__ = ["CHROMIUM", "Dom", "ServerThread", "artifacts_dir", "chromium", "dump_with_console"]
+__all__ = ["CHROMIUM", "Dom", "ServerThread", "artifacts_dir", "chromium", "dump_dom_until", "dump_with_console"]
 
 
 def dump_with_console(url: str, budget_ms: int = 15000) -> tuple[str, list[str]]:
@@ -101,3 +102,19 @@ class Dom(HTMLParser):
         for _, element in self._stack:
             if element is not None:
                 self.text[element] += data
+
+
+def dump_dom_until(
+    url: str, finished: Callable[[Dom], bool], tries: int = 4, budget_ms: int = 15000
+) -> tuple[Dom, int]:
+    """The page's DOM once ``finished(dom)`` holds, and how many page loads that took (at most ``tries``).
+
+    Chromium's virtual-time budget can run out while a request to the (real, in-process) server is still
+    pending on a loaded machine; the page then has not finished. Each reload doubles the budget (15, 30, 60,
+    120 s of virtual time by default): a quiet machine needs one load, a machine at load 10 up to four."""
+    loads = 0
+    while True:
+        dom = Dom(chromium(url, "--dump-dom", budget_ms=budget_ms * 2**loads))
+        loads += 1
+        if finished(dom) or loads == tries:
+            return dom, loads

@@ -22,7 +22,7 @@ from pose2robot.service.config import ServiceConfig
 from pose2robot.twins.human.manual import set_joints
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
-from .browser import CHROMIUM, Dom, ServerThread, artifacts_dir, chromium, dump_with_console
+from .browser import CHROMIUM, Dom, ServerThread, artifacts_dir, chromium, dump_dom_until, dump_with_console
 from .helpers import TOKEN, FakeEstimator, encode
 
 pytestmark = [
@@ -41,18 +41,9 @@ def server():
         yield url, app, estimator
 
 
-def _dump_when_ready(url: str, tries: int = 3, page: str = DEMO, done: str = "data-state") -> tuple[Dom, int]:
-    """The page's DOM once its scripts finished, and how many page loads that took.
-
-    Chromium's virtual-time budget can run out while a request to the (real, in-process) server is still
-    pending on a loaded machine; the page then still says ``loading``. Reload, at most ``tries`` times."""
-    loads = 0
-    while True:
-        dom = Dom(chromium(url + page, "--dump-dom", budget_ms=15000))
-        loads += 1
-        finished = dom.body.get(done) not in (None, "loading")
-        if finished or loads == tries:
-            return dom, loads
+def _dump_when_ready(url: str, page: str = DEMO, done: str = "data-state") -> tuple[Dom, int]:
+    """The page's DOM once its scripts finished, and how many page loads that took (``dump_dom_until``)."""
+    return dump_dom_until(url + page, lambda dom: dom.body.get(done) not in (None, "loading"))
 
 
 def test_page_runs_the_demo_and_the_slider_moves_the_robot(server):
@@ -103,13 +94,11 @@ def test_a_box_dragged_on_the_photo_goes_to_the_estimator(server):
     of the page's own mapping (canvas width in CSS px vs the demo photo's width), and the page must show
     the recognition from it."""
     url, _, estimator = server
-    dom = None
-    for _ in range(3):  # reload when the virtual-time budget ran out (see _dump_when_ready)
-        before = len(estimator.boxes)
-        query = "/?demo=1&drag=" + ",".join(f"{v:g}" for v in DRAG_CSS)
-        dom = Dom(chromium(url + query, "--dump-dom", budget_ms=15000))
-        if dom.body.get("data-drag") == "done" or "hidden" not in dom.by_id["errors"]:
-            break
+    before = len(estimator.boxes)
+    query = "/?demo=1&drag=" + ",".join(f"{v:g}" for v in DRAG_CSS)
+    dom, _ = dump_dom_until(
+        url + query, lambda d: d.body.get("data-drag") == "done" or "hidden" not in d.by_id["errors"]
+    )
     assert "hidden" in dom.by_id["errors"], f"the page shows an error: {dom.text['errors']!r}"
     assert dom.body.get("data-drag") == "done"
     photo_width = cv2.imread(str(DEMO_PHOTO)).shape[1]

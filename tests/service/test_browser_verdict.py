@@ -17,7 +17,7 @@ from pose2robot.service.app import create_app
 from pose2robot.service.config import ServiceConfig
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
-from .browser import CHROMIUM, Dom, ServerThread, chromium
+from .browser import CHROMIUM, Dom, ServerThread, dump_dom_until
 from .helpers import TOKEN
 
 pytestmark = [
@@ -42,13 +42,9 @@ def cell():
     estimator.close()
 
 
-def _page(url: str, page: str, done: str, tries: int = 3) -> Dom:
-    """The DOM once the page set ``done`` on its body (reload when the virtual-time budget ran out first)."""
-    for _ in range(tries):
-        dom = Dom(chromium(url + page, "--dump-dom", budget_ms=20000))
-        if dom.body.get(done) or "hidden" not in dom.by_id["errors"]:
-            return dom
-    return dom
+def _page(url: str, page: str, done: str) -> Dom:
+    """The DOM once the page set ``done`` on its body (``dump_dom_until``)."""
+    return dump_dom_until(url + page, lambda dom: bool(dom.body.get(done)) or "hidden" not in dom.by_id["errors"])[0]
 
 
 def test_an_uncertain_pose_shows_its_reasons_and_a_click_on_send_sends_nothing(cell):

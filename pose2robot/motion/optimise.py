@@ -20,6 +20,14 @@ margin ``m`` on the limits, bisected until the robot model finds neither a limit
 pass, scored by the robot model's execution time with a penalty for deviation or limit hits; ``budget``
 evaluations in all, every one judged by ``execution.execute`` (the optimiser never trusts its own limits).
 Since the path is the taught one, only tracking can make the robot leave it.
+
+(b) never returns a slower result than the taught one: when no candidate is faster than the taught
+execution (``t_taught_s``), the result is the taught reference at its own timing with ``kept_taught`` set.
+That happens for a demonstration that is already at (or beyond) the limits: the taught execution is
+measured as taught, and a taught reference that asks for more than the limits is followed by the robot model
+with a small lag (its ``limit_hits`` counted, allowed within the path tolerance), while every (b) candidate
+must have zero limit hits and the pass is given a margin below the limits (a demonstration that
+accelerates bang-bang at the acceleration limit is faster than any candidate that respects it everywhere).
 """
 
 from __future__ import annotations
@@ -51,6 +59,7 @@ class OptimisationResult:
     history_s: list[float] = field(default_factory=list)
     q_ref: np.ndarray | None = None
     execution: Execution | None = None
+    kept_taught: bool = False  #: no candidate beat the taught execution: the result is the taught reference
 
     @property
     def shortening(self) -> float:
@@ -248,5 +257,13 @@ def ours(
                 score(np.array(cand))
                 break
             es.tell(cand, score(np.array(cand))[0].tolist())
-    log.info("ours: %d evaluations, best %.3f s", tracker.result.evaluations, tracker.result.best_time_s)
-    return tracker.result
+    result = tracker.result
+    if not result.best_time_s < t_taught_s and np.isfinite(t_taught_s):
+        # nothing faster than the taught execution: return the taught timing itself (module doc)
+        q_taught, ex_taught = run_taught(tf, config, limits)
+        result.best_time_s, result.q_ref, result.execution = float(ex_taught.time_s[0]), q_taught, ex_taught
+        result.kept_taught = True
+        log.info("ours: %d evaluations, none faster than taught %.3f s: kept taught", result.evaluations, t_taught_s)
+    else:
+        log.info("ours: %d evaluations, best %.3f s", result.evaluations, result.best_time_s)
+    return result

@@ -38,7 +38,8 @@ def optimisation_report(
         ex = r.execution
         summary[name] = _row(r.best_time_s, t_taught, evaluations=r.evaluations,
                              max_deviation_rad=None if ex is None else float(ex.max_deviation_rad[0]),
-                             limit_hits=None if ex is None else int(ex.limit_hits[0]))  # fmt: skip
+                             limit_hits=None if ex is None else int(ex.limit_hits[0]),
+                             kept_taught=r.kept_taught)  # fmt: skip
         if r.q_ref is not None:
             refs[name] = {"q_rad": r.q_ref.round(7).tolist(), "history_s": r.history_s}
     # (c) in both measures: the time-optimal traversal of the whole path (the physical bound) and the same

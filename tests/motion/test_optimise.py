@@ -46,7 +46,7 @@ def test_optimisers_keep_the_limits_and_the_bound_holds() -> None:
     a = algorithm1(tf, t0, outer=2, inner=5)
     c = time_optimal(tf, 0.004)
     assert b.evaluations <= 60 and a.evaluations == 10
-    assert b.best_time_s < t0
+    assert b.best_time_s < t0 and not b.kept_taught
     # the execution is done within the path tolerance of the end pose, so it may end a little before the
     # reference does; the reference itself traverses the whole path and cannot beat the time-optimal one
     moving = np.nonzero(np.max(np.abs(b.q_ref - b.q_ref[-1]), axis=1) > 1e-6)[0]
@@ -78,3 +78,27 @@ def test_forward_backward_pass_meets_the_limits_at_the_knots() -> None:
     ratio_v = np.abs(dp) * np.sqrt(x)[:, None] / YUMI_LIMITS.v_max_rad_s
     assert ratio_v.max() <= 1.0 + 1e-9
     assert max(float(r.max()) for r in ratio_a) > 0.99 or ratio_v.max() > 0.99
+
+
+def _bang_bang_demo() -> Demonstration:
+    """Joint 1 rest to rest at the acceleration limit the whole way (accelerate, then brake): no timing
+    along this path that respects the limits everywhere is faster."""
+    a = float(YUMI_LIMITS.a_max_rad_s2[0])
+    t = np.linspace(0.0, 0.9, 121)
+    h = 0.45
+    q = np.zeros((len(t), 14))
+    q[:, 0] = np.where(t <= h, 0.5 * a * t**2, 0.5 * a * h**2 + a * h * (t - h) - 0.5 * a * (t - h) ** 2) - 0.6
+    return Demonstration(t, q)
+
+
+def test_ours_keeps_the_taught_timing_when_it_cannot_beat_it() -> None:
+    """A demonstration already at the limits: (b) returns the taught reference, never a slower one, and
+    says so (before the fix it returned 0.864 s for a taught 0.732 s)."""
+    tf, _ = fit_time_function(_bang_bang_demo())
+    q_taught, taught = run_taught(tf)
+    t0 = float(taught.time_s[0])
+    b = ours(tf, t0, budget=40, segments=60)
+    assert b.evaluations <= 40
+    assert b.best_time_s <= t0 and b.kept_taught
+    assert b.q_ref is not None and np.array_equal(b.q_ref, q_taught)
+    assert b.execution is not None and float(b.execution.time_s[0]) == t0

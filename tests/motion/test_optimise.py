@@ -47,6 +47,7 @@ def test_optimisers_keep_the_limits_and_the_bound_holds() -> None:
     c = time_optimal(tf, 0.004)
     assert b.evaluations <= 60 and a.evaluations == 10
     assert b.best_time_s < t0 and not b.kept_taught
+    assert b.q_ref is not None
     # the execution is done within the path tolerance of the end pose, so it may end a little before the
     # reference does; the reference itself traverses the whole path and cannot beat the time-optimal one
     moving = np.nonzero(np.max(np.abs(b.q_ref - b.q_ref[-1]), axis=1) > 1e-6)[0]

@@ -34,6 +34,7 @@ import numpy as np
 
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 from pose2robot.motion.online import OnlineLimiter
+from pose2robot.plc.motion import cancel_check
 from pose2robot.sequences.frames import Frame
 from pose2robot.sequences.temporal import SequenceMapper
 
@@ -173,12 +174,15 @@ def run_live_pipelined(
     limits: MotionLimits = YUMI_LIMITS,
     on_frame: Callable[[Frame, np.ndarray], None] | None = None,
     keep_commands: bool = False,
-    stop: threading.Event | None = None,
+    stop: threading.Event | Callable[[], bool] | None = None,
     counter: DeadlineCounter | None = None,
 ) -> LiveResult:
-    """:func:`run_live` as a receiver / mapper / sender pipeline (module doc). ``stop``: set it to end the
-    run early (the service's stop button); the newest command is still sent and acknowledged. ``counter``:
-    pass one in to read the accounting while the loop runs (it is updated by the sender thread)."""
+    """:func:`run_live` as a receiver / mapper / sender pipeline (module doc). ``stop``: a
+    ``threading.Event`` or a callable (as ``PlcClient.move_to``'s ``cancel``), the stop hook: once it is set
+    (true) nothing more is sent (the sender checks it before every command) and the loop ends after the
+    frame in hand; a receiver blocked on its source is woken by closing the source. ``counter``: pass one in
+    to read the accounting while the loop runs (it is updated by the sender thread)."""
+    stopped = cancel_check(stop)
     counter = counter if counter is not None else DeadlineCounter()
     frames_q: queue.Queue[Frame | _End] = queue.Queue()
     cond = threading.Condition()
@@ -192,7 +196,7 @@ def run_live_pipelined(
         try:
             for frame in frames:
                 frames_q.put(frame)
-                if stop is not None and stop.is_set():
+                if stopped():
                     break
             frames_q.put(_End())
         except BaseException as exc:  # noqa: BLE001 - handed to the mapper thread, re-raised there
@@ -208,6 +212,8 @@ def run_live_pipelined(
                     item = newest[0]
                     if item is None or item[0] == last:
                         return
+                if stopped():  # the stop hook: no command after it
+                    return
                 n, q = item
                 sink.send(q)
                 done = time.perf_counter()
@@ -239,6 +245,8 @@ def run_live_pipelined(
                 break
             if errors:
                 raise errors[0]
+            if stopped():
+                break
             period = period_s()
             if t0 is None:
                 t0 = item.received_s

@@ -90,9 +90,13 @@ async def robot_send(request: Request, body: RobotSend) -> dict[str, Any]:
     """``{"transfer_id": ...}``: drive to a stored transfer's targets (mapped onto the cell's robot; 409
     otherwise), answer the transfer with the read-back. ``{"joints": {urdf_name: rad}}``: drive to these
     values (every joint of the cell's robot), answer the read-back. The move is step-limited and waits for
-    arrival; unsafe targets are refused before anything is written."""
+    arrival; unsafe targets are refused before anything is written. While a live stream drives the robot:
+    409 ``RobotBusy`` naming it, unless ``"take_over": true`` (the stream is stopped first, the robot holds,
+    then this move runs)."""
     service = service_of(request)
     robot = service.require_robot()
+    if body.take_over:
+        await run_in_threadpool(robot.end_stream)
     if body.transfer_id is not None:
         transfer = service.session.get(body.transfer_id)
         return transfer_json(await run_in_threadpool(service.deliver, transfer))

@@ -1,15 +1,19 @@
-"""Live stream from the service: start/stop a BVH stream receiver, read its live twins, rate and misses.
+"""Live stream from the service: start/stop a BVH stream receiver, optionally drive the robot with it.
 
 ``POST /api/stream/start`` (token) opens a receiver for the BVH line protocol (docs/motion.md) on
 ``listen_host:listen_port`` and runs the pipelined live loop (``motion.live.run_live_pipelined``) in a
 background thread: mapping (``bezier`` or paper 000's ``euler``), One-Euro filter, rate limit, online
-jerk-limited motion. ``POST /api/stream/stop`` (token) ends it. ``GET /api/stream/status`` gives the state,
-frame rate over the last second, frames, missed deadlines, lost and superseded frames, latency, and the
-newest human twin (pelvis frame) and robot arms (``yumi_body``) for the page ``/static/stream.html``.
+jerk-limited motion. With ``"robot": true`` the online motion goes to the cell's YuMi through the PLC link
+(``service/robot.py``: the stream holds the robot for its whole run, starting from the robot's actual pose;
+single moves meanwhile answer 409 ``RobotBusy``); without it the commands go to a sink that keeps only the
+newest one. ``POST /api/stream/stop`` (token) ends it. ``GET /api/stream/status`` gives the state, whether
+the stream drives the robot, frame rate over the last second, frames, missed deadlines, lost and superseded
+frames, latency, and the newest human twin (pelvis frame) and robot arms (``yumi_body``) for the page
+``/static/stream.html``.
 
-The commands go to a sink that keeps only the newest one; the service does **not** stream to the PLC:
-``POST /api/robot/stop`` (``service/robot.py``) has no hook a stream could watch, and a robot stop must stop
-every commander. Streaming to the robot is ``pose2robot stream --listen ... --plc ...``.
+Stopping: the loop watches one stop hook (the stream's stop event, or the robot hold's ``cancelled``) that
+the stop call and page button, ``POST /api/robot/stop``, a send with ``take_over`` and the service's
+shutdown all set; nothing is written after it, and the hold ends with a controlled stop (the robot holds).
 """
 
 from __future__ import annotations
@@ -29,9 +33,10 @@ from pose2robot.motion.live import DeadlineCounter, run_live_pipelined
 from pose2robot.sequences.bvh_stream import BvhStreamSource, StreamError
 from pose2robot.sequences.frames import Frame
 from pose2robot.sequences.temporal import SequenceMapper, bezier_mapping
-from pose2robot.service.api_transfers import ERRORS
+from pose2robot.service.api_transfers import ERRORS, service_of
 from pose2robot.service.auth import require_token
 from pose2robot.service.errors import ServiceError
+from pose2robot.service.robot import RobotLink, StreamHold
 from pose2robot.twins.human.correction import correct_twin
 from pose2robot.twins.human.joints import HumanJoint
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
@@ -45,27 +50,40 @@ class StreamStart(BaseModel):
     listen_port: int = Field(7001, ge=0, le=65535, description="TCP port (0 = any free one, see status)")
     mapping: Literal["bezier", "euler"] = "bezier"
     mirror: bool = False
+    robot: bool = Field(False, description="drive the cell's robot (YuMi, through the PLC) with the stream")
 
 
 class _NewestSink:
-    """Keeps only the newest command (the service does not drive the PLC; module doc)."""
+    """Keeps the newest command; with a robot hold, every command also goes to the PLC (``StreamHold.send``)."""
 
-    def __init__(self) -> None:
+    def __init__(self, hold: StreamHold | None = None) -> None:
         self.q_rad: np.ndarray | None = None
+        self.hold = hold
 
     def send(self, q_rad: np.ndarray) -> None:
+        if self.hold is not None:
+            self.hold.send(q_rad)
         self.q_rad = np.array(q_rad)
 
 
 class LiveStream:
     """One stream at a time: its thread, source, counter and newest frame."""
 
-    def __init__(self, start: StreamStart) -> None:
+    def __init__(self, start: StreamStart, robot: RobotLink | None = None) -> None:
         self.start = start
         self.source = BvhStreamSource(start.listen_host, start.listen_port, accept_timeout_s=600.0)
-        self.counter = DeadlineCounter()
-        self.sink = _NewestSink()
         self.stop_event = threading.Event()
+        self.hold: StreamHold | None = None
+        self.robot_address = None if robot is None else robot.address
+        if robot is not None:
+            try:
+                label = f"the live stream (listening on {self.source.host}:{self.source.port})"
+                self.hold = robot.claim_stream(label, self._wake)
+            except BaseException:
+                self.source.close()
+                raise
+        self.counter = DeadlineCounter()
+        self.sink = _NewestSink(self.hold)
         self.state = "waiting"  # waiting -> running -> ended | stopped | failed
         self.error: str | None = None
         self.p_m: np.ndarray | None = None
@@ -81,22 +99,35 @@ class LiveStream:
         if frame.p_m is not None:
             self.p_m = frame.p_m
 
+    def _wake(self) -> None:
+        """The stop hook was set (by anyone): end the loop and unblock a receiver waiting on its socket."""
+        self.stop_event.set()
+        self.source.close()
+
+    def _stopped(self) -> bool:
+        return self.stop_event.is_set() or (self.hold is not None and self.hold.cancelled())
+
     def _run(self) -> None:
         try:
+            q0 = np.zeros(14) if self.hold is None else self.hold.read_actual()  # the robot starts where it is
             with self.source:
                 run_live_pipelined(self.source, lambda: self.source.frame_time_s, self.mapper, self.sink,
-                                   np.zeros(14), on_frame=self._on_frame, stop=self.stop_event,
+                                   q0, on_frame=self._on_frame, stop=self._stopped,
                                    counter=self.counter)  # fmt: skip
-            self.state = "stopped" if self.stop_event.is_set() else "ended"
+            self.state = "stopped" if self._stopped() else "ended"
         except Exception as exc:  # noqa: BLE001 - shown in the status, the thread ends
-            if self.stop_event.is_set():
+            if self._stopped():
                 self.state = "stopped"
             else:
                 self.state, self.error = "failed", f"{type(exc).__name__}: {exc}"
+        finally:
+            if self.hold is not None:
+                self.hold.release()  # controlled stop (the robot holds), the link is free again
 
     def stop(self) -> None:
-        self.stop_event.set()
-        self.source.close()  # unblocks a receiver waiting for a sender or a line
+        if self.hold is not None:
+            self.hold.request_stop()  # calls _wake
+        self._wake()
         self.thread.join(timeout=5.0)
 
     def status(self) -> dict[str, Any]:
@@ -116,6 +147,7 @@ class LiveStream:
             "superseded_frames": c.superseded,
             "latency_ms_p99": None if lat is None else round(float(np.percentile(lat, 99)), 3),
             "rate_limited_frames": self.mapper.rate_limited,
+            "robot": self._robot_status(),
             "human_twin_m": None,
             "robot_arms_m": None,
             "joints_rad": None,
@@ -130,8 +162,24 @@ class LiveStream:
             out["robot_arms_m"] = {side: bones.round(4).tolist() for side, bones in robot_arm_bones(q).items()}
         return out
 
+    def _robot_status(self) -> dict[str, Any]:
+        """``drives``: the stream holds the robot now; ``commands`` acknowledged by the PLC."""
+        hold = self.hold
+        if hold is None:
+            return {"delivery": False, "drives": False, "address": None, "commands": 0, "q_actual_rad": None}
+        q = hold.q_actual_rad
+        return {"delivery": True, "drives": not hold.released.is_set(), "address": self.robot_address,
+                "commands": hold.commands, "q_actual_rad": None if q is None else q.round(5).tolist()}  # fmt: skip
+
 
 _lock = threading.Lock()
+
+
+def shutdown(app: Any) -> None:
+    """Stop a running stream (service shutdown): its motion stops, the robot holds."""
+    stream: LiveStream | None = getattr(app.state, "live_stream", None)
+    if stream is not None:
+        stream.stop()
 
 
 def _current(request: Request) -> LiveStream | None:
@@ -141,13 +189,15 @@ def _current(request: Request) -> LiveStream | None:
 @router.post("/start", responses=_ERRORS, dependencies=[Depends(require_token)], summary="Start receiving a BVH stream")
 def stream_start(request: Request, body: StreamStart) -> dict[str, Any]:
     """Listen for a BVH sender (``pose2robot bvh-send FILE --to HOST:PORT``) and run the live pipeline on its
-    frames. 409 while a stream runs; 400 when the address cannot be opened."""
+    frames; ``"robot": true`` drives the cell's YuMi with it. 409 while a stream runs, or (``RobotBusy``)
+    while single moves drive the robot; 400 when the address cannot be opened; 503 without a PLC."""
     with _lock:
         current = _current(request)
         if current is not None and current.state in ("waiting", "running"):
             raise ServiceError(409, "StreamRunning", "a stream is running; POST /api/stream/stop first")
+        robot = service_of(request).require_robot() if body.robot else None
         try:
-            stream = LiveStream(body)
+            stream = LiveStream(body, robot)
         except StreamError as exc:
             raise ServiceError(400, "StreamError", str(exc)) from None
         request.app.state.live_stream = stream

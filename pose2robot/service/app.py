@@ -71,6 +71,7 @@ def create_app(
         await run_in_threadpool(slider_ranges_deg)  # warm the caches before the first page load
         await run_in_threadpool(robot_followers, config.mirror, config.robot)
         yield
+        await run_in_threadpool(api_stream.shutdown, _app)  # a stream's motion stops, the robot holds
 
     app = _fastapi(
         title="pose2robot",

@@ -17,6 +17,15 @@ generation is cancelled before its next command and ends with :class:`MotionStop
 sends the PLC a controlled stop (``PlcClient.stop``: STOP, the latched target discarded, the robot holds,
 the watchdog disarmed). Reading the state uses its own connection and never waits for a move. Every PLC
 failure (including a PLC whose state changed underneath a move) is recorded in ``last_error``.
+
+**One mover at a time.** A live stream that drives the robot (``service/api_stream.py``) holds the link for
+its whole run (:meth:`RobotLink.claim_stream` -> :class:`StreamHold`): single moves (``move_to``) and
+``reset`` are refused with 409 ``RobotBusy`` naming the stream while it holds, and a stream cannot claim
+the robot while a move runs or waits (409 naming the moves). The stream watches one stop hook
+(``StreamHold.cancelled``) that a stream stop, :meth:`RobotLink.end_stream` (a send that takes over),
+:meth:`RobotLink.stop` (the page's STOP and the API's) and service shutdown all set; once set, nothing more
+is written, and the hold ends with a controlled stop (STOP: the robot holds, the watchdog disarms) before it
+releases the link.
 """
 
 from __future__ import annotations
@@ -52,6 +61,16 @@ class MotionStopped(ServiceError):
         )
 
 
+class RobotBusy(ServiceError):
+    """409: another commander holds the robot; the message names it and how to free it."""
+
+    def __init__(self, holder: str, remedy: str) -> None:
+        super().__init__(409, "RobotBusy", f"{holder} drives the robot; {remedy}")
+
+
+_STREAM_REMEDY = 'POST /api/stream/stop first (or POST /api/robot/send with "take_over": true)'
+
+
 class RobotLink:
     """Robot operations on the controller at ``host:port`` of ``robot`` (YuMi: the PLC; InMoov, NAO: the
     robot PC); ``client_factory(host, port, **kw)`` builds a client (default :class:`PlcClient` for YuMi,
@@ -75,6 +94,9 @@ class RobotLink:
         self._command_lock = threading.Lock()  # one commander at a time
         self._gen_lock = threading.Lock()
         self._generation = 0
+        self._holder_lock = threading.Lock()  # guards _stream and _moves (who holds or waits for the robot)
+        self._stream: StreamHold | None = None
+        self._moves = 0  # single moves running or waiting for the command lock
         self.last_error: str | None = None
         self.last_ok_s: float | None = None
         self.last_state: str | None = None
@@ -145,6 +167,17 @@ class RobotLink:
         arrival would stop the robot short."""
         if not wait:
             raise ValueError("RobotLink.move_to always waits for arrival (wait=True)")
+        with self._holder_lock:
+            if self._stream is not None:
+                raise RobotBusy(self._stream.label, _STREAM_REMEDY)
+            self._moves += 1
+        try:
+            return self._move(q_rad, timeout_s)
+        finally:
+            with self._holder_lock:
+                self._moves -= 1
+
+    def _move(self, q_rad: np.ndarray, timeout_s: float | None) -> SendResult | LinkMove:
         generation = self._generation_now()
         if not self.is_plc:
             return self._link_move(q_rad, timeout_s, generation)
@@ -189,19 +222,75 @@ class RobotLink:
                 raise MotionStopped()
             return self._exchange(move)
 
+    # ---- stream ------------------------------------------------------------------------------------
+    @property
+    def holder(self) -> str | None:
+        """Who drives the robot now: the stream, single moves, or None."""
+        with self._holder_lock:
+            if self._stream is not None:
+                return self._stream.label
+            return f"{self._moves} single move(s)" if self._moves else None
+
+    def claim_stream(self, label: str, on_stop: Callable[[], None]) -> StreamHold:
+        """Hold the robot for a live stream (YuMi's PLC only) until :meth:`StreamHold.release`. ``on_stop``
+        is called (once) when anything stops the stream, to wake its receiver. 409 ``RobotBusy`` while
+        single moves run or wait, or another stream holds."""
+        if not self.is_plc:
+            raise ServiceError(
+                409,
+                "RobotMismatch",
+                f"the live stream maps onto YuMi's 14 joints, but the cell's robot is {self.robot}; "
+                "start the stream without robot delivery",
+            )
+        with self._holder_lock:
+            if self._stream is not None:
+                raise RobotBusy(self._stream.label, "POST /api/stream/stop first")
+            if self._moves:
+                raise RobotBusy(
+                    f"a single move ({self._moves} running or queued)", "wait for it to end or POST /api/robot/stop"
+                )
+            if not self._command_lock.acquire(timeout=2.0):  # a stop or reset in progress ends within ~1 s
+                raise RobotBusy("a stop or reset of the robot", "try again")
+            hold = StreamHold(self, label, on_stop, self._generation_now())
+            self._stream = hold
+        return hold
+
+    def _release_stream(self, hold: StreamHold) -> None:
+        with self._holder_lock:
+            if self._stream is hold:
+                self._stream = None
+                self._command_lock.release()
+
+    def end_stream(self, timeout_s: float = 5.0) -> bool:
+        """Stop the stream that holds the robot (if any) and wait until it has released it (True)."""
+        with self._holder_lock:
+            hold = self._stream
+        if hold is None:
+            return True
+        hold.request_stop()
+        return hold.released.wait(timeout_s)
+
     # ---- stop / reset ------------------------------------------------------------------------------
     def stop(self) -> Feedback | LinkState:
-        """Cut short every running or queued move of this service and send a controlled stop (STOP: the
-        robot holds, the watchdog disarms). A faulted PLC has stopped the robot already and is left as it is."""
+        """Cut short every running or queued move of this service, and a stream that drives the robot, and
+        send a controlled stop (STOP: the robot holds, the watchdog disarms). A faulted PLC has stopped the
+        robot already and is left as it is."""
         with self._gen_lock:
             self._generation += 1
-        with self._command_lock:  # the running move ends within one step (~10 ms)
+        with self._holder_lock:
+            hold = self._stream
+        if hold is not None:
+            hold.request_stop()
+        with self._command_lock:  # the running move ends within one step (~10 ms), a stream within one frame
             if not self.is_plc:
                 return self._exchange(_then_state(RobotLinkClient.stop))
             return self._exchange(lambda plc: plc.stop(timeout_s=self.ack_timeout_s))
 
     def reset(self) -> Feedback | LinkState:
         """Clear a latched fault (PLC: RESET with a fresh cmd_seq; robot PC: RESET); the robot holds."""
+        with self._holder_lock:
+            if self._stream is not None:
+                raise RobotBusy(self._stream.label, "POST /api/stream/stop first")
         with self._command_lock:
             if not self.is_plc:
                 return self._exchange(_then_state(RobotLinkClient.reset))
@@ -216,3 +305,73 @@ def _then_state(command: Callable[[RobotLinkClient], None]) -> Callable[[RobotLi
         return link.read_state()
 
     return op
+
+
+class StreamHold:
+    """The robot held by a live stream (:meth:`RobotLink.claim_stream`): one PLC connection, opened at the
+    first command and kept for the stream, each command ``PlcClient.send_targets`` (checked against the
+    limits and the step limit, acknowledged). :meth:`cancelled` is the stream's stop hook: true once the
+    stream was asked to stop or the link was stopped; :meth:`send` then refuses to write."""
+
+    def __init__(self, link: RobotLink, label: str, on_stop: Callable[[], None], generation: int) -> None:
+        self.link, self.label = link, label
+        self._on_stop, self._generation = on_stop, generation
+        self._stop = threading.Event()
+        self.released = threading.Event()
+        self._plc: Any = None
+        self.commands = 0  #: commands the PLC acknowledged
+        self._last_seq = 0
+        self.q_actual_rad: np.ndarray | None = None  #: read-back of the latest acknowledged command
+
+    def cancelled(self) -> bool:
+        return self._stop.is_set() or self.link._generation_now() != self._generation
+
+    def request_stop(self) -> None:
+        """Set the stop hook (idempotent) and wake the stream's receiver."""
+        if not self._stop.is_set():
+            self._stop.set()
+            try:
+                self._on_stop()
+            except Exception as exc:  # noqa: BLE001 - the hook is set; waking the receiver is best effort
+                log.warning("stream stop hook failed: %s", exc)
+
+    def read_actual(self) -> np.ndarray:
+        """The robot's actual joints (rad) on a short connection (the stream's start pose)."""
+        fb = self.link._exchange(lambda plc: plc.read_feedback())
+        return np.array(fb.q_actual_rad)
+
+    def send(self, q_rad: np.ndarray) -> None:
+        """One command of the stream; MotionCancelled (nothing written) once the hook is set."""
+        if self.cancelled():
+            raise MotionCancelled(self.link.address, self._last_seq)
+        try:
+            if self._plc is None:
+                plc = self.link._client()
+                plc.connect()
+                self._plc = plc
+            result = self._plc.send_targets(q_rad, timeout_s=self.link.ack_timeout_s)
+        except (PlcError, RobotLinkError) as exc:
+            self.link.last_error, self.link.last_state = str(exc), None
+            raise
+        self.commands += 1
+        self._last_seq = int(result.cmd_seq)
+        self.q_actual_rad = np.array(result.q_actual_rad)
+        self.link.last_error, self.link.last_ok_s, self.link.last_state = None, time.time(), result.state.name
+
+    def release(self) -> None:
+        """End the hold: a controlled stop if anything was sent (the robot holds), disconnect, free the link."""
+        self._stop.set()
+        try:
+            if self._plc is not None:
+                try:
+                    fb = self._plc.stop(timeout_s=self.link.ack_timeout_s)
+                    self.link.last_state = fb.state.name
+                except PlcError as exc:
+                    self.link.last_error, self.link.last_state = str(exc), None
+                    log.warning("controlled stop after the stream failed: %s", exc)
+                finally:
+                    self._plc.close()
+                    self._plc = None
+        finally:
+            self.link._release_stream(self)
+            self.released.set()

@@ -132,6 +132,9 @@ class RobotSend(BaseModel):
         None, description="every joint of the cell's robot by URDF name (YuMi: 14), rad"
     )
     transfer_id: str | None = None
+    take_over: bool = Field(
+        False, description="stop a live stream that drives the robot first (otherwise 409 RobotBusy while it does)"
+    )
 
     @model_validator(mode="after")
     def _exactly_one(self) -> RobotSend:

@@ -14,14 +14,14 @@ function headers() {
 async function call(path, body) {
   const r = await fetch(path, { method: "POST", headers: headers(), body: JSON.stringify(body || {}) });
   const data = await r.json();
-  $("error").textContent = r.ok ? "" : (data.detail || data.message || JSON.stringify(data));
+  $("error").textContent = r.ok ? "" : ((data.error && `${data.error.type}: ${data.error.message}`) || JSON.stringify(data));
   return data;
 }
 
 $("start-form").addEventListener("submit", (e) => {
   e.preventDefault();
   call("/api/stream/start", { listen_host: $("host").value, listen_port: Number($("port").value),
-    mapping: $("mapping").value });
+    mapping: $("mapping").value, robot: $("robot").checked });
 });
 $("stop").addEventListener("click", () => call("/api/stream/stop"));
 
@@ -48,11 +48,15 @@ function draw(s) {
 async function poll() {
   try {
     const s = await (await fetch("/api/stream/status")).json();
-    if (s.state === "idle") { $("figures").textContent = "idle"; }
+    if (s.state === "idle") { $("figures").textContent = "idle"; $("robot-status").textContent = "robot: not driven by the stream"; }
     else {
       $("figures").textContent = `${s.state} on ${s.listen}, ${s.mapping}: ${s.frame_rate_hz} frames/s, ` +
         `${s.frames} frames, ${s.missed_deadlines} missed deadlines, ${s.lost_frames} lost, ` +
         `${s.superseded_frames} superseded, latency p99 ${s.latency_ms_p99 ?? "-"} ms`;
+      const r = s.robot;
+      $("robot-status").textContent = !r || !r.delivery ? "robot: not driven by the stream"
+        : r.drives ? `robot: DRIVEN by the stream (PLC ${r.address}), ${r.commands} commands acknowledged`
+        : `robot: released (PLC ${r.address}, ${r.commands} commands sent; the robot holds)`;
       if (s.error) $("error").textContent = s.error;
       draw(s);
     }

@@ -96,7 +96,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     fit = sub.add_parser("fit", description=DESCRIPTIONS["fit"])
     fit.add_argument("demo", type=Path, help="demonstration JSON (pose2robot record)")
     fit.add_argument("--out", required=True, type=Path, help="time function JSON to write")
-    fit.add_argument("--orders", default="5-9", help="candidate orders, e.g. 5-9 (widened if the data say so)")
+    fit.add_argument("--orders", default="9-13", help="candidate orders, e.g. 9-13 (widened if the data say so)")
     fit.add_argument("--json", action="store_true", help="print the fit report as JSON")
     fit.set_defaults(func=_fit)
 

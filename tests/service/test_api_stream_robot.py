@@ -17,6 +17,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from pose2robot.plc.emulator import PlcEmulator
+from pose2robot.plc.registers import FaultCode
 from pose2robot.sequences.bvh_stream import send_bvh
 from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
 
@@ -109,7 +110,7 @@ def test_one_mover_at_a_time(robot_client: TestClient, sim: PlcEmulator) -> None
     writes = sim.writes
     r = robot_client.post("/api/robot/send", json={"joints": q}, headers=AUTH)
     assert_error(r, 409, "RobotBusy", "live stream", "/api/stream/stop", "take_over")
-    assert sim.writes > writes  # the stream kept driving
+    assert _poll(lambda: sim.writes > writes, 10.0)  # the stream kept driving
     assert_error(robot_client.post("/api/robot/reset", headers=AUTH), 409, "RobotBusy", "live stream")
     r = robot_client.post("/api/robot/send", json={"joints": q, "take_over": True}, headers=AUTH)
     assert r.status_code == 200, r.text
@@ -145,6 +146,20 @@ def test_robot_stop_stops_the_stream(robot_client: TestClient, sim: PlcEmulator)
     assert r.status_code == 200, r.text
     assert _poll(lambda: _status(robot_client)["state"] == "stopped", 5.0)
     _assert_holds(robot_client, sim)
+    sender.join(timeout=5)
+
+
+def test_plc_fault_ends_the_stream_and_frees_the_link(robot_client: TestClient, sim: PlcEmulator) -> None:
+    """A fault mid-stream: the stream fails naming it, releases the robot; reset clears it, a move runs."""
+    sender, _ = _start_streaming(robot_client, sim)
+    sim.injection.reject_code = FaultCode.ROBOT_FAULT
+    s = _poll(lambda: (st := _status(robot_client))["state"] == "failed" and not st["robot"]["drives"] and st)
+    assert s and "PlcError" in s["error"] and "fault" in s["error"].lower(), _status(robot_client)
+    assert robot_client.get("/api/robot/state").json()["state"] == "FAULTED"
+    sim.injection.reject_code = None
+    assert robot_client.post("/api/robot/reset", headers=AUTH).json()["state"] == "IDLE"
+    q = dict(zip(URDF_JOINT_NAMES, sim.q_actual_rad().tolist(), strict=True))
+    assert robot_client.post("/api/robot/send", json={"joints": q}, headers=AUTH).status_code == 200
     sender.join(timeout=5)
 
 

@@ -182,6 +182,7 @@ class Service:
                 "last_error": robot.last_error if robot else None,
                 "last_ok_s": robot.last_ok_s if robot else None,
                 "last_state": robot.last_state if robot else None,
+                "holder": robot.holder if robot else None,  # who drives the robot now (a stream, single moves)
             },
             "robot_control": self.config.token is not None,
             "robot": {"cell": self.config.robot, "selected": self.session.robot},

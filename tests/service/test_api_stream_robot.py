@@ -91,12 +91,14 @@ def test_stream_drives_the_robot_and_stop_makes_it_hold(robot_client: TestClient
     sender, _ = _start_streaming(robot_client, sim)
     s = _status(robot_client)
     assert s["state"] == "running" and s["robot"]["commands"] > 0 and s["frames"] > 0, s
+    assert robot_client.get("/api/health").json()["plc"]["holder"].startswith("the live stream (listening on")
     assert s["robot"]["address"] == f"127.0.0.1:{sim.port}"
     # the robot follows the stream's commands (the newest acknowledged command vs the read-back)
     np.testing.assert_allclose(s["robot"]["q_actual_rad"], sim.q_actual_rad(), atol=0.2)
     r = robot_client.post("/api/stream/stop", headers=AUTH)
     assert r.status_code == 200 and r.json()["state"] == "stopped"
     _assert_holds(robot_client, sim)
+    assert robot_client.get("/api/health").json()["plc"]["holder"] is None
     sender.join(timeout=5)
     # the link is free again: a single move runs
     q = dict(zip(URDF_JOINT_NAMES, sim.q_actual_rad().tolist(), strict=True))

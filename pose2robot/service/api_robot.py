@@ -91,12 +91,17 @@ async def robot_send(request: Request, body: RobotSend) -> dict[str, Any]:
     otherwise), answer the transfer with the read-back. ``{"joints": {urdf_name: rad}}``: drive to these
     values (every joint of the cell's robot), answer the read-back. The move is step-limited and waits for
     arrival; unsafe targets are refused before anything is written. A transfer whose verdict is uncertain is
-    refused (409, its reasons in ``error.details.verdict``) unless ``"confirm_uncertain": true``."""
+    refused (409, its reasons in ``error.details.verdict``) unless ``"confirm_uncertain": true``. While a live
+    stream drives the robot: 409 ``RobotBusy`` naming it, unless ``"take_over": true`` (once the targets passed
+    their checks the stream is stopped, the robot holds, then this move runs)."""
     service = service_of(request)
     robot = service.require_robot()
+    take_over = robot.end_stream if body.take_over else None
     if body.transfer_id is not None:
         transfer = service.session.get(body.transfer_id)
-        return transfer_json(await run_in_threadpool(service.deliver, transfer, body.confirm_uncertain))
+        return transfer_json(await run_in_threadpool(service.deliver, transfer, body.confirm_uncertain, take_over))
     q = _joint_vector(body.joints or {}, robot.robot)
+    if take_over is not None:
+        await run_in_threadpool(take_over)
     result = await run_in_threadpool(robot.move_to, q)
     return {**result.as_dict(), "units": "rad", "fault": None, "plc": robot.address}

@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
@@ -150,10 +151,13 @@ class Service:
             )
         return self.robot
 
-    def deliver(self, transfer: Transfer, confirm_uncertain: bool = False) -> Transfer:
+    def deliver(
+        self, transfer: Transfer, confirm_uncertain: bool = False, take_over: Callable[[], object] | None = None
+    ) -> Transfer:
         """Drive the robot to the transfer's targets (step-limited, waits for arrival); stores and returns
         the transfer with the PLC's read-back and its accuracy attached. An ``uncertain`` transfer is refused
-        (``UncertainPose``: 409 with the reasons, nothing sent) unless ``confirm_uncertain``."""
+        (``UncertainPose``: 409 with the reasons, nothing sent) unless ``confirm_uncertain``. ``take_over``
+        (e.g. ending a live stream) runs once the transfer passed those checks, before the move."""
         robot = self.require_robot()
         if transfer.mapping.robot != robot.robot:
             raise ServiceError(
@@ -165,6 +169,8 @@ class Service:
             )
         how = f'check the pose, then POST /api/robot/send {{"transfer_id": "{transfer.id}", "confirm_uncertain": true}}'
         refuse_uncertain(transfer, confirm_uncertain, how)
+        if take_over is not None:
+            take_over()
         delivered = deliver(transfer, robot, timeout_s=None, wait=True, confirm_uncertain=confirm_uncertain)
         self.session.add(delivered)
         return delivered
@@ -185,6 +191,7 @@ class Service:
                 "last_error": robot.last_error if robot else None,
                 "last_ok_s": robot.last_ok_s if robot else None,
                 "last_state": robot.last_state if robot else None,
+                "holder": robot.holder if robot else None,  # who drives the robot now (a stream, single moves)
             },
             "robot_control": self.config.token is not None,
             "robot": {"cell": self.config.robot, "selected": self.session.robot},

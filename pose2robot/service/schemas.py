@@ -142,6 +142,9 @@ class RobotSend(BaseModel):
         strict=True,
         description="send a transfer whose verdict is uncertain (without it: 409 with the reasons, nothing sent)",
     )
+    take_over: bool = Field(
+        False, description="stop a live stream that drives the robot first (otherwise 409 RobotBusy while it does)"
+    )
 
     @model_validator(mode="after")
     def _exactly_one(self) -> RobotSend:

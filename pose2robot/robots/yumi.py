@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from pose2robot.mapping import retarget
+from pose2robot.mapping.accuracy import Accuracy
 from pose2robot.robots.base import RobotMapping, RobotProfile
 from pose2robot.twins.human.model import TwinPose
 from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, URDF_JOINT_NAMES
@@ -59,6 +60,12 @@ class YumiProfile(RobotProfile):
 
     def arm_bones(self, q_rad: np.ndarray) -> dict[str, np.ndarray]:
         return retarget.robot_arm_bones(q_rad)
+
+    def pose_accuracy(self, result: RobotMapping, q_actual_rad: np.ndarray) -> Accuracy:
+        """Accuracy type II of a read-back pose, with the hand-direction errors where the twin has hands."""
+        if isinstance(result.source, retarget.MappingResult):
+            return retarget.robot_pose_accuracy(result.source, q_actual_rad)
+        return super().pose_accuracy(result, q_actual_rad)
 
     def client(self, host: str = "127.0.0.1", port: int | None = None, **options: Any) -> Any:
         """YuMi's transport: the PLC client (Modbus TCP, docs/plc.md)."""

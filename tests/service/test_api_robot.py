@@ -79,7 +79,7 @@ def test_twin_send_drives_the_robot_there_and_reads_back(robot_client, sim):
     actual_acc = transfer["accuracy"]["type_ii_robot_actual"]
     stored = robot_client.app.state.service.session.get(transfer["id"])
     q_actual = np.array(list(plc["actual"].values()))
-    assert actual_acc["mean"] == pytest.approx(robot_pose_accuracy(stored.mapping, q_actual).to_json()["mean"])
+    assert actual_acc["mean"] == pytest.approx(robot_pose_accuracy(stored.mapping.source, q_actual).to_json()["mean"])
     # AT_TARGET allows 1e-3 rad per axis: at the corners of that box this pose's accuracy moves by up to
     # 1.03 % (300 sampled corners), so 0.5 % (the old bound) failed now and then under load (99.46 %)
     assert actual_acc["mean"] == pytest.approx(transfer["accuracy"]["type_ii"]["mean"], abs=1.5)

@@ -74,16 +74,20 @@ def execute(
     config: ExecutionConfig = DEFAULT_EXECUTION,
     limits: MotionLimits = YUMI_LIMITS,
 ) -> Execution:
-    """Run references ``q_ref`` (B, K, 14) sampled every ``config.dt_s`` (held at their last sample after K)
-    against the taught ``path`` (M, 14); the robot starts at rest at ``q_ref[:, 0]``."""
+    """Run references ``q_ref`` (B, K, n) sampled every ``config.dt_s`` (held at their last sample after K)
+    against the taught ``path`` (M, n), n the robot's joints (``limits``); the robot starts at rest at
+    ``q_ref[:, 0]``."""
     q_ref = np.asarray(q_ref, dtype=float)
     path = np.asarray(path, dtype=float)
-    if q_ref.ndim != 3 or q_ref.shape[2] != 14 or path.ndim != 2 or path.shape[1] != 14:
-        raise InvalidInput(f"q_ref must be (B, K, 14) and path (M, 14), got {q_ref.shape}, {path.shape}")
+    n = limits.n_joints
+    if q_ref.ndim != 3 or q_ref.shape[2] != n or path.ndim != 2 or path.shape[1] != n:
+        raise InvalidInput(
+            f"q_ref must be (B, K, {n}) and path (M, {n}) for the {limits.robot}, got {q_ref.shape}, {path.shape}"
+        )
     b, dt = len(q_ref), config.dt_s
     out_of_range = np.any((q_ref < limits.lower_rad - 1e-9) | (q_ref > limits.upper_rad + 1e-9), axis=(1, 2))
     v_ref = np.diff(q_ref, axis=1, append=q_ref[:, -1:]) / dt
-    a_ref = np.diff(v_ref, axis=1, prepend=np.zeros((b, 1, 14))) / dt
+    a_ref = np.diff(v_ref, axis=1, prepend=np.zeros((b, 1, n))) / dt
     hits = np.sum(
         np.any((np.abs(v_ref) > limits.v_max_rad_s * 1.001) | (np.abs(a_ref) > limits.a_max_rad_s2 * 1.001), axis=2),
         axis=1,
@@ -104,7 +108,7 @@ def _track(
     b, k_ref, _ = q_ref.shape
     m_pts, dt, tol = len(path), config.dt_s, config.path_tol_rad
     vmax, amax = limits.v_max_rad_s, limits.a_max_rad_s2
-    q, v = q_ref[:, 0].copy(), np.zeros((b, 14))
+    q, v = q_ref[:, 0].copy(), np.zeros_like(q_ref[:, 0])
     m = np.zeros(b, dtype=int)
     done = np.full(b, np.inf)
     dev = np.zeros(b)

@@ -32,6 +32,7 @@ from typing import Protocol
 
 import numpy as np
 
+from pose2robot.errors import PlcError, PlcErrorKind, Pose2RobotError
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 from pose2robot.motion.online import OnlineLimiter
 from pose2robot.sequences.frames import Frame
@@ -39,7 +40,7 @@ from pose2robot.sequences.temporal import SequenceMapper
 
 
 class JointSink(Protocol):
-    """Where commands go: ``send(q (14,) rad)`` returns once delivered (the PLC: acknowledged)."""
+    """Where commands go: ``send(q (n,) rad)`` returns once delivered (the PLC / robot PC: acknowledged)."""
 
     def send(self, q_rad: np.ndarray) -> None: ...
 
@@ -50,11 +51,47 @@ class PlcSink:
     def __init__(self, client, timeout_s: float = 0.5) -> None:  # noqa: ANN001 - plc.client.PlcClient
         self.client, self.timeout_s = client, timeout_s
 
+    @property
+    def address(self) -> str:
+        return str(self.client.address)
+
     def send(self, q_rad: np.ndarray) -> None:
         self.client.send_targets(q_rad, timeout_s=self.timeout_s)
 
     def q_actual_rad(self) -> np.ndarray:
         return self.client.read_feedback().q_actual_rad
+
+    def timeout_error(self, message: str) -> Pose2RobotError:
+        return PlcError(PlcErrorKind.TIMEOUT, self.address, message)
+
+
+class LinkSink:
+    """A connected ``RobotLinkClient`` (InMoov's / NAO's robot PC, docs/robots.md) as a sink: every command
+    is checked against the profile's limits before a byte is sent and waits for its ``ACK``; ``idle()``
+    sends a heartbeat (PING) so the robot PC's watchdog stays fed while no frame comes (the pipelined
+    loop's sender calls it every ``heartbeat_period_s`` it has nothing to send)."""
+
+    def __init__(self, client) -> None:  # noqa: ANN001 - robots.link.client.RobotLinkClient
+        self.client = client
+        self.heartbeat_period_s = float(client.heartbeat_period_s)
+
+    @property
+    def address(self) -> str:
+        return str(self.client.where)
+
+    def send(self, q_rad: np.ndarray) -> None:
+        self.client.send_targets(q_rad)
+
+    def idle(self) -> None:
+        self.client.heartbeat()
+
+    def q_actual_rad(self) -> np.ndarray:
+        return np.asarray(self.client.read_joints(), dtype=float)
+
+    def timeout_error(self, message: str) -> Pose2RobotError:
+        from pose2robot.robots.link.client import RobotLinkError
+
+        return RobotLinkError(f"{self.address}: {message}")
 
 
 class NullSink:
@@ -198,16 +235,27 @@ def run_live_pipelined(
         except BaseException as exc:  # noqa: BLE001 - handed to the mapper thread, re-raised there
             frames_q.put(_End(exc))
 
+    # a robot PC's heartbeat while no command is due (LinkSink); None: wait without one (the PLC's sink)
+    idle: Callable[[], None] | None = getattr(sink, "idle", None)
+    idle_period: float | None = getattr(sink, "heartbeat_period_s", None) if idle is not None else None
+
     def send() -> None:
         last = -1
         try:
             while True:
+                beat = False
                 with cond:
                     while (newest[0] is None or newest[0][0] == last) and not finished.is_set():
-                        cond.wait()
+                        if not cond.wait(idle_period) and idle is not None and last >= 0:
+                            beat = True
+                            break
                     item = newest[0]
-                    if item is None or item[0] == last:
+                    if not beat and (item is None or item[0] == last):
                         return
+                if beat and idle is not None:
+                    idle()  # outside the lock: the mapper may publish meanwhile
+                    continue
+                assert item is not None
                 n, q = item
                 sink.send(q)
                 done = time.perf_counter()

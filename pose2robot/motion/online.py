@@ -15,7 +15,8 @@ from ruckig import InputParameter, OutputParameter, Result, Ruckig, RuckigError,
 from pose2robot.errors import InvalidInput
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 
-#: Targets are kept this far inside the position range (2 deg): room to brake under the jerk limit.
+#: Targets are kept this far inside the position range (2 deg, at most a quarter of a joint's range): room
+#: to brake under the jerk limit.
 MARGIN_RAD = np.deg2rad(2.0)
 
 
@@ -26,14 +27,18 @@ class OnlineLimiter:
         if not dt_s > 0:
             raise InvalidInput(f"control cycle must be > 0 s, got {dt_s}")
         q0 = np.asarray(q_start_rad, dtype=float)
-        if q0.shape != (14,):
-            raise InvalidInput(f"start pose must be (14,), got {q0.shape}")
+        n = limits.n_joints
+        if q0.shape != (n,):
+            raise InvalidInput(f"start pose must be ({n},) for the {limits.robot} joints, got {q0.shape}")
         self.dt_s, self.limits = dt_s, limits
-        self._otg = Ruckig(14, dt_s)
-        self._in, self._out = InputParameter(14), OutputParameter(14)
+        # targets are kept MARGIN_RAD inside the range (at most a quarter of a joint's range)
+        margin = np.minimum(MARGIN_RAD, 0.25 * (limits.upper_rad - limits.lower_rad))
+        self._target_lo, self._target_hi = limits.lower_rad + margin, limits.upper_rad - margin
+        self._otg = Ruckig(n, dt_s)
+        self._in, self._out = InputParameter(n), OutputParameter(n)
         self._in.current_position = q0.tolist()
-        self._in.current_velocity = [0.0] * 14
-        self._in.current_acceleration = [0.0] * 14
+        self._in.current_velocity = [0.0] * n
+        self._in.current_acceleration = [0.0] * n
         self._in.max_velocity = limits.v_max_rad_s.tolist()
         self._in.max_acceleration = limits.a_max_rad_s2.tolist()
         self._in.max_jerk = limits.j_max_rad_s3.tolist()
@@ -42,16 +47,51 @@ class OnlineLimiter:
         self._last_target: np.ndarray | None = None
         self.position_clips = 0  #: cycles whose planned position had to be clipped into the range
         self.unsynchronised = 0  #: cycles Ruckig could not synchronise (planned per axis instead)
+        self.rest_targets = 0  #: cycles whose target velocity was unreachable and dropped (see ``_plan``)
 
     @property
     def q_rad(self) -> np.ndarray:
         return np.array(self._in.current_position)
 
+    def _plan(self) -> Result:
+        """One Ruckig update, with fallbacks (each counted): Ruckig 0.19 can fail to time-synchronise the axes
+        from some states (seen bringing the robot to a trajectory start: "error in step 2 ... for t sync");
+        each axis on its own is still planned within its limits, so that cycle is planned unsynchronised. A
+        target velocity that cannot be reached over the distance left without first moving away from the
+        target, where a joint's limit leaves no room for that (a slow robot starting on a limit: Ruckig's
+        trajectory duration overflows, code -101, which the binding reports as a ValueError), is dropped
+        for that cycle: a target at rest is always reachable."""
+        attempts = ((Synchronization.Time, False), (Synchronization.No, False), (Synchronization.Time, True),
+                    (Synchronization.No, True))  # fmt: skip
+        v_target = list(self._in.target_velocity)
+        error = ""
+        try:
+            for sync, at_rest in attempts:
+                self._in.synchronization = sync
+                if at_rest:
+                    self._in.target_velocity = [0.0] * self.limits.n_joints
+                try:
+                    result = self._otg.update(self._in, self._out)
+                except (RuckigError, ValueError) as exc:  # ValueError: a code the binding's Result enum lacks
+                    error = str(exc).strip()[:200]
+                    continue
+                self.unsynchronised += sync == Synchronization.No
+                self.rest_targets += at_rest
+                return result
+        finally:
+            self._in.synchronization = Synchronization.Time
+            self._in.target_velocity = v_target
+        raise InvalidInput(f"ruckig could not plan toward the target: {error}")
+
+    def clip_target(self, q_target_rad: np.ndarray) -> np.ndarray:
+        """Where :meth:`step` heads for ``q_target_rad``: clipped :data:`MARGIN_RAD` inside the range."""
+        return np.clip(np.asarray(q_target_rad, dtype=float), self._target_lo, self._target_hi)
+
     def step(self, q_target_rad: np.ndarray) -> np.ndarray:
-        """Command (14,) rad for the next cycle toward ``q_target_rad`` (clipped into the range)."""
+        """Command (n,) rad for the next cycle toward ``q_target_rad`` (clipped into the range)."""
         lim = self.limits
-        target = np.clip(np.asarray(q_target_rad, dtype=float), lim.lower_rad + MARGIN_RAD, lim.upper_rad - MARGIN_RAD)
-        v_target = np.zeros(14) if self._last_target is None else (target - self._last_target) / self.dt_s
+        target = self.clip_target(q_target_rad)
+        v_target = np.zeros(lim.n_joints) if self._last_target is None else (target - self._last_target) / self.dt_s
         # Ruckig's community edition does not enforce position limits. Each cycle the speed allowed toward a
         # limit shrinks with the room left, sqrt(a_max * room) (half the braking room v^2 / (2 a_max), the
         # rest covers the jerk limit), so the motion brakes before the limit instead of overshooting it.
@@ -59,6 +99,13 @@ class OnlineLimiter:
         q_now = np.array(self._in.current_position) + np.array(self._in.current_velocity) * self.dt_s
         up = np.minimum(lim.v_max_rad_s, np.sqrt(lim.a_max_rad_s2 * np.maximum(lim.upper_rad - q_now, 0.0)))
         down = np.minimum(lim.v_max_rad_s, np.sqrt(lim.a_max_rad_s2 * np.maximum(q_now - lim.lower_rad, 0.0)))
+        # ...but never below the speed the current state inevitably reaches before its acceleration can be
+        # brought to zero under the jerk limit (Ruckig refuses such an input): at a limit with a residual
+        # acceleration (a start exactly on a limit, as InMoov's home) the limit then holds by the last guard
+        v_now, a_now = np.array(self._in.current_velocity), np.array(self._in.current_acceleration)
+        v_reach = v_now + a_now * np.abs(a_now) / (2.0 * lim.j_max_rad_s3)
+        up = np.minimum(np.maximum(up, v_reach * 1.001), lim.v_max_rad_s)
+        down = np.minimum(np.maximum(down, -v_reach * 1.001), lim.v_max_rad_s)
         self._in.max_velocity = np.maximum(up, 1e-6).tolist()
         self._in.min_velocity = (-np.maximum(down, 1e-6)).tolist()
         v_up = np.minimum(0.9 * up, np.sqrt(lim.a_max_rad_s2 * np.maximum(lim.upper_rad - target, 0.0)))
@@ -66,20 +113,7 @@ class OnlineLimiter:
         self._last_target = target
         self._in.target_position = target.tolist()
         self._in.target_velocity = np.clip(v_target, -v_down, v_up).tolist()
-        try:
-            result = self._otg.update(self._in, self._out)
-        except RuckigError:
-            # Ruckig 0.19 can fail to time-synchronise the axes from some states (seen bringing the robot to
-            # a trajectory start: "error in step 2 ... for t sync"); each axis on its own is still planned
-            # within its limits, so this cycle is planned unsynchronised (counted), then synchronised again
-            self.unsynchronised += 1
-            self._in.synchronization = Synchronization.No
-            try:
-                result = self._otg.update(self._in, self._out)
-            except RuckigError as exc:
-                raise InvalidInput(f"ruckig could not plan toward the target: {str(exc).strip()[:200]}") from None
-            finally:
-                self._in.synchronization = Synchronization.Time
+        result = self._plan()
         if result not in (Result.Working, Result.Finished):
             raise InvalidInput(f"ruckig could not plan toward the target ({result}); limits or target invalid")
         self._out.pass_to_input(self._in)
@@ -89,4 +123,5 @@ class OnlineLimiter:
             self.position_clips += 1
             self._in.current_position = q_safe.tolist()
             self._in.current_velocity = np.where(q_safe != q, 0.0, self._out.new_velocity).tolist()
+            self._in.current_acceleration = np.where(q_safe != q, 0.0, self._out.new_acceleration).tolist()
         return q_safe

@@ -113,7 +113,7 @@ def algorithm1(
     t = np.append(np.arange(tf.t0_s, tf.t1_s, config.dt_s), tf.t1_s)
     order = max(tf.orders)
     powers = t[:, None] ** np.arange(order + 1)[None, :]  # (K, n+1), Eq. 1's t^k
-    coef = np.zeros((14, order + 1))
+    coef = np.zeros((len(tf.series), order + 1))
     for j, c in enumerate(tf.monomials()):
         coef[j, : len(c)] = c
     tracker = _Tracker("algorithm1", t_taught_s, config.path_tol_rad)

@@ -31,7 +31,9 @@ def record(
     on_frame: Callable[[Frame], None] | None = None,
 ) -> Demonstration:
     """Samples ``(t, q)`` for frames with ``start_s <= t <= end_s``; frames before ``start_s`` still run
-    through the temporal state (the motion is warmed up, not started cold at the window)."""
+    through the temporal state (the motion is warmed up, not started cold at the window). ``limits`` are the
+    robot's (``limits.motion_limits(robot)``, scaled to the teaching speed); ``mapper`` must map onto the same
+    robot; the demonstration names it."""
     ts: list[float] = []
     qs: list[np.ndarray] = []
     limiter: OnlineLimiter | None = None
@@ -45,11 +47,15 @@ def record(
         if step is None:
             continue
         if limiter is None:
+            # the taught motion starts where the limiter may go (MARGIN_RAD inside the range): a demonstration
+            # resting on a limit gives a time function that overshoots it (InMoov's and NAO's mapped poses
+            # often sit on a limit); a first pose further inside starts exactly there
             limiter = OnlineLimiter(step.q_rad, dt, limits)
+            limiter = OnlineLimiter(limiter.clip_target(step.q_rad), dt, limits)
         q = limiter.step(step.q_rad)
         if frame.t_s >= start_s:
             ts.append(frame.t_s)
             qs.append(q)
     if len(ts) < 2:
         raise InvalidInput(f"the source gave {len(ts)} frame(s) with a person in [{start_s}, {end_s}] s; need >= 2")
-    return Demonstration(np.array(ts), np.array(qs), source)
+    return Demonstration(np.array(ts), np.array(qs), source, limits.robot)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from pose2robot.motion.execution import DEFAULT_EXECUTION, Execution, execute
+from pose2robot.motion.limits import MotionLimits, motion_limits
 from pose2robot.motion.optimise import OptimisationResult, path_points
 from pose2robot.motion.timefn import TimeFunction
 from pose2robot.motion.topp import ToppResult
@@ -29,7 +30,11 @@ def optimisation_report(
     results: dict[str, OptimisationResult],
     topp: ToppResult,
     plots: Path | None = None,
+    limits: MotionLimits | None = None,
 ) -> dict[str, Any]:
+    """The report JSON (``robot``, ``joint_names``, ``dt_s``, ``summary``, ``references``); ``limits``: the
+    robot's (default: those of ``tf.robot``), which (c) executed is judged by as (a) and (b) are."""
+    limits = limits if limits is not None else motion_limits(tf.robot)
     t_taught = float(taught.time_s[0])
     summary = {"taught": _row(t_taught, t_taught, max_deviation_rad=float(taught.max_deviation_rad[0]),
                               limit_hits=int(taught.limit_hits[0]))}  # fmt: skip
@@ -45,7 +50,7 @@ def optimisation_report(
     # reference run through the robot model, which, like (a) and (b), is done once within the path tolerance
     # of the end pose (so it can finish a little before the traversal's end)
     path = path_points(tf, DEFAULT_EXECUTION.n_path_points)
-    ex_c = execute(topp.q_ref[None], path)
+    ex_c = execute(topp.q_ref[None], path, DEFAULT_EXECUTION, limits)
     summary["topp_bound"] = _row(topp.duration_s, t_taught, traversal=True)
     summary["topp_executed"] = _row(float(ex_c.time_s[0]), t_taught, max_deviation_rad=float(ex_c.max_deviation_rad[0]),
                                     limit_hits=int(ex_c.limit_hits[0]))  # fmt: skip
@@ -55,8 +60,8 @@ def optimisation_report(
     refs["topp"] = {"q_rad": topp.q_ref.round(7).tolist()}
     if plots is not None:
         plot_figures(plots, tf, q_taught, results, topp, float(ex_c.time_s[0]))
-    return {"dt_s": DEFAULT_EXECUTION.dt_s, "path_tol_rad": DEFAULT_EXECUTION.path_tol_rad,
-            "summary": summary, "references": refs}  # fmt: skip
+    return {"robot": tf.robot, "joint_names": list(limits.joint_names), "dt_s": DEFAULT_EXECUTION.dt_s,
+            "path_tol_rad": DEFAULT_EXECUTION.path_tol_rad, "summary": summary, "references": refs}  # fmt: skip
 
 
 def _reference_duration(q_ref: np.ndarray, tol_rad: float = 1e-6) -> float:
@@ -80,7 +85,7 @@ def plot_figures(
 
     folder.mkdir(parents=True, exist_ok=True)
     dt = DEFAULT_EXECUTION.dt_s
-    moving = [j for j in range(14) if np.ptp(q_taught[:, j]) > 1e-3]
+    moving = [j for j in range(q_taught.shape[1]) if np.ptp(q_taught[:, j]) > 1e-3]
     fig, axes = plt.subplots(len(moving), 1, figsize=(7, 1.6 * len(moving) + 0.5), sharex=True, squeeze=False)
     for ax, j in zip(axes[:, 0], moving, strict=True):
         ax.plot(np.arange(len(q_taught)) * dt, np.degrees(q_taught[:, j]), label="fitted (taught timing)")

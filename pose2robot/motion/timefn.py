@@ -25,19 +25,21 @@ import numpy as np
 from numpy.polynomial import Chebyshev, Polynomial
 
 from pose2robot.errors import InvalidInput
-from pose2robot.motion.demo import Demonstration
-from pose2robot.twins.yumi.joints import URDF_JOINT_NAMES
+from pose2robot.motion.demo import Demonstration, robot_joint_names
 
 
 @dataclass(frozen=True, eq=False)
 class TimeFunction:
-    """One Chebyshev series per joint on ``[t0_s, t1_s]``; ``series[j]`` a ``numpy.polynomial.Chebyshev``."""
+    """One Chebyshev series per joint on ``[t0_s, t1_s]``; ``series[j]`` a ``numpy.polynomial.Chebyshev``;
+    ``robot`` the profile whose joints they are, in its order (default yumi, 14)."""
 
     series: tuple[Chebyshev, ...]
+    robot: str = "yumi"
 
     def __post_init__(self) -> None:
-        if len(self.series) != 14:
-            raise InvalidInput(f"a time function needs 14 joint series, got {len(self.series)}")
+        n = len(robot_joint_names(self.robot))
+        if len(self.series) != n:
+            raise InvalidInput(f"a {self.robot} time function needs {n} joint series, got {len(self.series)}")
         domains = {tuple(s.domain) for s in self.series}
         if len(domains) != 1:
             raise InvalidInput("all joint series of a time function must share one time domain")
@@ -59,7 +61,7 @@ class TimeFunction:
         return tuple(s.degree() for s in self.series)
 
     def __call__(self, t_s: np.ndarray, derivative: int = 0) -> np.ndarray:
-        """(N, 14) joint values (or their ``derivative``-th time derivative) at times ``t_s`` (N,)."""
+        """(N, n) joint values (or their ``derivative``-th time derivative) at times ``t_s`` (N,)."""
         t = np.asarray(t_s, dtype=float)
         return np.stack([(s.deriv(derivative) if derivative else s)(t) for s in self.series], axis=-1)
 
@@ -71,24 +73,29 @@ class TimeFunction:
     def to_json(self) -> dict:
         return {
             "format": "pose2robot.time_function/1",
+            "robot": self.robot,
             "basis": "chebyshev",
             "domain_s": [self.t0_s, self.t1_s],
-            "joints": {n: [float(c) for c in s.coef] for n, s in zip(URDF_JOINT_NAMES, self.series, strict=True)},
+            "joints": {
+                n: [float(c) for c in s.coef] for n, s in zip(robot_joint_names(self.robot), self.series, strict=True)
+            },
         }
 
     @classmethod
     def from_json(cls, data: dict) -> TimeFunction:
+        robot = str(data.get("robot", "yumi")) if isinstance(data, dict) else "yumi"  # no robot: a YuMi file
+        names = robot_joint_names(robot)
         try:
             if data["format"] != "pose2robot.time_function/1" or data["basis"] != "chebyshev":
                 raise KeyError("format")
             domain = [float(v) for v in data["domain_s"]]
-            series = tuple(Chebyshev(np.array(data["joints"][n], dtype=float), domain=domain) for n in URDF_JOINT_NAMES)
+            series = tuple(Chebyshev(np.array(data["joints"][n], dtype=float), domain=domain) for n in names)
         except (KeyError, TypeError, ValueError):
             raise InvalidInput(
                 "not a time function: expected {format: pose2robot.time_function/1, basis: chebyshev, domain_s, "
-                f"joints: {{name: coefficients}}}} for the joints {list(URDF_JOINT_NAMES)}"
+                f"joints: {{name: coefficients}}}} for the joints {list(names)}"
             ) from None
-        return cls(series)
+        return cls(series, robot)
 
 
 @dataclass(frozen=True)
@@ -124,7 +131,7 @@ def fit_time_function(
         raise InvalidInput(f"{len(t)} samples are too few to fit order {max(orders)} with held-out samples")
     domain = (float(t[0]), float(t[-1]))
     series, fits = [], []
-    for j in range(14):
+    for j in range(q.shape[1]):
         err: dict[int, float] = {}
         candidates = list(orders)
         while candidates:
@@ -141,7 +148,7 @@ def fit_time_function(
         resid = s(t) - q[:, j]
         series.append(s)
         fits.append(JointFit(order, err, float(np.sqrt(np.mean(resid**2))), float(np.max(np.abs(resid)))))
-    return TimeFunction(tuple(series)), tuple(fits)
+    return TimeFunction(tuple(series), demo.robot), tuple(fits)
 
 
 def vandermonde_condition(t_s: np.ndarray, order: int) -> tuple[float, float]:

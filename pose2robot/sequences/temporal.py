@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -30,8 +31,18 @@ from pose2robot.mapping.retarget import MappingConfig, map_joints
 from pose2robot.sequences.one_euro import OneEuroConfig, OneEuroFilter
 from pose2robot.twins.yumi.joints import LOWER_RAD, MAX_SPEED_RAD_S, UPPER_RAD, check_joint_limits
 
-#: (p (15, 3) m, q_seed (14,) rad or None) -> q (14,) rad, within ABB's limits.
+#: (p (15, 3) m, q_seed (n,) rad or None) -> q (n,) rad, within the robot's limits (YuMi: n = 14, ABB's).
 FrameMapping = Callable[[np.ndarray, np.ndarray | None], np.ndarray]
+
+
+class JointRange(Protocol):
+    """The limits a sequence of another robot is kept in (a ``robots`` profile is one)."""
+
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    velocity_rad_s: np.ndarray
+
+    def check_limits(self, q_rad: np.ndarray, context: str = "") -> np.ndarray: ...
 
 
 def bezier_mapping(config: MappingConfig | None = None) -> FrameMapping:
@@ -71,16 +82,25 @@ class StepResult:
 
 class SequenceMapper:
     """The temporal state of one sequence (see the module doc). ``q_initial_rad``: the robot's pose before
-    the first frame (rate limiting starts from it); None = the first frame's mapping is taken as is."""
+    the first frame (rate limiting starts from it); None = the first frame's mapping is taken as is.
+    ``robot``: the limits of another robot than the YuMi (its profile: position range and velocity limits,
+    the mapping being that robot's, e.g. ``motion.robot_mapping.profile_mapping``); None = ABB's."""
 
     def __init__(
         self,
         mapping: FrameMapping | None = None,
         config: TemporalConfig = TemporalConfig(),
         q_initial_rad: np.ndarray | None = None,
+        robot: JointRange | None = None,
     ) -> None:
         self.mapping = mapping or bezier_mapping()
         self.config = config
+        self._robot = robot
+        if robot is None:
+            self._lo, self._hi, self._v_max = LOWER_RAD, UPPER_RAD, MAX_SPEED_RAD_S
+        else:
+            self._lo, self._hi = np.asarray(robot.lower_rad, float), np.asarray(robot.upper_rad, float)
+            self._v_max = np.asarray(robot.velocity_rad_s, float)
         self._filter = OneEuroFilter(config.filter) if config.filter is not None else None
         self._q_seed: np.ndarray | None = None
         self._q: np.ndarray | None = None if q_initial_rad is None else np.array(q_initial_rad, dtype=float)
@@ -100,17 +120,20 @@ class SequenceMapper:
                 return None
             return StepResult(self._q.copy(), self._q.copy(), self._q.copy(), False)
         q_map = np.asarray(self.mapping(p, self._q_seed if self.config.warm_start else None), dtype=float)
-        check_joint_limits(q_map, 0.0, "the frame mapping returned out-of-limit joints")
+        if self._robot is None:
+            check_joint_limits(q_map, 0.0, "the frame mapping returned out-of-limit joints")
+        else:
+            self._robot.check_limits(q_map, "the frame mapping returned out-of-limit joints")
         self._q_seed = q_map
-        q_f = q_map if self._filter is None else np.clip(self._filter(q_map, dt_s), LOWER_RAD, UPPER_RAD)
+        q_f = q_map if self._filter is None else np.clip(self._filter(q_map, dt_s), self._lo, self._hi)
         limited = False
         if self._q is None:
             q = q_f.copy()
         else:
-            max_step = MAX_SPEED_RAD_S * self.config.speed_fraction * dt_s
+            max_step = self._v_max * self.config.speed_fraction * dt_s
             step = np.clip(q_f - self._q, -max_step, max_step)
             limited = bool(np.any(np.abs(q_f - self._q) > max_step))
-            q = np.clip(self._q + step, LOWER_RAD, UPPER_RAD)
+            q = np.clip(self._q + step, self._lo, self._hi)
         self._q = q
         self.frames += 1
         self.rate_limited += limited

@@ -178,11 +178,13 @@ class PlcError(Pose2RobotError):
 
 class MotionCancelled(Pose2RobotError):
     """A move was cancelled through its cancel hook; the robot was stopped (controlled stop) and holds.
+    Raised by every robot's transport (YuMi's PLC client, InMoov's / NAO's robot-PC client).
 
-    Fields: ``cmd_seq`` of the last command delivered before the cancel (0 if none)."""
+    Fields: ``address`` (``host:port`` of the controller), ``cmd_seq`` of the last command delivered before
+    the cancel (0 if none)."""
 
     def __init__(self, address: str, cmd_seq: int) -> None:
-        super().__init__(f"PLC {address}: the move was cancelled; the robot holds where it stopped")
+        super().__init__(f"robot controller {address}: the move was cancelled; the robot holds where it stopped")
         self.address, self.cmd_seq = address, cmd_seq
 
     def details(self) -> dict[str, Any]:

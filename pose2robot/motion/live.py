@@ -1,4 +1,5 @@
-"""The live loop: frames -> SequenceMapper -> OnlineLimiter -> a sink (the PLC), with deadline accounting.
+"""The live loop: frames -> SequenceMapper -> OnlineLimiter -> a sink (the robot's controller: YuMi's PLC,
+InMoov's / NAO's robot PC), with deadline accounting.
 
 Per frame k, received at ``r_k`` (``Frame.received_s``), the deadline is ``r_k + period`` (the source's
 frame time): the next frame is due then. ``latency = done - r_k``; a frame done after its deadline is counted
@@ -11,10 +12,10 @@ Two loops, same accounting:
 * :func:`run_live_pipelined` (the live default): three threads. The *receiver* reads the source into a
   queue (never dropped; the queue grows if mapping falls behind, and the latency shows it); the *mapper*
   (calling thread) maps, filters and limits every frame in order (the temporal state sees every frame) and
-  publishes its command as the newest; the *sender* sends the newest command and waits for the PLC's ack. A
-  command that was superseded by a newer one before the sender got to it is not sent: its frame is done when
-  a command at least as new is acknowledged (the robot then has a target that contains that frame's motion)
-  and it is counted in ``superseded``, never silently. Mapping overlaps the Modbus round trip, and the
+  publishes its command as the newest; the *sender* sends the newest command and waits for the robot's ack.
+  A command that was superseded by a newer one before the sender got to it is not sent: its frame is done
+  when a command at least as new is acknowledged (the robot then has a target with that frame's motion)
+  and it is counted in ``superseded``, never silently. Mapping overlaps the robot's round trip, and the
   interpreter's thread switch interval is lowered to 0.5 ms while it runs so a socket answer does not wait
   up to 5 ms (CPython's default) for the mapper to yield the interpreter lock.
 """

@@ -2,7 +2,7 @@
 
 Each control cycle of ``dt_s`` the newest target (position, and the target's own velocity estimated from
 the last two targets, clipped to 90 % of the limit) goes to Ruckig, which plans the time-optimal jerk-limited
-motion from the current state and returns the state one cycle ahead; that position is what the PLC gets.
+motion from the current state and returns the state one cycle ahead; that position is what the robot gets.
 Ruckig (Berscheid & Kröger, RSS 2021) is the standard library for this, computes a cycle in ~10-50 us and
 keeps every command within the position range and the velocity/acceleration/jerk limits.
 """

@@ -15,6 +15,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,8 @@ def bench(robot: str, take: Path, seconds: float, rate: float, serial: bool) -> 
         assert sim.stdout is not None
         port = int(sim.stdout.readline().split(" on ", 1)[1].split()[0].rsplit(":", 1)[1])
         profile = get_profile(robot)
-        with BvhStreamSource("127.0.0.1", 0) as source, profile.client("127.0.0.1", port) as client:
+        source = BvhStreamSource("127.0.0.1", 0)
+        with source, profile.client("127.0.0.1", port) as client:
             sender = subprocess.Popen([sys.executable, "-m", "pose2robot", "bvh-send", str(take), "--to",
                                        f"127.0.0.1:{source.port}", "--rate", str(rate), "--duration", str(seconds)],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)  # fmt: skip
@@ -51,7 +53,7 @@ def bench(robot: str, take: Path, seconds: float, rate: float, serial: bool) -> 
             result = loop(source, lambda: source.frame_time_s, mapper, sink, q0, motion_limits(robot),
                           keep_commands=True)  # fmt: skip
             sender.wait(timeout=30)
-            out = {"robot": robot, "loop": "serial" if serial else "pipelined", **result.summary()}
+            out: dict[str, Any] = {"robot": robot, "loop": "serial" if serial else "pipelined", **result.summary()}
             out["lost_frames_by_counter"] = source.stats.lost
             out["sets_acknowledged"] = client.sent_sets
             q = np.array(result.q_commands_rad)

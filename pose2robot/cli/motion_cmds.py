@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from pose2robot.errors import InvalidInput
+from pose2robot.robots import ROBOTS
 
-ROBOTS = ("yumi", "inmoov", "nao")  # pose2robot.robots.ROBOTS, without importing the profiles for --help
 _LINK_EXIT = (
     "  4  robot link: the robot's controller (YuMi's PLC, InMoov's / NAO's robot PC) is unreachable,\n"
     "     did not acknowledge or is faulted"

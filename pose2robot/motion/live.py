@@ -33,7 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
-from pose2robot.errors import PlcError, PlcErrorKind, Pose2RobotError
+from pose2robot.errors import JointLimitError, LimitViolation, PlcError, PlcErrorKind, Pose2RobotError
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 from pose2robot.motion.online import OnlineLimiter
 from pose2robot.sequences.frames import Frame
@@ -68,20 +68,42 @@ class PlcSink:
 
 class LinkSink:
     """A connected ``RobotLinkClient`` (InMoov's / NAO's robot PC, docs/robots.md) as a sink: every command
-    is checked against the profile's limits before a byte is sent and waits for its ``ACK``; ``idle()``
-    sends a heartbeat (PING) so the robot PC's watchdog stays fed while no frame comes (the pipelined
-    loop's sender calls it every ``heartbeat_period_s`` it has nothing to send)."""
+    is checked against the profile's limits before a byte is sent and waits for its ``ACK``; a command more
+    than ``velocity_rad_s * max_step_s`` (the client's ``move_to`` look-ahead, 0.1 s) from the previous one
+    (the first: from the read-back) is refused too (``JointLimitError``, quantity ``step``, nothing sent), so
+    a robot PC without its own rate limit never gets a jump; ``idle()`` sends a heartbeat (PING) so the robot
+    PC's watchdog stays fed while no frame comes (the pipelined loop's sender calls it every
+    ``heartbeat_period_s`` it has nothing to send)."""
 
-    def __init__(self, client) -> None:  # noqa: ANN001 - robots.link.client.RobotLinkClient
+    def __init__(self, client, max_step_s: float | None = None) -> None:  # noqa: ANN001 - RobotLinkClient
+        from pose2robot.robots.link.client import LOOKAHEAD_S
+
         self.client = client
         self.heartbeat_period_s = float(client.heartbeat_period_s)
+        profile = client.profile
+        self._max_step = np.asarray(profile.velocity_rad_s, dtype=float) * (
+            LOOKAHEAD_S if max_step_s is None else max_step_s
+        )
+        self._last: np.ndarray | None = None
 
     @property
     def address(self) -> str:
         return str(self.client.where)
 
     def send(self, q_rad: np.ndarray) -> None:
-        self.client.send_targets(q_rad)
+        q = np.asarray(q_rad, dtype=float)
+        previous = self._last if self._last is not None else self.q_actual_rad()
+        if q.shape == previous.shape:
+            far = np.nonzero(np.abs(q - previous) > self._max_step)[0]
+            if len(far):
+                names = self.client.profile.joint_names
+                raise JointLimitError.of(
+                    [LimitViolation(names[j], float(q[j]), float(previous[j] - self._max_step[j]),
+                                    float(previous[j] + self._max_step[j]), quantity="step") for j in far],
+                    f"{self.address}: command refused before sending (a step beyond the velocity limit)",
+                )  # fmt: skip
+        self.client.send_targets(q)
+        self._last = q.copy()
 
     def idle(self) -> None:
         self.client.heartbeat()

@@ -5,6 +5,8 @@ processes; the receiver, the warm-started mapping, the temporal pipeline and the
 ``pose2robot stream --listen ... --robot R --robot-address ...`` does. One run per robot and loop; prints JSON.
 
     python scripts/bench_motion_robots.py --seconds 20 --rate 120 [--take PATH]
+    python scripts/bench_motion_robots.py --warm examples/wave.bvh \
+        $(ls ../shared/data/mocap/*/*.bvh* | awk 'NR%20==0' | head -18)
 """
 
 from __future__ import annotations
@@ -71,6 +73,45 @@ def bench(robot: str, take: Path, seconds: float, rate: float, serial: bool) -> 
     return out
 
 
+def bench_warm(files: list[Path]) -> list[dict[str, Any]]:
+    """Stateless vs warm-started humanoid mapping on the takes: frames where a joint jumps > 1 rad between
+    consecutive frames, refinements, and the warm mapping's time per frame (wall, ms)."""
+    import time
+
+    from pose2robot.motion.robot_mapping import WarmProfileMapping
+    from pose2robot.robots import get_profile
+    from pose2robot.sequences.bvh_stream import BvhFileSource
+
+    out = []
+    for robot in ("inmoov", "nao"):
+        profile = get_profile(robot)
+        warm = WarmProfileMapping(profile)
+        jumps = {"stateless": 0, "warm": 0}
+        times: list[float] = []
+        frames = 0
+        for f in files:
+            prev: dict[str, np.ndarray | None] = {"stateless": None, "warm": None}
+            with BvhFileSource(f, realtime=False) as src:
+                for fr in src:
+                    if fr.p_m is None:
+                        continue
+                    q_raw = profile.map_skeleton(fr.p_m).q_rad
+                    t0 = time.perf_counter()
+                    q_warm = warm(fr.p_m, prev["warm"])
+                    times.append(time.perf_counter() - t0)
+                    for key, q in (("stateless", q_raw), ("warm", q_warm)):
+                        p = prev[key]
+                        jumps[key] += int(p is not None and bool(np.any(np.abs(q - p) > 1.0)))
+                        prev[key] = q
+                    frames += 1
+        ms = np.array(times) * 1e3
+        stats = [round(float(np.median(ms)), 2), round(float(np.percentile(ms, 99)), 2), round(float(ms.max()), 2)]
+        out.append({"robot": robot, "takes": len(files), "frames": frames, "jumps_over_1rad": jumps,
+                    "refined_arms": warm.refined, "kept_seed": warm.kept_seed, "warm_ms_median_p99_max": stats,
+                    "loadavg": round(os.getloadavg()[0], 2)})  # fmt: skip
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--seconds", type=float, default=20.0)
@@ -78,7 +119,13 @@ def main() -> None:
     ap.add_argument("--take", type=Path, default=SHARED_TAKE)
     ap.add_argument("--robots", default="inmoov,nao")
     ap.add_argument("--loops", default="pipelined,serial")
+    ap.add_argument("--warm", nargs="*", type=Path, default=None,
+                    help="instead: the warm-start comparison on these BVH files (docs/motion.md)")  # fmt: skip
     args = ap.parse_args()
+    if args.warm is not None:
+        for row in bench_warm(args.warm or [ROOT / "examples/wave.bvh"]):
+            print(json.dumps(row), flush=True)
+        return
     print(json.dumps({"take": args.take.name, "cpus": os.cpu_count()}))
     for robot in args.robots.split(","):
         for loop in args.loops.split(","):

@@ -58,6 +58,7 @@ def bench(robot: str, take: Path, seconds: float, rate: float, serial: bool) -> 
             out: dict[str, Any] = {"robot": robot, "loop": "serial" if serial else "pipelined", **result.summary()}
             out["lost_frames_by_counter"] = source.stats.lost
             out["sets_acknowledged"] = client.sent_sets
+            out["sent_step_limited"] = sink.step_limited
             q = np.array(result.q_commands_rad)
             limits = motion_limits(robot)
             out["commands_outside_limits"] = int(np.sum((q < limits.lower_rad) | (q > limits.upper_rad)))

@@ -33,7 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
-from pose2robot.errors import JointLimitError, LimitViolation, PlcError, PlcErrorKind, Pose2RobotError
+from pose2robot.errors import PlcError, PlcErrorKind, Pose2RobotError
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 from pose2robot.motion.online import OnlineLimiter
 from pose2robot.sequences.frames import Frame
@@ -68,12 +68,13 @@ class PlcSink:
 
 class LinkSink:
     """A connected ``RobotLinkClient`` (InMoov's / NAO's robot PC, docs/robots.md) as a sink: every command
-    is checked against the profile's limits before a byte is sent and waits for its ``ACK``; a command more
+    is checked against the profile's limits before a byte is sent and waits for its ``ACK``. A command more
     than ``velocity_rad_s * max_step_s`` (the client's ``move_to`` look-ahead, 0.1 s) from the previous one
-    (the first: from the read-back) is refused too (``JointLimitError``, quantity ``step``, nothing sent), so
-    a robot PC without its own rate limit never gets a jump; ``idle()`` sends a heartbeat (PING) so the robot
-    PC's watchdog stays fed while no frame comes (the pipelined loop's sender calls it every
-    ``heartbeat_period_s`` it has nothing to send)."""
+    (the pipelined loop sends only the newest command, so after a stall it can be several frames ahead) is
+    sent step-limited instead, as ``move_to`` approaches a far target: clipped to at most that far from the
+    read-back, counted in ``step_limited``; the following commands catch up. A robot PC without its own rate
+    limit never gets a jump. ``idle()`` sends a heartbeat (PING) so the robot PC's watchdog stays fed while
+    no frame comes (the pipelined loop's sender calls it every ``heartbeat_period_s`` it has nothing to send)."""
 
     def __init__(self, client, max_step_s: float | None = None) -> None:  # noqa: ANN001 - RobotLinkClient
         from pose2robot.robots.link.client import LOOKAHEAD_S
@@ -85,6 +86,7 @@ class LinkSink:
             LOOKAHEAD_S if max_step_s is None else max_step_s
         )
         self._last: np.ndarray | None = None
+        self.step_limited = 0  #: commands sent clipped to the step limit around the read-back
 
     @property
     def address(self) -> str:
@@ -92,17 +94,14 @@ class LinkSink:
 
     def send(self, q_rad: np.ndarray) -> None:
         q = np.asarray(q_rad, dtype=float)
-        previous = self._last if self._last is not None else self.q_actual_rad()
-        if q.shape == previous.shape:
-            far = np.nonzero(np.abs(q - previous) > self._max_step)[0]
-            if len(far):
-                names = self.client.profile.joint_names
-                raise JointLimitError.of(
-                    [LimitViolation(names[j], float(q[j]), float(previous[j] - self._max_step[j]),
-                                    float(previous[j] + self._max_step[j]), quantity="step") for j in far],
-                    f"{self.address}: command refused before sending (a step beyond the velocity limit)",
-                )  # fmt: skip
-        self.client.send_targets(q)
+        previous = self._last
+        if previous is None or q.shape != previous.shape or np.any(np.abs(q - previous) > self._max_step):
+            actual = self.q_actual_rad()
+            if q.shape == actual.shape and np.any(np.abs(q - actual) > self._max_step):
+                # between q and the read-back, both within the limits: so is the clipped target
+                q = np.clip(q, actual - self._max_step, actual + self._max_step)
+                self.step_limited += 1
+        self.client.send_targets(q)  # limits checked before anything is sent, then acknowledged
         self._last = q.copy()
 
     def idle(self) -> None:

@@ -23,6 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pose2robot.errors import InvalidInput
 from pose2robot.robots import get_profile
 from pose2robot.robots.base import RobotProfile
 from pose2robot.sequences.temporal import FrameMapping, SequenceMapper, TemporalConfig
@@ -63,7 +64,7 @@ class WarmProfileMapping:
 
     def __init__(self, profile: RobotProfile, mirror: bool = False) -> None:
         if profile.name == "yumi":
-            raise ValueError("the YuMi's sequence mapping is bezier_mapping / euler_mapping (seeded already)")
+            raise InvalidInput("the YuMi's sequence mapping is bezier_mapping / euler_mapping (seeded already)")
         self.profile, self.mirror = profile, mirror
         self._arms = _arm_joints(profile)
         self.refined = 0

@@ -14,7 +14,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from pose2robot.cli.main import main
-from pose2robot.errors import JointLimitError
 from pose2robot.motion.demo import Demonstration, load_demonstration
 from pose2robot.motion.limits import YUMI_LIMITS, motion_limits
 from pose2robot.motion.live import LinkSink, NullSink, run_live, run_live_pipelined
@@ -95,22 +94,24 @@ def test_pipelined_stream_commands_stay_within_the_robots_limits(robot: str) -> 
     assert mapper.rate_limited > 0  # the wave is faster than InMoov's / NAO's limits allow somewhere
 
 
-def test_link_sink_refuses_a_jump_before_sending() -> None:
-    """A command further from the previous one than the velocity limit x 0.1 s never reaches the robot PC."""
+def test_link_sink_sends_a_jump_step_limited() -> None:
+    """A command further from the previous one than the velocity limit x 0.1 s reaches the robot PC clipped to
+    that far from the read-back (as move_to approaches a far target), counted; nearer ones pass unchanged."""
     profile = get_profile("inmoov")
+    i = profile.joint_names.index("r_shoulder_lift_joint")
     with RobotEmulator(profile, port=0) as sim, profile.client("127.0.0.1", sim.port) as client:
         sink = LinkSink(client)
         q = np.array(profile.home_rad)
-        i = profile.joint_names.index("r_shoulder_lift_joint")
         q[i] += 0.09  # InMoov's shoulder: 1 rad/s x 0.1 s = 0.1 rad allowed
         sink.send(q)
-        lines = client.sent_lines
+        assert sim.q_target[i] == q[i] and sink.step_limited == 0
         q_far = q.copy()
-        q_far[i] += 0.2
-        with pytest.raises(JointLimitError) as exc:
-            sink.send(q_far)
-        assert exc.value.quantity == "step" and exc.value.joint == "r_shoulder_lift_joint"
-        assert client.sent_lines == lines and sim.accepted_sets == 1
+        q_far[i] += 0.5
+        sink.send(q_far)
+        actual = np.array(client.read_joints())
+        assert sink.step_limited == 1 and sim.refused_sets == 0
+        assert abs(sim.q_target[i] - q[i]) <= 0.1 + 0.09 + 1e-9 and sim.q_target[i] < q_far[i]
+        assert np.all(np.abs(sim.q_target - actual) <= 0.1 * np.asarray(profile.velocity_rad_s) + 0.02)
 
 
 def test_pipelined_stream_feeds_the_watchdog_while_the_source_stalls() -> None:

@@ -1,4 +1,5 @@
-"""The live loop: frames -> SequenceMapper -> OnlineLimiter -> a sink (the PLC), with deadline accounting.
+"""The live loop: frames -> SequenceMapper -> OnlineLimiter -> a sink (the robot's controller: YuMi's PLC,
+InMoov's / NAO's robot PC), with deadline accounting.
 
 Per frame k, received at ``r_k`` (``Frame.received_s``), the deadline is ``r_k + period`` (the source's
 frame time): the next frame is due then. ``latency = done - r_k``; a frame done after its deadline is counted
@@ -11,10 +12,10 @@ Two loops, same accounting:
 * :func:`run_live_pipelined` (the live default): three threads. The *receiver* reads the source into a
   queue (never dropped; the queue grows if mapping falls behind, and the latency shows it); the *mapper*
   (calling thread) maps, filters and limits every frame in order (the temporal state sees every frame) and
-  publishes its command as the newest; the *sender* sends the newest command and waits for the PLC's ack. A
-  command that was superseded by a newer one before the sender got to it is not sent: its frame is done when
-  a command at least as new is acknowledged (the robot then has a target that contains that frame's motion)
-  and it is counted in ``superseded``, never silently. Mapping overlaps the Modbus round trip, and the
+  publishes its command as the newest; the *sender* sends the newest command and waits for the robot's ack.
+  A command that was superseded by a newer one before the sender got to it is not sent: its frame is done
+  when a command at least as new is acknowledged (the robot then has a target with that frame's motion)
+  and it is counted in ``superseded``, never silently. Mapping overlaps the robot's round trip, and the
   interpreter's thread switch interval is lowered to 0.5 ms while it runs so a socket answer does not wait
   up to 5 ms (CPython's default) for the mapper to yield the interpreter lock.
 """
@@ -32,6 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
+from pose2robot.errors import PlcError, PlcErrorKind, Pose2RobotError
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 from pose2robot.motion.online import OnlineLimiter
 from pose2robot.plc.motion import cancel_check
@@ -40,7 +42,7 @@ from pose2robot.sequences.temporal import SequenceMapper
 
 
 class JointSink(Protocol):
-    """Where commands go: ``send(q (14,) rad)`` returns once delivered (the PLC: acknowledged)."""
+    """Where commands go: ``send(q (n,) rad)`` returns once delivered (the PLC / robot PC: acknowledged)."""
 
     def send(self, q_rad: np.ndarray) -> None: ...
 
@@ -51,11 +53,68 @@ class PlcSink:
     def __init__(self, client, timeout_s: float = 0.5) -> None:  # noqa: ANN001 - plc.client.PlcClient
         self.client, self.timeout_s = client, timeout_s
 
+    @property
+    def address(self) -> str:
+        return str(self.client.address)
+
     def send(self, q_rad: np.ndarray) -> None:
         self.client.send_targets(q_rad, timeout_s=self.timeout_s)
 
     def q_actual_rad(self) -> np.ndarray:
         return self.client.read_feedback().q_actual_rad
+
+    def timeout_error(self, message: str) -> Pose2RobotError:
+        return PlcError(PlcErrorKind.TIMEOUT, self.address, message)
+
+
+class LinkSink:
+    """A connected ``RobotLinkClient`` (InMoov's / NAO's robot PC, docs/robots.md) as a sink: every command
+    is checked against the profile's limits before a byte is sent and waits for its ``ACK``. A command more
+    than ``velocity_rad_s * max_step_s`` (the client's ``move_to`` look-ahead, 0.1 s) from the previous one
+    (the pipelined loop sends only the newest command, so after a stall it can be several frames ahead) is
+    sent step-limited instead, as ``move_to`` approaches a far target: clipped to at most that far from the
+    read-back, counted in ``step_limited``; the following commands catch up. A robot PC without its own rate
+    limit never gets a jump. ``idle()`` sends a heartbeat (PING) so the robot PC's watchdog stays fed while
+    no frame comes (the pipelined loop's sender calls it every ``heartbeat_period_s`` it has nothing to send)."""
+
+    def __init__(self, client, max_step_s: float | None = None) -> None:  # noqa: ANN001 - RobotLinkClient
+        from pose2robot.robots.link.client import LOOKAHEAD_S
+
+        self.client = client
+        self.heartbeat_period_s = float(client.heartbeat_period_s)
+        profile = client.profile
+        self._max_step = np.asarray(profile.velocity_rad_s, dtype=float) * (
+            LOOKAHEAD_S if max_step_s is None else max_step_s
+        )
+        self._last: np.ndarray | None = None
+        self.step_limited = 0  #: commands sent clipped to the step limit around the read-back
+
+    @property
+    def address(self) -> str:
+        return str(self.client.where)
+
+    def send(self, q_rad: np.ndarray) -> None:
+        q = np.asarray(q_rad, dtype=float)
+        previous = self._last
+        if previous is None or q.shape != previous.shape or np.any(np.abs(q - previous) > self._max_step):
+            actual = self.q_actual_rad()
+            if q.shape == actual.shape and np.any(np.abs(q - actual) > self._max_step):
+                # between q and the read-back, both within the limits: so is the clipped target
+                q = np.clip(q, actual - self._max_step, actual + self._max_step)
+                self.step_limited += 1
+        self.client.send_targets(q)  # limits checked before anything is sent, then acknowledged
+        self._last = q.copy()
+
+    def idle(self) -> None:
+        self.client.heartbeat()
+
+    def q_actual_rad(self) -> np.ndarray:
+        return np.asarray(self.client.read_joints(), dtype=float)
+
+    def timeout_error(self, message: str) -> Pose2RobotError:
+        from pose2robot.robots.link.client import RobotLinkError
+
+        return RobotLinkError(f"{self.address}: {message}")
 
 
 class NullSink:
@@ -202,18 +261,29 @@ def run_live_pipelined(
         except BaseException as exc:  # noqa: BLE001 - handed to the mapper thread, re-raised there
             frames_q.put(_End(exc))
 
+    # a robot PC's heartbeat while no command is due (LinkSink); None: wait without one (the PLC's sink)
+    idle: Callable[[], None] | None = getattr(sink, "idle", None)
+    idle_period: float | None = getattr(sink, "heartbeat_period_s", None) if idle is not None else None
+
     def send() -> None:
         last = -1
         try:
             while True:
+                beat = False
                 with cond:
                     while (newest[0] is None or newest[0][0] == last) and not finished.is_set():
-                        cond.wait()
+                        if not cond.wait(idle_period) and idle is not None and last >= 0:
+                            beat = True
+                            break
                     item = newest[0]
-                    if item is None or item[0] == last:
+                    if not beat and (item is None or item[0] == last):
                         return
                 if stopped():  # the stop hook: no command after it
                     return
+                if beat and idle is not None:
+                    idle()  # outside the lock: the mapper may publish meanwhile
+                    continue
+                assert item is not None
                 n, q = item
                 sink.send(q)
                 done = time.perf_counter()

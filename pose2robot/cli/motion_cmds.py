@@ -360,8 +360,8 @@ def _check_in_range(tf, demo: Path) -> None:  # noqa: ANN001 - motion.timefn.Tim
         raise InvalidInput(
             f"{demo}: the fitted time function leaves the {tf.robot} joint limits ({limits.joint_names[j]} by "
             f"{np.degrees(over[j]):.2f} deg; {int(np.sum(over > 1e-9))} joint(s)): the motion is too fast or "
-            "sharp for these orders; try higher --orders (e.g. 5-15), a shorter window (record --start/--end) "
-            "or a lower record --teach-speed"
+            "sharp for these orders; try a shorter window (record --start/--end), a lower record --teach-speed "
+            "or other --orders (default 9-13)"
         )
 
 

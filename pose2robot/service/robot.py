@@ -39,6 +39,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from pose2robot.errors import MotionCancelled, PlcError, PlcErrorKind
+from pose2robot.motion.live import LinkSink
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.codec import Feedback
 from pose2robot.plc.motion import SendResult, checked_targets
@@ -232,16 +233,9 @@ class RobotLink:
             return f"{self._moves} single move(s)" if self._moves else None
 
     def claim_stream(self, label: str, on_stop: Callable[[], None]) -> StreamHold:
-        """Hold the robot for a live stream (YuMi's PLC only) until :meth:`StreamHold.release`. ``on_stop``
-        is called (once) when anything stops the stream, to wake its receiver. 409 ``RobotBusy`` while
-        single moves run or wait, or another stream holds."""
-        if not self.is_plc:
-            raise ServiceError(
-                409,
-                "RobotMismatch",
-                f"the live stream maps onto YuMi's 14 joints, but the cell's robot is {self.robot}; "
-                "start the stream without robot delivery",
-            )
+        """Hold the robot for a live stream until :meth:`StreamHold.release` (YuMi's PLC, or the InMoov /
+        NAO robot PC). ``on_stop`` is called (once) when anything stops the stream, to wake its receiver.
+        409 ``RobotBusy`` while single moves run or wait, or another stream holds."""
         with self._holder_lock:
             if self._stream is not None:
                 raise RobotBusy(self._stream.label, "POST /api/stream/stop first")
@@ -307,21 +301,40 @@ def _then_state(command: Callable[[RobotLinkClient], None]) -> Callable[[RobotLi
     return op
 
 
+#: How often a stream to a robot PC reads the actual joints back between its SETs (the stream status's
+#: ``q_actual_rad``; the PLC answers every command with its read-back), seconds.
+LINK_READBACK_PERIOD_S = 0.2
+#: A stream to a robot PC sends a heartbeat (PING) this often while no command is due (the emulator's
+#: watchdog: 0.5 s; ``RobotLinkClient.heartbeat_period_s``'s default), seconds.
+LINK_HEARTBEAT_PERIOD_S = 0.1
+
+
 class StreamHold:
-    """The robot held by a live stream (:meth:`RobotLink.claim_stream`): one PLC connection, opened at the
-    first command and kept for the stream, each command ``PlcClient.send_targets`` (checked against the
-    limits and the step limit, acknowledged). :meth:`cancelled` is the stream's stop hook: true once the
-    stream was asked to stop or the link was stopped; :meth:`send` then refuses to write."""
+    """The robot held by a live stream (:meth:`RobotLink.claim_stream`): one connection to the robot's
+    controller, opened at the first command and kept for the stream. YuMi: each command is
+    ``PlcClient.send_targets`` (checked against the limits and the step limit, acknowledged, answered with
+    the read-back). InMoov / NAO: each command goes through ``motion.live.LinkSink`` on the robot PC's
+    ``RobotLinkClient`` (checked against the profile's limits before a byte is sent, step-limited around the
+    read-back when it is far from the previous one, ``ACK``-ed), :meth:`idle` sends the heartbeat (PING)
+    while no command is due, and the actual joints are read back every :data:`LINK_READBACK_PERIOD_S`.
+    :meth:`cancelled` is the stream's stop hook: true once the stream was asked to stop or the link was
+    stopped; :meth:`send` then refuses to write and :meth:`idle` writes nothing."""
 
     def __init__(self, link: RobotLink, label: str, on_stop: Callable[[], None], generation: int) -> None:
         self.link, self.label = link, label
         self._on_stop, self._generation = on_stop, generation
         self._stop = threading.Event()
         self.released = threading.Event()
-        self._plc: Any = None
-        self.commands = 0  #: commands the PLC acknowledged
+        self._plc: Any = None  # PlcClient (YuMi) or RobotLinkClient (InMoov, NAO)
+        self._sink: LinkSink | None = None  # the robot PC's sink (None for the PLC)
+        self._read_back_s = 0.0
+        self.commands = 0  #: commands the controller acknowledged
+        self.heartbeats = 0  #: robot PC: heartbeats (PING) sent while no command was due
         self._last_seq = 0
-        self.q_actual_rad: np.ndarray | None = None  #: read-back of the latest acknowledged command
+        self.q_actual_rad: np.ndarray | None = None  #: the latest read-back (PLC: of the latest command)
+        #: how often :meth:`idle` must run while no command is due (robot PC); None for the PLC (no heartbeat:
+        #: its watchdog holds the robot when the stream stalls, docs/plc.md)
+        self.heartbeat_period_s: float | None = None if link.is_plc else LINK_HEARTBEAT_PERIOD_S
 
     def cancelled(self) -> bool:
         return self._stop.is_set() or self.link._generation_now() != self._generation
@@ -336,41 +349,83 @@ class StreamHold:
                 log.warning("stream stop hook failed: %s", exc)
 
     def read_actual(self) -> np.ndarray:
-        """The robot's actual joints (rad) on a short connection (the stream's start pose)."""
-        fb = self.link._exchange(lambda plc: plc.read_feedback())
-        return np.array(fb.q_actual_rad)
+        """The robot's actual joints (rad, the profile's order) on a short connection (the stream's start
+        pose); a robot PC holding a latched fault raises RobotLinkError naming it (reset first)."""
+        if self.link.is_plc:
+            fb = self.link._exchange(lambda plc: plc.read_feedback())
+            return np.array(fb.q_actual_rad)
+        state = self.link._exchange(lambda robot: robot.read_state())
+        if state.fault:
+            raise RobotLinkError(
+                f"{self.link.robot} robot PC {self.link.address} is holding: FAULT:{state.fault}; "
+                "POST /api/robot/reset first"
+            )
+        return np.array(state.q_actual_rad, dtype=float)
+
+    def _connected(self) -> Any:
+        if self._plc is None:
+            client = self.link._client()
+            client.connect()
+            self._plc = client
+            if not self.link.is_plc:
+                self._sink = LinkSink(client)
+        return self._plc
 
     def send(self, q_rad: np.ndarray) -> None:
         """One command of the stream; MotionCancelled (nothing written) once the hook is set."""
         if self.cancelled():
             raise MotionCancelled(self.link.address, self._last_seq)
         try:
-            if self._plc is None:
-                plc = self.link._client()
-                plc.connect()
-                self._plc = plc
-            result = self._plc.send_targets(q_rad, timeout_s=self.link.ack_timeout_s)
+            client = self._connected()
+            if self._sink is None:
+                result = client.send_targets(q_rad, timeout_s=self.link.ack_timeout_s)
+                self._last_seq, state = int(result.cmd_seq), result.state.name
+                self.q_actual_rad = np.array(result.q_actual_rad)
+            else:
+                self._sink.send(q_rad)  # limits checked before sending, step-limited if far, acknowledged
+                self._last_seq, state = self.commands + 1, "OK"
+                now = time.monotonic()
+                if now - self._read_back_s >= LINK_READBACK_PERIOD_S:
+                    self._read_back_s = now
+                    self.q_actual_rad = np.array(client.read_joints(), dtype=float)  # a latched fault raises
         except (PlcError, RobotLinkError) as exc:
             self.link.last_error, self.link.last_state = str(exc), None
             raise
         self.commands += 1
-        self._last_seq = int(result.cmd_seq)
-        self.q_actual_rad = np.array(result.q_actual_rad)
-        self.link.last_error, self.link.last_ok_s, self.link.last_state = None, time.time(), result.state.name
+        self.link.last_error, self.link.last_ok_s, self.link.last_state = None, time.time(), state
+
+    def idle(self) -> None:
+        """Robot PC: the heartbeat (PING) while no command is due, so its watchdog does not fault while the
+        stream's sender stalls; nothing is written once the stop hook is set or before the first command."""
+        if self._sink is None or self.cancelled():
+            return
+        try:
+            self._sink.idle()
+        except RobotLinkError as exc:
+            self.link.last_error, self.link.last_state = str(exc), None
+            raise
+        self.heartbeats += 1
 
     def release(self) -> None:
-        """End the hold: a controlled stop if anything was sent (the robot holds), disconnect, free the link."""
+        """End the hold: a controlled stop if anything was sent (STOP: the robot holds, its watchdog
+        disarms), disconnect, free the link."""
         self._stop.set()
         try:
             if self._plc is not None:
                 try:
-                    fb = self._plc.stop(timeout_s=self.link.ack_timeout_s)
-                    self.link.last_state = fb.state.name
-                except PlcError as exc:
+                    if self._sink is None:
+                        fb = self._plc.stop(timeout_s=self.link.ack_timeout_s)
+                        self.link.last_state = fb.state.name
+                    else:
+                        self.link.last_state = _then_state(RobotLinkClient.stop)(self._plc).state
+                except (PlcError, RobotLinkError) as exc:
                     self.link.last_error, self.link.last_state = str(exc), None
                     log.warning("controlled stop after the stream failed: %s", exc)
                 finally:
-                    self._plc.close()
+                    if self._sink is None:
+                        self._plc.close()
+                    else:
+                        self._plc.close(release=False)  # STOP was tried above; a dead link is not tried twice
                     self._plc = None
         finally:
             self.link._release_stream(self)

@@ -18,10 +18,27 @@ async function call(path, body) {
   return data;
 }
 
-$("start-form").addEventListener("submit", (e) => {
+// The robot the stream maps onto: the one chosen on the operator page (GET /api/robots); the mapping select
+// is YuMi's (InMoov and NAO use their profile's mapping, the API refuses a mapping for them).
+let chosen = { name: "yumi", label: "YuMi", cell: "yumi" };
+async function loadRobots() {
+  try {
+    const r = await (await fetch("/api/robots")).json();
+    const entry = r.robots.find((x) => x.name === r.selected) || { label: r.selected };
+    const cell = r.robots.find((x) => x.name === r.cell) || { label: r.cell };
+    chosen = { name: r.selected, label: entry.label, cell: r.cell };
+    $("mapping").disabled = r.selected !== "yumi";
+    $("robot-name").textContent = `robot: maps onto ${entry.label}` + (r.selected === r.cell
+      ? ` (the cell's robot)` : `; the cell's robot is ${cell.label}: choose it on the operator page to drive it`);
+  } catch (e) { $("error").textContent = String(e); }
+}
+
+$("start-form").addEventListener("submit", async (e) => {
   e.preventDefault();
-  call("/api/stream/start", { listen_host: $("host").value, listen_port: Number($("port").value),
-    mapping: $("mapping").value, robot: $("robot").checked });
+  await loadRobots();
+  const body = { listen_host: $("host").value, listen_port: Number($("port").value), robot: $("robot").checked };
+  if (chosen.name === "yumi") body.mapping = $("mapping").value;
+  call("/api/stream/start", body);
 });
 $("stop").addEventListener("click", () => call("/api/stream/stop"));
 
@@ -37,11 +54,21 @@ function draw(s) {
     for (const [a, b] of BONES) { g.beginPath(); g.moveTo(...P[a]); g.lineTo(...P[b]); g.stroke(); }
   }
   if (s.robot_arms_m) {
+    // fit the arms into the right half: YuMi's in yumi_body, InMoov's / NAO's in their chest frame
+    // (s.robot_arms_frame), whose sizes differ (NAO is 0.58 m tall)
+    const pts = [...s.robot_arms_m.left, ...s.robot_arms_m.right];
+    const ys = pts.map((p) => p[1]), zs = pts.map((p) => p[2]);
+    const span = Math.max(Math.max(...ys) - Math.min(...ys), Math.max(...zs) - Math.min(...zs), 0.05);
+    const scale = Math.min(400, 300 / span);
+    const cy = 180 + ((Math.max(...zs) + Math.min(...zs)) / 2) * scale;
+    const cx = 540 - ((Math.max(...ys) + Math.min(...ys)) / 2) * scale;
     for (const [side, colour] of [["left", "#1f5fbf"], ["right", "#c0392b"]]) {
-      const P = s.robot_arms_m[side].map((p) => px(p, 540, 340, 400));
+      const P = s.robot_arms_m[side].map((p) => px(p, cx, cy, scale));
       g.strokeStyle = colour;
-      g.beginPath(); g.moveTo(...P[0]); g.lineTo(...P[1]); g.lineTo(...P[2]); g.stroke();
+      g.beginPath(); g.moveTo(...P[0]); for (const q of P.slice(1)) g.lineTo(...q); g.stroke();
     }
+    g.fillStyle = "#444";
+    g.fillText(`${(s.robot && s.robot.label) || ""} arms (${s.robot_arms_frame})`, 400, 350);
   }
 }
 
@@ -50,17 +77,20 @@ async function poll() {
     const s = await (await fetch("/api/stream/status")).json();
     if (s.state === "idle") { $("figures").textContent = "idle"; $("robot-status").textContent = "robot: not driven by the stream"; }
     else {
-      $("figures").textContent = `${s.state} on ${s.listen}, ${s.mapping}: ${s.frame_rate_hz} frames/s, ` +
+      const label = (s.robot && s.robot.label) || "";
+      $("figures").textContent = `${s.state} on ${s.listen}, ${label} ${s.mapping} mapping: ${s.frame_rate_hz} frames/s, ` +
         `${s.frames} frames, ${s.missed_deadlines} missed deadlines, ${s.lost_frames} lost, ` +
         `${s.superseded_frames} superseded, latency p99 ${s.latency_ms_p99 ?? "-"} ms`;
       const r = s.robot;
-      $("robot-status").textContent = !r || !r.delivery ? "robot: not driven by the stream"
-        : r.drives ? `robot: DRIVEN by the stream (PLC ${r.address}), ${r.commands} commands acknowledged`
-        : `robot: released (PLC ${r.address}, ${r.commands} commands sent; the robot holds)`;
+      const ctrl = r && r.name === "yumi" ? "PLC" : "robot PC";
+      $("robot-status").textContent = !r || !r.delivery ? `robot: ${r ? r.label : ""} not driven by the stream`
+        : r.drives ? `robot: ${r.label} DRIVEN by the stream (${ctrl} ${r.address}), ${r.commands} commands acknowledged` +
+          (r.name === "yumi" ? "" : `, ${r.heartbeats} heartbeats`)
+        : `robot: ${r.label} released (${ctrl} ${r.address}, ${r.commands} commands sent; the robot holds)`;
       if (s.error) $("error").textContent = s.error;
       draw(s);
     }
   } catch (e) { $("error").textContent = String(e); }
   setTimeout(poll, 250);
 }
-poll();
+loadRobots().then(poll);

@@ -230,15 +230,16 @@ class LiveStream:
 
     def _robot_status(self) -> dict[str, Any]:
         """``name`` / ``label``: the robot the stream maps onto; ``drives``: the stream holds it now;
-        ``commands`` acknowledged by its controller; ``heartbeats`` sent to a robot PC while idle."""
+        ``commands`` acknowledged by its controller; ``heartbeats`` sent to a robot PC while idle;
+        ``step_limited``: robot-PC commands sent clipped around the read-back (``motion.live.LinkSink``)."""
         hold = self.hold
         named = {"name": self.robot_name, "label": LABELS[self.robot_name]}
         if hold is None:
             return {**named, "delivery": False, "drives": False, "address": None, "commands": 0, "heartbeats": 0,
-                    "q_actual_rad": None}  # fmt: skip
+                    "step_limited": 0, "q_actual_rad": None}  # fmt: skip
         q = hold.q_actual_rad
         return {**named, "delivery": True, "drives": not hold.released.is_set(), "address": self.robot_address,
-                "commands": hold.commands, "heartbeats": hold.heartbeats,
+                "commands": hold.commands, "heartbeats": hold.heartbeats, "step_limited": hold.step_limited,
                 "q_actual_rad": None if q is None else q.round(5).tolist()}  # fmt: skip
 
 

@@ -19,7 +19,9 @@ the watchdog disarmed). Reading the state uses its own connection and never wait
 failure (including a PLC whose state changed underneath a move) is recorded in ``last_error``.
 
 **One mover at a time.** A live stream that drives the robot (``service/api_stream.py``) holds the link for
-its whole run (:meth:`RobotLink.claim_stream` -> :class:`StreamHold`): single moves (``move_to``) and
+its whole run (:meth:`RobotLink.claim_stream` -> :class:`StreamHold`), on every robot (YuMi's PLC: each
+command ``PlcClient.send_targets``; InMoov / NAO: each command through ``motion.live.LinkSink`` on the robot
+PC's client, with a heartbeat while the stream has nothing to send): single moves (``move_to``) and
 ``reset`` are refused with 409 ``RobotBusy`` naming the stream while it holds, and a stream cannot claim
 the robot while a move runs or waits (409 naming the moves). The stream watches one stop hook
 (``StreamHold.cancelled``) that a stream stop, :meth:`RobotLink.end_stream` (a send that takes over),
@@ -405,6 +407,11 @@ class StreamHold:
             self.link.last_error, self.link.last_state = str(exc), None
             raise
         self.heartbeats += 1
+
+    @property
+    def step_limited(self) -> int:
+        """Robot PC: commands ``LinkSink`` sent clipped around the read-back (far from the previous one)."""
+        return 0 if self._sink is None else self._sink.step_limited
 
     def release(self) -> None:
         """End the hold: a controlled stop if anything was sent (STOP: the robot holds, its watchdog

@@ -284,3 +284,16 @@ def test_the_chosen_robot_must_be_the_cells(sim: CountingEmulator) -> None:
 def test_stream_page_names_the_robot(cell: TestClient) -> None:
     script = cell.get("/static/stream.js").text
     assert "r.label" in script and "robot_arms_frame" in script and "/api/robots" in script
+
+
+def test_a_faulted_robot_pc_fails_the_stream_before_any_command(
+    robot: str, cell: TestClient, sim: CountingEmulator
+) -> None:
+    """The start pose cannot be read from a robot PC holding a fault: the stream fails naming it (reset
+    first), nothing is sent, the link is free."""
+    sim.latch_fault("watchdog")
+    _start(cell)
+    s = _poll(lambda: (st := _status(cell))["state"] == "failed" and not st["robot"]["drives"] and st, 10.0)
+    assert s and "FAULT:watchdog" in s["error"] and "/api/robot/reset" in s["error"], _status(cell)
+    assert "SET" not in sim.kinds() and cell.get("/api/health").json()["plc"]["holder"] is None
+    assert cell.post("/api/robot/reset", headers=AUTH).json()["state"] == "OK"

@@ -155,9 +155,10 @@ def test_stream_drives_the_robot_from_its_actual_pose_and_stop_makes_it_hold(
     assert cell.get("/api/health").json()["plc"]["holder"].startswith("the live stream (listening on")
     first = sim.sets()[sets_before]
     np.testing.assert_allclose(first, q_start, atol=0.01)  # jerk-limited from the read-back, not from home
-    # the read-back in the status is the emulator's (it lags the commands by at most the read-back period)
+    # the status's read-back is the emulator's, at most ~0.2 s old (the read-back period): within v_max x 0.5 s
     assert _poll(lambda: _status(cell)["robot"]["q_actual_rad"] is not None, 5.0)
-    np.testing.assert_allclose(_status(cell)["robot"]["q_actual_rad"], sim.actual(), atol=0.3)
+    read_back = np.array(_status(cell)["robot"]["q_actual_rad"])
+    assert np.all(np.abs(read_back - sim.actual()) <= profile.velocity_rad_s * 0.5), (read_back, sim.actual())
     r = cell.post("/api/stream/stop", headers=AUTH)
     assert r.status_code == 200 and r.json()["state"] == "stopped"
     assert sim.kinds()[-2:] == ["STOP", "GET"], sim.kinds()[-5:]  # the hold's controlled stop and its read-back
@@ -297,3 +298,19 @@ def test_a_faulted_robot_pc_fails_the_stream_before_any_command(
     assert s and "FAULT:watchdog" in s["error"] and "/api/robot/reset" in s["error"], _status(cell)
     assert "SET" not in sim.kinds() and cell.get("/api/health").json()["plc"]["holder"] is None
     assert cell.post("/api/robot/reset", headers=AUTH).json()["state"] == "OK"
+
+
+def test_a_dropped_connection_is_reopened_and_the_stream_goes_on(cell: TestClient, sim: CountingEmulator) -> None:
+    """The robot PC drops the stream's connection on a SET: the client reconnects once (HELLO) and re-sends
+    the newest target; the stream keeps driving."""
+    sender = _start_streaming(cell, sim)
+    hellos = sim.kinds().count("HELLO")
+    sim.injection.drop_next_set = True
+    assert _poll(lambda: sim.kinds().count("HELLO") > hellos, 5.0)
+    n = sim.accepted_sets
+    assert _poll(lambda: sim.accepted_sets > n + 10, 10.0), _status(cell)
+    s = _status(cell)
+    assert s["state"] == "running" and s["robot"]["drives"] and s["error"] is None, s
+    assert cell.post("/api/stream/stop", headers=AUTH).status_code == 200
+    _assert_holds(cell, sim)
+    sender.join(timeout=5)

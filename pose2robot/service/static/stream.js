@@ -72,7 +72,9 @@ function draw(s) {
   }
 }
 
+let polls = 0;
 async function poll() {
+  if (++polls % 8 === 0) loadRobots();  // the robot chosen on the operator page may change meanwhile
   try {
     const s = await (await fetch("/api/stream/status")).json();
     if (s.state === "idle") { $("figures").textContent = "idle"; $("robot-status").textContent = "robot: not driven by the stream"; }

@@ -128,19 +128,19 @@ def invert_affine(affine: np.ndarray) -> np.ndarray:
     return cv2.invertAffineTransform(np.asarray(affine, dtype=np.float64))
 
 
-def warp(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.ndarray:
-    """Render the crop (out_size, out_size, 3) uint8, bilinear, grey outside the image."""
+def warp(image: np.ndarray, affine: np.ndarray, out_size: int, pad_value: int = PAD_VALUE) -> np.ndarray:
+    """Render the crop (out_size, out_size, 3) uint8, bilinear, ``pad_value`` (grey) outside the image."""
     return cv2.warpAffine(
         image,
         affine,
         (out_size, out_size),
         flags=cv2.INTER_LINEAR,
         borderMode=cv2.BORDER_CONSTANT,
-        borderValue=(PAD_VALUE, PAD_VALUE, PAD_VALUE),
+        borderValue=(pad_value, pad_value, pad_value),
     )
 
 
-def warp_downscale(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.ndarray:
+def warp_downscale(image: np.ndarray, affine: np.ndarray, out_size: int, pad_value: int = PAD_VALUE) -> np.ndarray:
     """Like :func:`warp` but area-averaged first when shrinking by more than 2x (avoids aliasing)."""
     scale = float(np.sqrt(abs(np.linalg.det(affine[:, :2]))))
     if scale < 0.5:
@@ -153,7 +153,7 @@ def warp_downscale(image: np.ndarray, affine: np.ndarray, out_size: int) -> np.n
             to_small = np.hstack([np.linalg.inv(pre), ((np.diag(np.linalg.inv(pre)) * 0.5) - 0.5)[:, None]])
             affine = affine @ np.vstack([invert_affine(to_small), [0, 0, 1]])
             image = small
-    return warp(image, affine, out_size)
+    return warp(image, affine, out_size, pad_value)
 
 
 def to_normalised(points_crop_px: np.ndarray, out_size: int) -> np.ndarray:

@@ -1,9 +1,20 @@
 """BlazePoseEstimator: RGB image -> one person's 15-joint skeleton through the BlazePose-based network.
 
-1. *Locate*: our PoseNet finder (the ``finder`` part of ``weights/posenet.pt``) on the letterboxed image
-   (or, with a caller's ``box``, on the square of ``box_scale`` x the box) gives rough joints and a person
-   score ``p1`` (< ``min_person_score`` -> :class:`NoPersonDetected`); the crop is MediaPipe's ROI of those
-   joints (:func:`.landmarks.roi_from_joints`, ``roi_scale``: centred on the hips, body upright).
+1. *Locate* (``first_crop``):
+
+   * ``"detector"``: MediaPipe's pose detector (:class:`.detector.PersonDetector`, ``weights/
+     blazepose_detector.pt``) finds every person in the letterboxed image (with a caller's ``box``: in the
+     square of ``box_scale`` x the box); one is chosen (:func:`.detection.select_person`): with ``box`` the
+     one whose body overlaps the box most, otherwise the most prominent (``select``: highest score, as
+     MediaPipe, or largest). Its ROI is MediaPipe's (:func:`.detection.roi_from_detection`, side
+     ``detection_scale`` x the body diameter), ``p1`` its score. Nobody found -> the finder's path below
+     when ``fallback`` (also tried when the detection's skeleton is not confirmed, see :meth:`estimate`),
+     else :class:`NoPersonDetected`.
+   * ``"finder"``: our PoseNet finder (the ``finder`` part of ``weights/posenet.pt``) on the same image
+     gives rough joints and a person score ``p1`` (< ``min_person_score`` -> :class:`NoPersonDetected`);
+     the crop is MediaPipe's ROI of those joints (:func:`.landmarks.roi_from_joints`, ``roi_scale``).
+
+   Only one person's crop goes on, so the skeleton is never a mix of two detections.
 2. *Skeleton*: :class:`~.heads.BlazePoseSkeleton` on the crop -> our 15 joints (2D, 3D in the crop's axes),
    confidences and ``p2``.
 3. ``passes`` = 2: a second crop, the ROI of the first pass's joints (``track_scale``), and step 2 again.
@@ -22,6 +33,8 @@ import numpy as np
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
 from pose2robot.vision.backend import WEIGHTS_FILE, _Lifecycle
+from pose2robot.vision.blazepose.detection import SELECTIONS, Detections, roi_from_detection, select_person
+from pose2robot.vision.blazepose.detector import PersonDetector
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import Roi, roi_from_joints, rotate_world_to_camera
 from pose2robot.vision.blazepose.runtime import SkeletonRunner
@@ -45,12 +58,16 @@ from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
 FIND_SCALE = 1.75
 TRACK_SCALE = 1.5
 BOX_SCALE = 1.5
+#: ROI side / body diameter from a detection (MediaPipe's 1.25, pose_detection_to_roi.pbtxt).
+DETECTION_SCALE = 1.25
+FIRST_CROPS = ("detector", "finder")
 
 
 class BlazePoseEstimator(_Lifecycle):
     """The estimator of the module docstring. ``weights``: a BlazePose weights file (:mod:`.weights`, any
     kind) or a ``(model, input_size)`` pair; ``finder_weights``: a PoseNet file with a ``finder`` part
-    (default the shipped ``weights/posenet.pt``)."""
+    (default the shipped ``weights/posenet.pt``); ``detector_weights``: the pose detector's file (default
+    the shipped ``weights/blazepose_detector.pt``)."""
 
     name = "blazepose"
 
@@ -67,12 +84,25 @@ class BlazePoseEstimator(_Lifecycle):
         engine: str = "torch",
         channels_last: bool = True,
         freeze: bool = True,
+        first_crop: str = "detector",
+        select: str = "score",
+        detection_scale: float = DETECTION_SCALE,
+        fallback: bool = True,
+        detector_weights: Path | str | None = None,
     ) -> None:
-        if passes not in (1, 2) or min(roi_scale, track_scale, box_scale) <= 0.5:
+        if passes not in (1, 2) or min(roi_scale, track_scale, box_scale, detection_scale) <= 0.5:
             raise ValueError(f"passes in (1, 2) and scales > 0.5 required, got {passes}, "
-                             f"{roi_scale}, {track_scale}, {box_scale}")  # fmt: skip
+                             f"{roi_scale}, {track_scale}, {box_scale}, {detection_scale}")  # fmt: skip
+        if first_crop not in FIRST_CROPS or select not in SELECTIONS:
+            raise ValueError(f"first_crop in {FIRST_CROPS} and select in {SELECTIONS} required, "
+                             f"got {first_crop!r}, {select!r}")  # fmt: skip
         self.passes, self.roi_scale, self.track_scale, self.box_scale = passes, roi_scale, track_scale, box_scale
+        self.first_crop, self.select, self.fallback = first_crop, select, fallback
+        self.detection_scale = detection_scale
         self.min_person_score = min_person_score
+        self._detector = None
+        if first_crop == "detector":
+            self._detector = PersonDetector(detector_weights, threads, freeze, box_scale, channels_last)
         model, size = load_skeleton(weights) if isinstance(weights, (str, Path)) else weights
         self._net = SkeletonRunner(model, size, threads, engine, channels_last, freeze)
         finder_path = Path(finder_weights) if finder_weights is not None else asset_path("weights", WEIGHTS_FILE)
@@ -82,8 +112,34 @@ class BlazePoseEstimator(_Lifecycle):
     def close(self) -> None:
         self._net.close()
         self._finder.close()
+        if self._detector is not None:
+            self._detector.close()
+
+    def people(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> Detections:
+        """Every person the detector finds (image px, best score first; empty with ``first_crop="finder"``)."""
+        if self._detector is None:
+            return Detections(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4, 2)))
+        return self._detector.detect(rgb, box)
 
     def locate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> tuple[Roi, float]:
+        """The first ROI and its person score ``p1`` (module docstring; NoPersonDetected when nobody is found)."""
+        roi, p1, _ = self._locate(rgb, box)
+        return roi, p1
+
+    def _locate(self, rgb: np.ndarray, box: Sequence[float] | None) -> tuple[Roi, float, str]:
+        if self._detector is not None:
+            det = self.people(rgb, box)
+            k = select_person(det, box, self.select)
+            if k is not None:
+                return roi_from_detection(det, k, self.detection_scale), float(det.scores[k]), "detector"
+            if not self.fallback:
+                h, w = rgb.shape[:2]
+                where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
+                raise NoPersonDetected(f"no person detected in {where}; use a photo showing a person, "
+                                       "most of the body in view")  # fmt: skip
+        return *self.locate_with_finder(rgb, box), "finder"
+
+    def locate_with_finder(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> tuple[Roi, float]:
         """The finder's ROI and person score (NoPersonDetected below ``min_person_score``)."""
         h, w = rgb.shape[:2]
         s = self._finder.input_size
@@ -112,17 +168,30 @@ class BlazePoseEstimator(_Lifecycle):
         j3 = rotate_world_to_camera(pred.joints_3d, roi.rotation_deg)
         return CropPrediction(pred.coords, j3, pred.confidence, pred.person), px
 
-    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
-        """As :meth:`pose2robot.vision.estimator.PoseEstimator.estimate`."""
-        check_rgb(rgb)
-        rgb = np.ascontiguousarray(rgb)
-        h, w = rgb.shape[:2]
-        roi, p1 = self.locate(rgb, box)
+    def _run(self, rgb: np.ndarray, roi: Roi, p1: float) -> tuple[CropPrediction, np.ndarray, float]:
+        """``passes`` passes from ``roi``: the last prediction, its 2D (image px) and the person score."""
         for k in range(self.passes):
             pred, px = self.skeleton(rgb, roi)
             if k + 1 < self.passes:
                 roi = roi_from_joints(px, self.track_scale)
-        score = 0.5 * (p1 + float(pred.person[0]))
+        return pred, px, 0.5 * (p1 + float(pred.person[0]))
+
+    def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
+        """As :meth:`pose2robot.vision.estimator.PoseEstimator.estimate`. With the detector and ``fallback``,
+        a detection whose skeleton is not confirmed (person score < ``min_person_score``) is compared with
+        the finder's crop, and the better-scoring of the two is kept (one crop's skeleton either way)."""
+        check_rgb(rgb)
+        rgb = np.ascontiguousarray(rgb)
+        h, w = rgb.shape[:2]
+        roi, p1, source = self._locate(rgb, box)
+        pred, px, score = self._run(rgb, roi, p1)
+        if source == "detector" and self.fallback and score < self.min_person_score:
+            try:
+                other = self._run(rgb, *self.locate_with_finder(rgb, box))
+            except NoPersonDetected:
+                other = None
+            if other is not None and other[2] > score:
+                pred, px, score = other
         if score < self.min_person_score:
             where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
             raise NoPersonDetected(

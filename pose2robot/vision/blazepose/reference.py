@@ -55,3 +55,45 @@ def compare_with_litert(weights: Path | str, tflite: Path | str, image: Path | s
     if out.heatmaps is not None:
         diff["heatmaps"] = float(np.abs(out.heatmaps.numpy()[0].transpose(1, 2, 0) - ref["Identity_3"][0]).max())
     return diff
+
+
+def detector_litert_outputs(tflite: Path | str, x_nhwc: np.ndarray, threads: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """The pose detector graph on (1, 224, 224, 3) float32 RGB in [-1, 1]: score logits (2254,), regression
+    (2254, 12)."""
+    out = litert_outputs(tflite, x_nhwc, threads)
+    return out["Identity_1"].reshape(-1), out["Identity"].reshape(-1, 12)
+
+
+def detector_input(rgb: np.ndarray) -> np.ndarray:
+    """An image letterboxed (black border) into the detector's (1, 224, 224, 3) float32 input in [-1, 1], as
+    :class:`~.detector.PersonDetector` makes it."""
+    from pose2robot.vision.geometry import letterbox_transform, warp_downscale
+
+    h, w = rgb.shape[:2]
+    x = warp_downscale(rgb, letterbox_transform(h, w, 224), 224, pad_value=0)
+    return (x.astype(np.float32) / np.float32(127.5) - np.float32(1.0))[None]
+
+
+def compare_detector_with_litert(weights: Path | str, tflite: Path | str, image: Path | str) -> dict[str, float]:
+    """Max abs differences torch (the shipped float16 file) vs LiteRT on ``image``: score logits, box and
+    keypoint regressions (input px), and the decoded top detection's keypoints (input px)."""
+    from pose2robot.vision.blazepose.detection import decode, ssd_anchors, weighted_nms
+    from pose2robot.vision.blazepose.detector_convert import load_detector
+
+    x = detector_input(read_image(image))
+    ref_logits, ref_reg = detector_litert_outputs(tflite, x)
+    with torch.inference_mode():
+        out = load_detector(weights)(torch.from_numpy(x).permute(0, 3, 1, 2))
+    logits, reg = out.score_logits.numpy()[0], out.regression.numpy()[0]
+    anchors = ssd_anchors()
+    ours, ref = weighted_nms(decode(logits, reg, anchors)), weighted_nms(decode(ref_logits, ref_reg, anchors))
+    diff = {
+        "score_logits": float(np.abs(logits - ref_logits).max()),
+        "regression_px": float(np.abs(reg - ref_reg).max()),
+        "detections": float(len(ours)),
+        "reference_detections": float(len(ref)),
+    }
+    if len(ours) and len(ref):
+        diff["top_keypoints_px"] = float(224 * np.abs(ours.keypoints[0] - ref.keypoints[0]).max())
+        diff["top_score"] = float(abs(ours.scores[0] - ref.scores[0]))
+    return diff

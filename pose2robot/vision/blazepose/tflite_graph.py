@@ -52,16 +52,21 @@ class TfliteGraph:
         raise Pose2RobotError(f"the graph has no output {name!r}; outputs: {[self.names[t] for t in self.outputs]}")
 
     def constant(self, tensor: int) -> np.ndarray:
-        """A constant tensor as float32 (through its DEQUANTIZE op when stored as float16)."""
-        if tensor in self.constants:
-            return self.constants[tensor].astype(np.float32)
-        op = self.producer().get(tensor)
-        if op is not None and op.kind == "DEQUANTIZE" and op.inputs[0] in self.constants:
-            return self.constants[op.inputs[0]].astype(np.float32)
+        """A constant tensor as float32, through the DEQUANTIZE (float16 storage) and DENSIFY (sparse
+        storage, densified when read) ops that produce it."""
+        prod = self.producer()
+        t = tensor
+        while t not in self.constants:
+            op = prod.get(t)
+            if op is None or op.kind not in ("DEQUANTIZE", "DENSIFY"):
+                break
+            t = op.inputs[0]
+        if t in self.constants:
+            return self.constants[t].astype(np.float32)
         raise Pose2RobotError(f"tensor {tensor} ({self.names[tensor]}) is not a constant")
 
     def ancestors(self, output_names: list[str]) -> list[TfliteOp]:
-        """The operators (excluding DEQUANTIZE) that the named outputs depend on, in graph order."""
+        """The operators (excluding DEQUANTIZE and DENSIFY) that the named outputs depend on, in graph order."""
         prod = self.producer()
         seen: set[int] = set()
         stack = [self.output_id(n) for n in output_names]
@@ -71,7 +76,7 @@ class TfliteGraph:
                 continue
             seen.add(op.index)
             stack.extend(op.inputs)
-        return [op for op in self.ops if op.index in seen and op.kind != "DEQUANTIZE"]
+        return [op for op in self.ops if op.index in seen and op.kind not in ("DEQUANTIZE", "DENSIFY")]
 
 
 def _options(model: Any, op: Any, kind: str) -> dict[str, Any]:
@@ -101,6 +106,42 @@ def _options(model: Any, op: Any, kind: str) -> dict[str, Any]:
     if kind == "DEPTHWISE_CONV_2D":
         out["multiplier"] = o.DepthMultiplier()
     return out
+
+
+def _index_vector(table: Any, kind: int) -> np.ndarray:
+    import tflite
+
+    vector = {1: tflite.Int32Vector, 2: tflite.Uint16Vector, 3: tflite.Uint8Vector}[kind]()
+    vector.Init(table.Bytes, table.Pos)
+    return np.asarray(vector.ValuesAsNumpy(), dtype=np.int64)
+
+
+def densify_csr(values: np.ndarray, shape: tuple[int, ...], segments: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """The dense tensor of a TFLite sparse constant whose leading dimensions are dense and whose last one is
+    CSR (what the pose detector stores; the ``DENSIFY`` op's arithmetic): row ``r`` of the flattened leading
+    dimensions holds ``values[segments[r]:segments[r + 1]]`` at the columns ``indices[...]``."""
+    rows, cols = int(np.prod(shape[:-1])), shape[-1]
+    if segments.shape != (rows + 1,) or segments[0] != 0 or segments[-1] != values.size or values.size != indices.size:
+        raise Pose2RobotError(f"inconsistent CSR sparsity: {rows} rows, {segments.size} segments, "
+                              f"{indices.size} indices, {values.size} values")  # fmt: skip
+    if indices.size and (indices.min() < 0 or indices.max() >= cols or np.any(np.diff(segments) < 0)):
+        raise Pose2RobotError(f"CSR indices outside [0, {cols}) or decreasing segments")
+    dense = np.zeros((rows, cols), values.dtype)
+    dense[np.repeat(np.arange(rows), np.diff(segments)), indices] = values
+    return dense.reshape(shape)
+
+
+def _densify(values: np.ndarray, shape: tuple[int, ...], sparsity: Any, name: str) -> np.ndarray:
+    order = [int(i) for i in sparsity.TraversalOrderAsNumpy()]
+    meta = [sparsity.DimMetadata(i) for i in range(sparsity.DimMetadataLength())]
+    supported = (order == list(range(len(shape))) and sparsity.BlockMapLength() == 0 and len(meta) == len(shape)
+                 and all(m.Format() == 0 for m in meta[:-1]) and meta[-1].Format() == 1)  # fmt: skip
+    if not supported:
+        raise Pose2RobotError(f"sparse tensor {name}: only dense leading dimensions + a CSR last one are read")
+    last = meta[-1]
+    segments = _index_vector(last.ArraySegments(), last.ArraySegmentsType())
+    indices = _index_vector(last.ArrayIndices(), last.ArrayIndicesType())
+    return densify_csr(values, shape, segments, indices)
 
 
 def read_tflite(path: Path | str) -> TfliteGraph:
@@ -134,6 +175,8 @@ def read_tflite(path: Path | str) -> TfliteGraph:
         shapes.append(shape)
         data = model.Buffers(tensor.Buffer()).DataAsNumpy() if tensor.Buffer() else 0
         if not isinstance(data, int) and tensor.Type() in _NUMPY_OF_TFLITE_TYPE:
-            constants[t] = np.frombuffer(data.tobytes(), _NUMPY_OF_TFLITE_TYPE[tensor.Type()]).reshape(shape)
+            values = np.frombuffer(data.tobytes(), _NUMPY_OF_TFLITE_TYPE[tensor.Type()])
+            sparsity = tensor.Sparsity()
+            constants[t] = values.reshape(shape) if sparsity is None else _densify(values, shape, sparsity, names[-1])
     return TfliteGraph(tuple(ops), tuple(names), tuple(shapes), tuple(int(t) for t in graph.InputsAsNumpy()),
                        tuple(int(t) for t in graph.OutputsAsNumpy()), constants)  # fmt: skip

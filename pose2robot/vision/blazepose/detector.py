@@ -1,0 +1,97 @@
+"""PersonDetector: RGB image -> every person MediaPipe's pose detector finds, in image pixels.
+
+The image (or, with a caller's box, the square of ``box_scale`` x the box about its centre) is letterboxed
+into the detector's 224 input (RGB in [-1, 1], black border: MediaPipe's ``keep_aspect_ratio``,
+``BORDER_ZERO``); the network (:mod:`.detector_net`, traced + frozen) gives the raw
+outputs (channels-last: ~25 % faster here), :mod:`.detection` decodes, suppresses and maps them back to the image.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from pose2robot.resources import asset_path
+from pose2robot.vision.blazepose.detection import Detections, decode, map_detections, ssd_anchors, weighted_nms
+from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, load_detector
+from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
+from pose2robot.vision.geometry import crop_transform, given_box, invert_affine, letterbox_transform, warp_downscale
+
+BOX_SCALE = 1.5
+
+
+class PersonDetector:
+    """``detect(rgb, box=None) -> Detections`` (image px, best first); ``close()`` frees it. ``weights``: a
+    detector weights file (default the shipped ``weights/blazepose_detector.pt``) or the module itself."""
+
+    def __init__(
+        self,
+        weights: Path | str | BlazePoseDetectorNet | None = None,
+        threads: int = 1,
+        freeze: bool = True,
+        box_scale: float = BOX_SCALE,
+        channels_last: bool = True,
+    ) -> None:
+        if box_scale <= 0.5:
+            raise ValueError(f"box_scale must be > 0.5, got {box_scale}")
+        if weights is None:
+            weights = asset_path("weights", DETECTOR_FILE)
+        model = weights if isinstance(weights, BlazePoseDetectorNet) else load_detector(weights)
+        torch.set_num_threads(max(1, threads))
+        self.box_scale, self.channels_last = box_scale, channels_last
+        self._anchors = ssd_anchors()
+        s = DETECTOR_INPUT_SIZE
+        fn: torch.nn.Module | torch.jit.ScriptModule = _Raw(model.eval()).eval()
+        fmt = torch.channels_last if channels_last else torch.contiguous_format
+        fn = fn.to(memory_format=fmt)  # type: ignore[call-overload]
+        if freeze:
+            with torch.inference_mode(), warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # tracer shape notes; jit.freeze's deprecation notice
+                example = torch.zeros(1, 3, s, s).contiguous(memory_format=fmt)
+                fn = torch.jit.freeze(torch.jit.trace(fn, example))
+        self._fn: torch.nn.Module | torch.jit.ScriptModule | None = fn
+        self.raw(np.zeros((1, s, s, 3), np.uint8))  # warm up
+
+    def raw(self, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 224, 224, 3) uint8 RGB -> score logits (n, 2254), regression (n, 2254, 12)."""
+        s = DETECTOR_INPUT_SIZE
+        if inputs.ndim != 4 or inputs.shape[1:] != (s, s, 3) or inputs.dtype != np.uint8:
+            raise ValueError(f"expected (n, {s}, {s}, 3) uint8 inputs, got {inputs.shape} {inputs.dtype}")
+        if self._fn is None:
+            raise RuntimeError("PersonDetector is closed")
+        with torch.inference_mode():
+            x = torch.from_numpy(np.ascontiguousarray(inputs)).permute(0, 3, 1, 2).float().mul_(1.0 / 127.5).sub_(1.0)
+            fmt = torch.channels_last if self.channels_last else torch.contiguous_format
+            logits, reg = self._fn(x.contiguous(memory_format=fmt))
+        return logits.numpy(), reg.numpy()
+
+    def detect(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> Detections:
+        """Every detection (score >= 0.2, after weighted NMS) of ``rgb`` (H, W, 3) uint8, in image px; with
+        ``box`` (x0, y0, x1, y1) the detector sees only the square of ``box_scale`` x the box."""
+        h, w = rgb.shape[:2]
+        s = DETECTOR_INPUT_SIZE
+        if box is None:
+            affine = letterbox_transform(h, w, s)
+        else:
+            b = given_box(box, h, w)
+            affine = crop_transform(b.centre_px, self.box_scale * b.size_px, s)
+        logits, reg = self.raw(warp_downscale(rgb, affine, s, pad_value=0)[None])
+        det = weighted_nms(decode(logits[0], reg[0], self._anchors))
+        return map_detections(det, invert_affine(affine))
+
+    def close(self) -> None:
+        self._fn = None
+
+
+class _Raw(torch.nn.Module):
+    def __init__(self, model: BlazePoseDetectorNet) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        o = self.model(x)
+        return o.score_logits, o.regression

@@ -38,6 +38,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "det175": {"first_crop": "detector", "detection_scale": 1.75},
     "det_size": {"first_crop": "detector", "select": "size"},
     "det_nofallback": {"first_crop": "detector", "fallback": False},
+    "det_min02": {"first_crop": "detector", "min_detection_score": 0.2},
     "det2": {"first_crop": "detector", "passes": 2},
     "det15_2": {"first_crop": "detector", "detection_scale": 1.5, "passes": 2},
 }

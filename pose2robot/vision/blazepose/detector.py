@@ -16,7 +16,14 @@ import numpy as np
 import torch
 
 from pose2robot.resources import asset_path
-from pose2robot.vision.blazepose.detection import Detections, decode, map_detections, ssd_anchors, weighted_nms
+from pose2robot.vision.blazepose.detection import (
+    MIN_SCORE,
+    Detections,
+    decode,
+    map_detections,
+    ssd_anchors,
+    weighted_nms,
+)
 from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, load_detector
 from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
 from pose2robot.vision.geometry import crop_transform, given_box, invert_affine, letterbox_transform, warp_downscale
@@ -69,9 +76,9 @@ class PersonDetector:
             logits, reg = self._fn(x.contiguous(memory_format=fmt))
         return logits.numpy(), reg.numpy()
 
-    def detect(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> Detections:
-        """Every detection (score >= 0.2, after weighted NMS) of ``rgb`` (H, W, 3) uint8, in image px; with
-        ``box`` (x0, y0, x1, y1) the detector sees only the square of ``box_scale`` x the box."""
+    def detect(self, rgb: np.ndarray, box: Sequence[float] | None = None, min_score: float = MIN_SCORE) -> Detections:
+        """Every detection (score >= ``min_score``, after weighted NMS) of ``rgb`` (H, W, 3) uint8, in image px;
+        with ``box`` (x0, y0, x1, y1) the detector sees only the square of ``box_scale`` x the box."""
         h, w = rgb.shape[:2]
         s = DETECTOR_INPUT_SIZE
         if box is None:
@@ -80,7 +87,7 @@ class PersonDetector:
             b = given_box(box, h, w)
             affine = crop_transform(b.centre_px, self.box_scale * b.size_px, s)
         logits, reg = self.raw(warp_downscale(rgb, affine, s, pad_value=0)[None])
-        det = weighted_nms(decode(logits[0], reg[0], self._anchors))
+        det = weighted_nms(decode(logits[0], reg[0], self._anchors, min_score=min_score))
         return map_detections(det, invert_affine(affine))
 
     def close(self) -> None:

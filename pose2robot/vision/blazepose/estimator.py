@@ -2,14 +2,14 @@
 
 1. *Locate* (``first_crop``):
 
-   * ``"detector"``: MediaPipe's pose detector (:class:`.detector.PersonDetector`, ``weights/
-     blazepose_detector.pt``) finds every person in the letterboxed image (with a caller's ``box``: in the
-     square of ``box_scale`` x the box); one is chosen (:func:`.detection.select_person`): with ``box`` the
-     one whose body overlaps the box most, otherwise the most prominent (``select``: highest score, as
-     MediaPipe, or largest). Its ROI is MediaPipe's (:func:`.detection.roi_from_detection`, side
-     ``detection_scale`` x the body diameter), ``p1`` its score. Nobody found -> the finder's path below
-     when ``fallback`` (also tried when the detection's skeleton is not confirmed, see :meth:`estimate`),
-     else :class:`NoPersonDetected`.
+   * ``"detector"``: MediaPipe's pose detector (:class:`.detector.PersonDetector`,
+     ``weights/blazepose_detector.pt``) finds every person (score >= ``min_detection_score``) in the
+     letterboxed image (with a caller's ``box``: in the square of ``box_scale`` x the box); one is chosen
+     (:func:`.detection.select_person`): with ``box`` the one whose body overlaps the box most, otherwise
+     the most prominent (``select``: highest score, as MediaPipe, or largest). Its ROI is MediaPipe's
+     (:func:`.detection.roi_from_detection`, side ``detection_scale`` x the body diameter), ``p1`` its
+     score. Nobody found -> the finder's path below when ``fallback`` (also tried when the detection's
+     skeleton is not confirmed, see :meth:`estimate`), else :class:`NoPersonDetected`.
    * ``"finder"``: our PoseNet finder (the ``finder`` part of ``weights/posenet.pt``) on the same image
      gives rough joints and a person score ``p1`` (< ``min_person_score`` -> :class:`NoPersonDetected`);
      the crop is MediaPipe's ROI of those joints (:func:`.landmarks.roi_from_joints`, ``roi_scale``).
@@ -61,6 +61,9 @@ BOX_SCALE = 1.5
 #: ROI side / body diameter from a detection (MediaPipe's 1.25, pose_detection_to_roi.pbtxt).
 DETECTION_SCALE = 1.25
 FIRST_CROPS = ("detector", "finder")
+#: Detections scoring below this are not candidates: MediaPipe Pose's default ``min_detection_confidence``,
+#: which its solution writes into the detector's ``min_score_thresh`` (the graph's own default is 0.2).
+MIN_DETECTION_SCORE = 0.5
 
 
 class BlazePoseEstimator(_Lifecycle):
@@ -89,6 +92,7 @@ class BlazePoseEstimator(_Lifecycle):
         detection_scale: float = DETECTION_SCALE,
         fallback: bool = True,
         detector_weights: Path | str | None = None,
+        min_detection_score: float = MIN_DETECTION_SCORE,
     ) -> None:
         if passes not in (1, 2) or min(roi_scale, track_scale, box_scale, detection_scale) <= 0.5:
             raise ValueError(f"passes in (1, 2) and scales > 0.5 required, got {passes}, "
@@ -98,7 +102,7 @@ class BlazePoseEstimator(_Lifecycle):
                              f"got {first_crop!r}, {select!r}")  # fmt: skip
         self.passes, self.roi_scale, self.track_scale, self.box_scale = passes, roi_scale, track_scale, box_scale
         self.first_crop, self.select, self.fallback = first_crop, select, fallback
-        self.detection_scale = detection_scale
+        self.detection_scale, self.min_detection_score = detection_scale, min_detection_score
         self.min_person_score = min_person_score
         self._detector = None
         if first_crop == "detector":
@@ -119,7 +123,7 @@ class BlazePoseEstimator(_Lifecycle):
         """Every person the detector finds (image px, best score first; empty with ``first_crop="finder"``)."""
         if self._detector is None:
             return Detections(np.zeros(0), np.zeros((0, 4)), np.zeros((0, 4, 2)))
-        return self._detector.detect(rgb, box)
+        return self._detector.detect(rgb, box, self.min_detection_score)
 
     def locate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> tuple[Roi, float]:
         """The first ROI and its person score ``p1`` (module docstring; NoPersonDetected when nobody is found)."""

@@ -61,3 +61,11 @@ def find_landmark_model(cache: Path | None = None) -> Path | None:
     candidates = [Path(env)] if env else []
     candidates.append((cache or default_cache()) / "blazepose" / "pose_landmark_full.tflite")
     return next((p for p in candidates if p.is_file()), None)
+
+
+def find_detector_model(cache: Path | None = None) -> Path | None:
+    """``pose_detection.tflite`` from ``$POSE2ROBOT_POSE_DETECTION_TFLITE`` or the cache, None when absent."""
+    env = os.environ.get("POSE2ROBOT_POSE_DETECTION_TFLITE")
+    candidates = [Path(env)] if env else []
+    candidates.append((cache or default_cache()) / "blazepose" / "pose_detection.tflite")
+    return next((p for p in candidates if p.is_file()), None)

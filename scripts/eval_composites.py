@@ -1,0 +1,135 @@
+"""Two-person composites of LSPET validation people: does the skeleton belong to one person, and which?
+
+    python scripts/eval_composites.py --lspet ../shared/data/lspet --out runs/h15/composites.json \
+        [--variants finder det] [--pairs 350] [--tile 288] [--save-examples runs/h15/composites]
+
+Validation photos 2k and 2k + 1 (annotation order) make composite k: each person cut out as a square tile
+(``pose2robot.vision.blazepose.composite.person_tile``: labelled box 75 % of the tile), left and right in
+one canvas. Per variant (``BlazePoseEstimator`` keyword arguments, as ``eval_person_finding.py``):
+
+* no box: the share of composites with a skeleton (found), of skeletons that mix the people (``mixed``:
+  >= 3 of the 14 LSP joints sit on the person not chosen; ``composite.attribute``), which side was chosen,
+  PCK@0.2 against the chosen person; and the *single-person figure*: the same estimator on the chosen
+  person's tile alone, PCK against that person (paired: the same people);
+* ``box`` = either person's labelled box: the share where the skeleton belongs to the boxed person, and
+  PCK against that person.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from eval_person_finding import VARIANTS  # noqa: E402
+
+from pose2robot.errors import NoPersonDetected  # noqa: E402
+from pose2robot.vision.blazepose.composite import Labelled, attribute, compose, pck_person, person_tile  # noqa: E402
+from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
+from pose2robot.vision.evaluate import _label_box  # noqa: E402
+from pose2robot.vision.image_io import read_image  # noqa: E402
+from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _skeleton(est: BlazePoseEstimator, image: np.ndarray, box: Any = None) -> np.ndarray | None:
+    try:
+        return np.asarray(est.estimate(image, box=box).keypoints_2d_px, float)
+    except NoPersonDetected:
+        return None
+
+
+def evaluate(
+    est: BlazePoseEstimator, composites: list[Labelled], tiles: list[tuple[Labelled, Labelled]]
+) -> dict[str, Any]:
+    found = mixed = 0
+    chosen_left = 0
+    pck_chosen: list[float] = []
+    pck_single: list[float] = []
+    on_other: list[int] = []
+    box_right = box_total = 0
+    pck_box: list[float] = []
+    for comp, pair in zip(composites, tiles, strict=True):
+        sk = _skeleton(est, comp.image)
+        if sk is not None:
+            found += 1
+            a = attribute(sk, comp.keypoints_px, comp.visible)
+            mixed += a.mixed
+            chosen_left += a.chosen == 0
+            on_other.append(a.joints_on_other)
+            pck_chosen.append(a.pck[a.chosen])
+            tile = pair[a.chosen]
+            single = _skeleton(est, tile.image)
+            pck_single.append(0.0 if single is None else pck_person(single, tile.keypoints_px[0], tile.visible[0]))
+        for p in range(2):
+            box = _label_box(comp.keypoints_px[p], comp.visible[p])
+            skb = _skeleton(est, comp.image, box)
+            box_total += 1
+            if skb is None:
+                pck_box.append(0.0)
+                continue
+            a = attribute(skb, comp.keypoints_px, comp.visible)
+            box_right += a.chosen == p and not a.mixed
+            pck_box.append(a.pck[p])
+    n = len(composites)
+    return {
+        "composites": n,
+        "found": found / n,
+        "mixed_share_of_skeletons": mixed / max(found, 1),
+        "mixed": mixed,
+        "joints_on_other_max": int(max(on_other, default=0)),
+        "joints_on_other_hist": {str(k): int(np.sum(np.array(on_other) == k)) for k in range(15) if k in on_other},
+        "chosen_left_share": chosen_left / max(found, 1),
+        "pck02_chosen": float(np.mean(pck_chosen)) if pck_chosen else float("nan"),
+        "pck02_same_people_alone": float(np.mean(pck_single)) if pck_single else float("nan"),
+        "box_selects_boxed_person": box_right / box_total,
+        "pck02_boxed_person": float(np.mean(pck_box)),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--lspet", type=Path, required=True, help="LSPET folder (annotations.json, images/)")
+    p.add_argument("--weights", type=Path, default=ROOT / "weights" / "blazepose_skeleton.pt")
+    p.add_argument("--variants", nargs="+", default=["finder", "det"], choices=sorted(VARIANTS))
+    p.add_argument("--pairs", type=int, default=350, help="number of composites (at most 350)")
+    p.add_argument("--tile", type=int, default=288, help="tile side px (canvas tile x 2 tile)")
+    p.add_argument("--save-examples", type=Path, help="write the first 8 composites as PNG here")
+    p.add_argument("--out", type=Path)
+    args = p.parse_args(argv)
+    data = load_lspet(args.lspet)
+    _, val = split_indices(len(data))
+    composites, tiles = [], []
+    for k in range(min(args.pairs, len(val) // 2)):
+        pair = []
+        for i in (val[2 * k], val[2 * k + 1]):
+            pair.append(person_tile(read_image(data.files[i]), data.keypoints_px[i], data.visible[i], args.tile))
+        tiles.append((pair[0], pair[1]))
+        composites.append(compose(pair[0], pair[1]))
+    if args.save_examples:
+        args.save_examples.mkdir(parents=True, exist_ok=True)
+        for k, c in enumerate(composites[:8]):
+            cv2.imwrite(str(args.save_examples / f"composite_{k:03d}.png"), cv2.cvtColor(c.image, cv2.COLOR_RGB2BGR))
+    result: dict[str, Any] = {"pairs": len(composites), "tile": args.tile, "weights": str(args.weights), "variants": {}}
+    for name in args.variants:
+        with BlazePoseEstimator(args.weights, threads=1, **VARIANTS[name]) as est:
+            result["variants"][name] = {"config": VARIANTS[name], **evaluate(est, composites, tiles)}
+        print(name, json.dumps(result["variants"][name]), flush=True)
+    text = json.dumps(result, indent=2)
+    print(text)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -4,11 +4,13 @@
   visible joints, scaled so it fills ``fill`` of the tile, centred; grey outside the photo) with its labels
   moved along; :func:`compose` puts two tiles side by side (``gap`` px of grey between them).
 * :func:`attribute`: which person a skeleton (15 joints, image px) belongs to and whether it mixes them.
-  PCK@0.2 against each person (LSP joints, visible labels, each person's own torso size); the skeleton is
-  *chosen* as the person with the higher PCK (ties: the smaller median distance of the 14 LSP joints). A
-  joint *sits on* a person when its distance to that person's nearest visible labelled joint (any joint:
-  left/right swaps stay with their owner) is smaller than to the other person's. The skeleton *mixes
-  people* when at least :data:`MIXED_JOINTS` (3) of its 14 LSP joints sit on the person not chosen.
+  PCK@0.2 against each person (LSP joints, visible labels, each person's own torso size). A joint *sits on*
+  a person when its distance to that person's nearest visible labelled joint (any joint: left/right swaps
+  stay with their owner) is smaller than to the other person's (ties: the second person). The skeleton
+  *belongs to* (``chosen``) the person most of its 14 LSP joints sit on (ties: the higher PCK); it *mixes
+  people* when at least :data:`MIXED_JOINTS` (3) of them sit on the other one. (Chosen by where the joints
+  are, not by PCK: a PCK threshold scales with each person's labelled torso, which LSPET's placeholder
+  coordinates of unseen joints can inflate.)
 """
 
 from __future__ import annotations
@@ -91,8 +93,8 @@ def attribute(skeleton_px: np.ndarray, keypoints_px: np.ndarray, visible: np.nda
     if kp.shape != (2, 15, 2) or vis.shape != (2, 15) or sk.shape != (15, 2):
         raise ValueError(f"expected (15, 2), (2, 15, 2), (2, 15); got {sk.shape}, {kp.shape}, {vis.shape}")
     pck = [pck_person(sk, kp[p], vis[p]) for p in range(2)]
-    median = [float(np.median(np.linalg.norm(sk[_LSP] - kp[p][_LSP], axis=-1))) for p in range(2)]
-    chosen = 0 if (pck[0], -median[0]) >= (pck[1], -median[1]) else 1
     d = [_nearest(sk[_LSP], kp[p], vis[p]) for p in range(2)]
-    on_other = int(np.sum(d[1 - chosen] < d[chosen]))
-    return Attribution((pck[0], pck[1]), chosen, on_other, on_other >= MIXED_JOINTS)
+    on = [int(np.sum(d[0] < d[1])), 0]
+    on[1] = len(_LSP) - on[0]
+    chosen = 0 if (on[0], pck[0]) >= (on[1], pck[1]) else 1
+    return Attribution((pck[0], pck[1]), chosen, on[1 - chosen], on[1 - chosen] >= MIXED_JOINTS)

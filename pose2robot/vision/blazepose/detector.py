@@ -3,7 +3,8 @@
 The image (or, with a caller's box, the square of ``box_scale`` x the box about its centre) is letterboxed
 into the detector's 224 input (RGB in [-1, 1], black border: MediaPipe's ``keep_aspect_ratio``,
 ``BORDER_ZERO``); the network (:mod:`.detector_net`, traced + frozen) gives the raw
-outputs (channels-last: ~25 % faster here), :mod:`.detection` decodes, suppresses and maps them back to the image.
+outputs (``engine="torch"``, channels-last: ~25 % faster here than NCHW; or ``"onnxruntime"``, the module
+exported to ONNX in memory, as :mod:`.runtime`), :mod:`.detection` decodes, suppresses and maps them back to the image.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from pose2robot.vision.blazepose.detection import (
 )
 from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, load_detector
 from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
+from pose2robot.vision.blazepose.runtime import ENGINES, _onnx_session
 from pose2robot.vision.geometry import crop_transform, given_box, invert_affine, letterbox_transform, warp_downscale
 
 BOX_SCALE = 1.5
@@ -42,20 +44,24 @@ class PersonDetector:
         freeze: bool = True,
         box_scale: float = BOX_SCALE,
         channels_last: bool = True,
+        engine: str = "torch",
     ) -> None:
         if box_scale <= 0.5:
             raise ValueError(f"box_scale must be > 0.5, got {box_scale}")
+        if engine not in ENGINES:
+            raise ValueError(f"engine must be one of {ENGINES}, got {engine!r}")
         if weights is None:
             weights = asset_path("weights", DETECTOR_FILE)
         model = weights if isinstance(weights, BlazePoseDetectorNet) else load_detector(weights)
         torch.set_num_threads(max(1, threads))
-        self.box_scale, self.channels_last = box_scale, channels_last
+        self.box_scale, self.channels_last = box_scale, channels_last and engine == "torch"
         self._anchors = ssd_anchors()
         s = DETECTOR_INPUT_SIZE
         fn: torch.nn.Module | torch.jit.ScriptModule = _Raw(model.eval()).eval()
+        self._ort = _onnx_session(fn, s, threads) if engine == "onnxruntime" else None
         fmt = torch.channels_last if channels_last else torch.contiguous_format
         fn = fn.to(memory_format=fmt)  # type: ignore[call-overload]
-        if freeze:
+        if freeze and self._ort is None:
             with torch.inference_mode(), warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # tracer shape notes; jit.freeze's deprecation notice
                 example = torch.zeros(1, 3, s, s).contiguous(memory_format=fmt)
@@ -68,6 +74,10 @@ class PersonDetector:
         s = DETECTOR_INPUT_SIZE
         if inputs.ndim != 4 or inputs.shape[1:] != (s, s, 3) or inputs.dtype != np.uint8:
             raise ValueError(f"expected (n, {s}, {s}, 3) uint8 inputs, got {inputs.shape} {inputs.dtype}")
+        if self._ort is not None:
+            nchw = np.ascontiguousarray(inputs.transpose(0, 3, 1, 2), np.float32) * np.float32(1.0 / 127.5)
+            logits_np, reg_np = self._ort(nchw - np.float32(1.0))
+            return logits_np, reg_np
         if self._fn is None:
             raise RuntimeError("PersonDetector is closed")
         with torch.inference_mode():
@@ -91,7 +101,7 @@ class PersonDetector:
         return map_detections(det, invert_affine(affine))
 
     def close(self) -> None:
-        self._fn = None
+        self._fn = self._ort = None
 
 
 class _Raw(torch.nn.Module):

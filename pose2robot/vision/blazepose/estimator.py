@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pose2robot.errors import NoPersonDetected, Pose2RobotError
+from pose2robot.errors import InvalidInput, NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
 from pose2robot.vision.backend import WEIGHTS_FILE, _Lifecycle
 from pose2robot.vision.blazepose.detection import SELECTIONS, Detections, roi_from_detection, select_person
@@ -106,7 +106,7 @@ class BlazePoseEstimator(_Lifecycle):
         self.min_person_score = min_person_score
         self._detector = None
         if first_crop == "detector":
-            self._detector = PersonDetector(detector_weights, threads, freeze, box_scale, channels_last)
+            self._detector = PersonDetector(detector_weights, threads, freeze, box_scale, channels_last, engine)
         model, size = load_skeleton(weights) if isinstance(weights, (str, Path)) else weights
         self._net = SkeletonRunner(model, size, threads, engine, channels_last, freeze)
         finder_path = Path(finder_weights) if finder_weights is not None else asset_path("weights", WEIGHTS_FILE)
@@ -183,16 +183,20 @@ class BlazePoseEstimator(_Lifecycle):
     def estimate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> PoseEstimate:
         """As :meth:`pose2robot.vision.estimator.PoseEstimator.estimate`. With the detector and ``fallback``,
         a detection whose skeleton is not confirmed (person score < ``min_person_score``) is compared with
-        the finder's crop, and the better-scoring of the two is kept (one crop's skeleton either way)."""
+        the finder's crop inside that detection's ROI square, and the better-scoring of the two is kept (one
+        crop's skeleton either way)."""
         check_rgb(rgb)
         rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
         roi, p1, source = self._locate(rgb, box)
         pred, px, score = self._run(rgb, roi, p1)
         if source == "detector" and self.fallback and score < self.min_person_score:
+            # the finder looks only inside the chosen detection's square, never at another person
+            c, half = roi.centre_px, 0.5 * roi.side_px
+            region = (c[0] - half, c[1] - half, c[0] + half, c[1] + half)
             try:
-                other = self._run(rgb, *self.locate_with_finder(rgb, box))
-            except NoPersonDetected:
+                other = self._run(rgb, *self.locate_with_finder(rgb, region))
+            except (NoPersonDetected, InvalidInput):  # nobody there, or the square lies off the image
                 other = None
             if other is not None and other[2] > score:
                 pred, px, score = other

@@ -21,6 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 from pose2robot.vision.blazepose.composite import compose, person_tile  # noqa: E402
+from pose2robot.vision.image_io import read_image  # noqa: E402
 
 DATA = ROOT / "tests" / "data" / "vision"
 PEOPLE = ("person_b", "person_d")
@@ -31,7 +32,7 @@ def main() -> int:
     labels = json.loads((DATA / "golden.json").read_text())["people"]
     tiles = []
     for name in PEOPLE:
-        rgb = cv2.cvtColor(cv2.imread(str(DATA / f"{name}.png"), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        rgb = read_image(DATA / f"{name}.png")
         kp = np.asarray(labels[name]["label_keypoints_2d_px"], float)
         tiles.append(person_tile(rgb, kp, np.ones(15, bool), TILE))
     comp = compose(tiles[0], tiles[1])

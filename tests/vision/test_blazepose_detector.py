@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 import torch
@@ -35,12 +34,13 @@ from pose2robot.vision.blazepose.detector_convert import (
 from pose2robot.vision.blazepose.detector_net import BlazePoseDetectorNet, depth_to_space_tf
 from pose2robot.vision.blazepose.tflite_graph import densify_csr
 from pose2robot.vision.geometry import apply_affine, crop_transform, invert_affine, letterbox_transform
+from pose2robot.vision.image_io import read_image
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
 
 
 def _rgb(name: str) -> np.ndarray:
-    return cv2.cvtColor(cv2.imread(str(DATA / f"{name}.png"), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    return read_image(DATA / f"{name}.png")
 
 
 def test_densify_csr_places_values_by_row_segments_and_column_indices() -> None:

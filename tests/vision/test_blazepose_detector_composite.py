@@ -8,7 +8,6 @@ import json
 from collections.abc import Iterator
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 
@@ -16,6 +15,7 @@ from pose2robot.vision.blazepose.composite import MIXED_JOINTS, attribute, compo
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
 from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.evaluate import _label_box
+from pose2robot.vision.image_io import read_image
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
 DOC = json.loads((DATA / "composite_bd.json").read_text())
@@ -26,7 +26,7 @@ MIN_PCK = 0.6
 
 @pytest.fixture(scope="module")
 def image() -> np.ndarray:
-    return cv2.cvtColor(cv2.imread(str(DATA / "composite_bd.png"), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    return read_image(DATA / "composite_bd.png")
 
 
 @pytest.fixture(scope="module")

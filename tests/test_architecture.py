@@ -65,6 +65,7 @@ ADAPTERS: dict[tuple[str, str], str] = {
     ("vision.monitor", "metrics"): "the training monitor scores with the project's one metric definitions",
     ("vision.lifter", "metrics"): "the lifter's training loss reports the project's MPJPE",
     ("vision.blazepose.finetune", "metrics"): "fine-tuning validates with the project's one PCK definition",
+    ("vision.blazepose.composite", "metrics"): "two-person composites are scored with the project's one PCK",
     ("sequences.temporal", "mapping"): "the sequence wrapper of the stateless per-frame mapping (warm start)",
     ("sequences.temporal", "twins.yumi"): "its rate limit and clipping use the YuMi twin's speed and limits",
 }

@@ -146,8 +146,8 @@ class Pipeline:
             confidence=estimate.confidence,
             keypoints_px=estimate.keypoints_2d_px,
             box=used,
-            # the person candidates' scores, from an estimator that reports them (None otherwise)
-            candidate_scores=getattr(estimate, "candidate_scores", None),
+            # the people the estimator's detector found (empty from an estimator without one)
+            candidates=estimate.candidates,
             thresholds=thresholds_for(estimate.backend),
         )
         return replace(transfer, source="image", estimate=estimate, timings_ms=timings, verdict=verdict, box=used)

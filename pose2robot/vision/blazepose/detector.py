@@ -89,6 +89,13 @@ class PersonDetector:
     def detect(self, rgb: np.ndarray, box: Sequence[float] | None = None, min_score: float = MIN_SCORE) -> Detections:
         """Every detection (score >= ``min_score``, after weighted NMS) of ``rgb`` (H, W, 3) uint8, in image px;
         with ``box`` (x0, y0, x1, y1) the detector sees only the square of ``box_scale`` x the box."""
+        return self.detect_floors(rgb, box, (min_score,))[0]
+
+    def detect_floors(
+        self, rgb: np.ndarray, box: Sequence[float] | None, min_scores: Sequence[float]
+    ) -> list[Detections]:
+        """:meth:`detect` at each score floor of ``min_scores`` from one network run (each floor's
+        detections suppressed on their own, so each list is exactly what :meth:`detect` would give)."""
         h, w = rgb.shape[:2]
         s = DETECTOR_INPUT_SIZE
         if box is None:
@@ -97,8 +104,9 @@ class PersonDetector:
             b = given_box(box, h, w)
             affine = crop_transform(b.centre_px, self.box_scale * b.size_px, s)
         logits, reg = self.raw(warp_downscale(rgb, affine, s, pad_value=0)[None])
-        det = weighted_nms(decode(logits[0], reg[0], self._anchors, min_score=min_score))
-        return map_detections(det, invert_affine(affine))
+        back = invert_affine(affine)
+        return [map_detections(weighted_nms(decode(logits[0], reg[0], self._anchors, min_score=m)), back)
+                for m in min_scores]  # fmt: skip
 
     def close(self) -> None:
         self._fn = self._ort = None

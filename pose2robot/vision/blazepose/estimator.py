@@ -20,8 +20,11 @@
 3. ``passes`` = 2: a second crop, the ROI of the first pass's joints (``track_scale``), and step 2 again.
 
 The 3D joints are turned from the crop's axes to the camera's, rescaled to the nominal stature and turned
-into the body frame. The person score is ``(p1 + p2) / 2``. Hands: the last pass's hand landmarks, where
-visible, become the skeleton's optional hand points the same way (:mod:`.hands`).
+into the body frame. The person score is ``(p1 + p2) / 2``. The estimate's ``candidates`` are the detector's
+people down to ``candidate_score`` (score, body square, the chosen one marked; none when the finder located
+the person).
+Hands: the last pass's hand landmarks, where visible, become the skeleton's optional hand points the same
+way (:mod:`.hands`).
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ from pose2robot.vision.geometry import (
     warp_downscale,
 )
 from pose2robot.vision.image_io import check_rgb
-from pose2robot.vision.result import PoseEstimate
+from pose2robot.vision.result import Candidate, PoseEstimate
 from pose2robot.vision.runtime import CropPrediction, PoseNetRunner, posenet_from_state, read_weights
 from pose2robot.vision.skeleton3d import NOMINAL_STATURE_CHAIN_M, camera_to_body, normalise_root_relative, stature_chain
 
@@ -66,6 +69,10 @@ FIRST_CROPS = ("detector", "finder")
 #: Detections scoring below this are not candidates: MediaPipe Pose's default ``min_detection_confidence``,
 #: which its solution writes into the detector's ``min_score_thresh`` (the graph's own default is 0.2).
 MIN_DETECTION_SCORE = 0.5
+#: The estimate's ``candidates`` (the verdict's ``ambiguous_person`` rule) go down to this score: the pose
+#: detection graph's own floor, below ``MIN_DETECTION_SCORE`` (the measured runner-ups on two-person
+#: composites score below 0.5; docs/vision.md, "Verdict"). Selection still takes only ``MIN_DETECTION_SCORE``.
+CANDIDATE_SCORE = 0.2
 
 
 class BlazePoseEstimator(_Lifecycle):
@@ -95,6 +102,7 @@ class BlazePoseEstimator(_Lifecycle):
         fallback: bool = True,
         detector_weights: Path | str | None = None,
         min_detection_score: float = MIN_DETECTION_SCORE,
+        candidate_score: float = CANDIDATE_SCORE,
     ) -> None:
         if passes not in (1, 2) or min(roi_scale, track_scale, box_scale, detection_scale) <= 0.5:
             raise ValueError(f"passes in (1, 2) and scales > 0.5 required, got {passes}, "
@@ -105,7 +113,7 @@ class BlazePoseEstimator(_Lifecycle):
         self.passes, self.roi_scale, self.track_scale, self.box_scale = passes, roi_scale, track_scale, box_scale
         self.first_crop, self.select, self.fallback = first_crop, select, fallback
         self.detection_scale, self.min_detection_score = detection_scale, min_detection_score
-        self.min_person_score = min_person_score
+        self.min_person_score, self.candidate_score = min_person_score, candidate_score
         self._detector = None
         if first_crop == "detector":
             self._detector = PersonDetector(detector_weights, threads, freeze, box_scale, channels_last, engine)
@@ -133,17 +141,33 @@ class BlazePoseEstimator(_Lifecycle):
         return roi, p1
 
     def _locate(self, rgb: np.ndarray, box: Sequence[float] | None) -> tuple[Roi, float, str]:
+        roi, p1, source, _ = self._locate_all(rgb, box)
+        return roi, p1, source
+
+    def _locate_all(
+        self, rgb: np.ndarray, box: Sequence[float] | None
+    ) -> tuple[Roi, float, str, tuple[Candidate, ...]]:
+        """As :meth:`_locate`, with the detections as candidates (the chosen one marked; ``()`` from the finder)."""
         if self._detector is not None:
-            det = self.people(rgb, box)
+            floors = (self.min_detection_score, min(self.candidate_score, self.min_detection_score))
+            det, everyone = self._detector.detect_floors(rgb, box, floors)
             k = select_person(det, box, self.select)
             if k is not None:
-                return roi_from_detection(det, k, self.detection_scale), float(det.scores[k]), "detector"
+                # the detections above the candidate floor; the chosen one among them is the one with its
+                # score (both floors keep the same top detections down to min_detection_score)
+                mine = int(np.argmin(np.abs(everyone.scores - det.scores[k])))
+                bodies = everyone.body_boxes()
+                cands = tuple(
+                    Candidate(float(everyone.scores[i]), tuple(float(v) for v in bodies[i]), i == mine)  # type: ignore[arg-type]
+                    for i in range(len(everyone))
+                )
+                return roi_from_detection(det, k, self.detection_scale), float(det.scores[k]), "detector", cands
             if not self.fallback:
                 h, w = rgb.shape[:2]
                 where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
                 raise NoPersonDetected(f"no person detected in {where}; use a photo showing a person, "
                                        "most of the body in view")  # fmt: skip
-        return *self.locate_with_finder(rgb, box), "finder"
+        return *self.locate_with_finder(rgb, box), "finder", ()
 
     def locate_with_finder(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> tuple[Roi, float]:
         """The finder's ROI and person score (NoPersonDetected below ``min_person_score``)."""
@@ -193,7 +217,7 @@ class BlazePoseEstimator(_Lifecycle):
         check_rgb(rgb)
         rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
-        roi, p1, source = self._locate(rgb, box)
+        roi, p1, source, candidates = self._locate_all(rgb, box)
         pred, px, score = self._run(rgb, roi, p1)
         if source == "detector" and self.fallback and score < self.min_person_score:
             # the finder looks only inside the chosen detection's square, never at another person
@@ -221,4 +245,4 @@ class BlazePoseEstimator(_Lifecycle):
             world = pred.world_landmarks[0]  # scaled like the joints: the landmarks' own stature chain
             scale = NOMINAL_STATURE_CHAIN_M / max(float(stature_chain(to_ours(world))), 1e-6)
             hands = hands_in_body_frame(world, pred.landmarks[0, :, 3], j3_cam, j3_body, scale)
-        return PoseEstimate(j3_body, px, pred.confidence[0], score, j3_cam, self.name, hands)
+        return PoseEstimate(j3_body, px, pred.confidence[0], score, j3_cam, self.name, hands, candidates)

@@ -11,8 +11,10 @@ Rules (thresholds in :class:`Thresholds`, chosen and measured in docs/vision.md,
 * ``low_confidence_joints``: the mean confidence of the *mapped* joints (head, neck, shoulders, elbows,
   wrists, hips: the ones that set the chest frame, the arms and the head; the legs move no robot joint) is
   below ``min_mean_confidence``; the reason names the joints below that value, lowest first;
-* ``ambiguous_person``: the estimator reported several person candidates and the runner-up scores at least
-  ``max_runner_up_ratio`` of the chosen one (only where the estimator reports candidate scores);
+* ``ambiguous_person``: the estimator's detector found several people (``PoseEstimate.candidates``) and
+  either no person box was given and another one scores at least ``max_runner_up_ratio`` of the chosen
+  one, or another one's body square covers more than ``max_candidate_overlap`` of the chosen one's (the
+  bodies overlap: the skeleton may take limbs of both, box or not);
 * ``implausible_skeleton``: a mapped segment's share of the mapped segments' total length is more than
   ``max_segment_ratio`` times (or less than 1 / that) its anthropometric share (Drillis & Contini, the
   human twin's proportions);
@@ -32,7 +34,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import cache
-from typing import Any, Literal
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -69,15 +71,25 @@ class Thresholds:
     min_person_score: float = 0.75
     min_mean_confidence: float = 0.175
     max_runner_up_ratio: float = 0.8
+    max_candidate_overlap: float = 1.0
+    max_skeleton_spill: float = math.inf
     max_segment_ratio: float = 2.0
     min_type_ii_pct: float = 50.0
     min_box_inside: float = 0.5
 
     def __post_init__(self) -> None:
-        unit = ("min_person_score", "min_mean_confidence", "max_runner_up_ratio", "min_box_inside")
+        unit = (
+            "min_person_score",
+            "min_mean_confidence",
+            "max_runner_up_ratio",
+            "max_candidate_overlap",
+            "min_box_inside",
+        )
         for name in unit:
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ValueError(f"Thresholds.{name} must be within [0, 1], got {getattr(self, name)}")
+        if not self.max_skeleton_spill >= 0.0:
+            raise ValueError(f"Thresholds.max_skeleton_spill must be >= 0, got {self.max_skeleton_spill}")
         if not self.max_segment_ratio >= 1.0:
             raise ValueError(f"Thresholds.max_segment_ratio must be >= 1, got {self.max_segment_ratio}")
 
@@ -89,7 +101,11 @@ THRESHOLDS: dict[str, Thresholds] = {
     # ours: its person score is ~1.0 on good and bad estimates alike (0.5 is the estimator's own floor: the
     # rule is off), and its lifter's proportions do not tell good from bad (the segment rule is off)
     "ours": Thresholds(min_person_score=0.5, min_mean_confidence=0.175, max_segment_ratio=math.inf),
-    "blazepose": Thresholds(min_person_score=0.95, min_mean_confidence=0.45, max_segment_ratio=1.75),
+    # blazepose (detector first crop): score, confidence and segments from verdict_thresholds.py --choose 0.25
+    # (the confidence rule is off: 0.0); the runner-up ratio from eval_ambiguity.py (two-person composites)
+    "blazepose": Thresholds(
+        min_person_score=0.775, min_mean_confidence=0.0, max_runner_up_ratio=0.85, max_segment_ratio=1.5
+    ),
 }
 THRESHOLDS["mediapipe"] = THRESHOLDS["blazepose"]
 
@@ -184,20 +200,91 @@ def confidence_rule(confidence: np.ndarray, t: Thresholds = DEFAULT_THRESHOLDS) 
     )
 
 
-def candidates_rule(scores: Sequence[float] | None, t: Thresholds = DEFAULT_THRESHOLDS) -> Reason | None:
-    """``scores``: the person candidates' scores, where the estimator reports them (any order)."""
-    if scores is None or len(scores) < 2:
+class PersonCandidate(Protocol):
+    """A person the estimator's detector found (:class:`pose2robot.vision.result.Candidate`)."""
+
+    @property
+    def score(self) -> float: ...
+    @property
+    def box_px(self) -> tuple[float, float, float, float]: ...
+    @property
+    def chosen(self) -> bool: ...
+
+
+def candidate_features(candidates: Sequence[PersonCandidate]) -> tuple[int, float, float]:
+    """(index of the chosen candidate (the best score when none is marked), the best other score over the
+    chosen one's, the largest share of the chosen one's body square that another's covers); (k, 0, 0)
+    with fewer than two candidates."""
+    scores = np.array([float(c.score) for c in candidates])
+    marked = [i for i, c in enumerate(candidates) if c.chosen]
+    k = marked[0] if marked else int(np.argmax(scores))
+    if len(candidates) < 2:
+        return k, 0.0, 0.0
+    others = [i for i in range(len(candidates)) if i != k]
+    best = float(scores[k])
+    ratio = float(scores[others].max()) / best if best > 0 else 1.0
+    x0, y0, x1, y1 = (float(v) for v in candidates[k].box_px)
+    area = max(x1 - x0, 0.0) * max(y1 - y0, 0.0)
+    cover = 0.0
+    for i in others:
+        a0, b0, a1, b1 = (float(v) for v in candidates[i].box_px)
+        inter = max(min(x1, a1) - max(x0, a0), 0.0) * max(min(y1, b1) - max(y0, b0), 0.0)
+        cover = max(cover, inter / area if area > 0 else 0.0)
+    return k, ratio, cover
+
+
+def skeleton_spill(candidates: Sequence[PersonCandidate], keypoints_px: np.ndarray) -> float:
+    """How far the mapped joints' 2D keypoints (15, 2) reach outside the chosen candidate's body square: the
+    largest distance outside it over the square's side (0 when all lie inside; 0 without candidates)."""
+    if not candidates:
+        return 0.0
+    k, _, _ = candidate_features(candidates)
+    x0, y0, x1, y1 = (float(v) for v in candidates[k].box_px)
+    kp = np.asarray(keypoints_px, dtype=float)[list(MAPPED_JOINTS)]
+    dx = np.maximum(np.maximum(x0 - kp[:, 0], kp[:, 0] - x1), 0.0)
+    dy = np.maximum(np.maximum(y0 - kp[:, 1], kp[:, 1] - y1), 0.0)
+    side = max(x1 - x0, y1 - y0, 1e-9)
+    return float(np.hypot(dx, dy).max() / side)
+
+
+def candidates_rule(
+    candidates: Sequence[PersonCandidate] | None,
+    box_given: bool = False,
+    t: Thresholds = DEFAULT_THRESHOLDS,
+    keypoints_px: np.ndarray | None = None,
+) -> Reason | None:
+    """``candidates``: the people the detector found (one marked ``chosen``); ``box_given``: whether a person
+    box chose among them (then a close runner-up is no ambiguity; overlapping bodies still are);
+    ``keypoints_px`` (15, 2): the estimate's 2D joints (for the spill test: joints far outside the chosen
+    person's body square belong to someone, or something, else)."""
+    if not candidates:
         return None
-    best, runner_up = sorted((float(s) for s in scores), reverse=True)[:2]
-    ratio = runner_up / best if best > 0 else 1.0
-    if ratio < t.max_runner_up_ratio:
+    k, ratio, cover = candidate_features(candidates)
+    spill = 0.0 if keypoints_px is None else skeleton_spill(candidates, keypoints_px)
+    close = len(candidates) >= 2 and not box_given and ratio >= t.max_runner_up_ratio
+    overlapping = len(candidates) >= 2 and cover > t.max_candidate_overlap
+    spilling = spill > t.max_skeleton_spill
+    if not (close or overlapping or spilling):
         return None
+    others = sorted((float(c.score) for i, c in enumerate(candidates) if i != k), reverse=True)
+    scores = ", ".join([f"{float(candidates[k].score):.2f} (chosen)"] + [f"{v:.2f}" for v in others])
+    why = []
+    if close:
+        why.append(f"the runner-up scores {ratio:.2f} of the chosen one (ambiguous from {t.max_runner_up_ratio:g})")
+    if overlapping:
+        why.append(f"another body covers {cover:.0%} of the chosen one's square (more than "
+                   f"{t.max_candidate_overlap:.0%}: the skeleton may mix them)")  # fmt: skip
+    if spilling:
+        why.append(f"joints reach {spill:.2f} of its side outside the chosen person's square (more than "
+                   f"{t.max_skeleton_spill:g}: they may be another person's)")  # fmt: skip
+    measured, threshold = ((ratio, t.max_runner_up_ratio) if close else (cover, t.max_candidate_overlap)
+                           if overlapping else (spill, t.max_skeleton_spill))  # fmt: skip
     return Reason(
         Cause.AMBIGUOUS_PERSON,
-        ratio,
-        t.max_runner_up_ratio,
-        f"{len(scores)} people found and the runner-up scores {ratio:.2f} of the chosen one (ambiguous from "
-        f"{t.max_runner_up_ratio:g}): the pose may be another person's; give a person box to choose",
+        measured,
+        threshold,
+        f"{len(candidates)} {'people' if len(candidates) > 1 else 'person'} found, scores {scores}: "
+        f"{'; '.join(why)}; the pose may be another person's" + ("" if box_given else "; give a person box to choose"),
     )
 
 
@@ -286,12 +373,12 @@ def judge(
     confidence: np.ndarray | None = None,
     keypoints_px: np.ndarray | None = None,
     box: Sequence[float] | None = None,
-    candidate_scores: Sequence[float] | None = None,
+    candidates: Sequence[PersonCandidate] | None = None,
     thresholds: Thresholds = DEFAULT_THRESHOLDS,
 ) -> Verdict:
     """The verdict of one transfer. ``p_m`` (15, 3): the skeleton mapped; ``saturated``, ``type_ii_pct``:
     the mapping's. The estimate's parts (``person_score``, ``confidence`` (15,), ``keypoints_px`` (15, 2),
-    the given ``box``, ``candidate_scores``) where the skeleton came from an image; without them (a skeleton
+    the given ``box``, the detector's ``candidates``) where the skeleton came from an image; without them (a skeleton
     given as such) only the skeleton and the robot are judged."""
     t = thresholds
     found = [skeleton_rule(p_m, t), robot_rule(saturated, type_ii_pct, t)]
@@ -299,7 +386,7 @@ def judge(
         found.insert(0, person_score_rule(person_score, t))
     if confidence is not None:
         found.insert(1, confidence_rule(confidence, t))
-    found.insert(2, candidates_rule(candidate_scores, t))
+    found.insert(2, candidates_rule(candidates, box is not None, t, keypoints_px))
     if keypoints_px is not None:
         found.append(box_rule(box, keypoints_px, t))
     basis = "estimate" if person_score is not None or confidence is not None else "skeleton"

@@ -37,8 +37,10 @@ from pose2robot.verdict import (  # noqa: E402
     Cause,
     Thresholds,
     box_rule,
+    candidate_features,
     judge,
     segment_ratios,
+    skeleton_spill,
     thresholds_for,
 )
 from pose2robot.vision.evaluate import _label_box  # noqa: E402
@@ -53,11 +55,19 @@ def _one(est: Any, rgb: np.ndarray, box: tuple[float, ...] | None) -> dict[str, 
         r = est.estimate(rgb) if box is None else est.estimate(rgb, box=box)
     except (NoPersonDetected, InvalidInput):  # no person; a shifted box that left the image
         return None
+    cands = getattr(r, "candidates", ())
+    k, ratio, cover = candidate_features(cands) if cands else (0, 0.0, 0.0)
     return {
         "kp": np.asarray(r.keypoints_2d_px),
         "conf": np.asarray(r.confidence),
         "score": np.array(r.person_score),
         "p": np.asarray(r.joints_body_m),
+        # the detector's people (the ambiguity rule's features; scripts/eval_ambiguity.py reads them)
+        "n_cand": np.array(len(cands)),
+        "cand_ratio": np.array(ratio),
+        "cand_cover": np.array(cover),
+        "cand_spill": np.array(skeleton_spill(cands, r.keypoints_2d_px)),
+        "chosen_box": np.asarray(cands[k].box_px if cands else (np.nan,) * 4),
     }
 
 
@@ -84,6 +94,11 @@ def collect(lspet: Path, backend: str, limit: int | None, threads: int) -> dict[
         out[f"{run}_p"] = np.full((n, 15, 3), np.nan)
         out[f"{run}_type_ii"] = np.full(n, np.nan)
         out[f"{run}_saturated"] = np.zeros(n, int)
+        out[f"{run}_n_cand"] = np.zeros(n, int)
+        out[f"{run}_cand_ratio"] = np.zeros(n)
+        out[f"{run}_cand_cover"] = np.zeros(n)
+        out[f"{run}_cand_spill"] = np.zeros(n)
+        out[f"{run}_chosen_box"] = np.full((n, 4), np.nan)
     saturated_names: list[list[str]] = []
     t0 = time.perf_counter()
     with make_estimator(backend, threads=threads) as est:

@@ -28,6 +28,7 @@ from pose2robot.verdict import (
     Verdict,
     box_rule,
     by_hand,
+    candidate_features,
     candidates_rule,
     confidence_rule,
     judge,
@@ -35,8 +36,10 @@ from pose2robot.verdict import (
     robot_rule,
     segment_ratios,
     skeleton_rule,
+    skeleton_spill,
     thresholds_for,
 )
+from pose2robot.vision.result import Candidate
 
 CMU = Path(__file__).resolve().parent / "data" / "mocap_skeletons_cmu.jsonl"
 
@@ -79,16 +82,55 @@ def test_confidence_rule_names_the_low_joints_lowest_first() -> None:
     assert confidence_rule(c, Thresholds(min_mean_confidence=0.2)) is None
 
 
+def cands(scores: list[float], boxes: list[tuple[float, float, float, float]] | None = None) -> list[Candidate]:
+    """Candidates with these scores (the best one chosen), side by side unless ``boxes`` are given."""
+    best = int(np.argmax(scores))
+    boxes = boxes or [(200.0 * i, 0.0, 200.0 * i + 100.0, 100.0) for i in range(len(scores))]
+    return [Candidate(s, b, i == best) for i, (s, b) in enumerate(zip(scores, boxes, strict=True))]
+
+
 @pytest.mark.parametrize(
     ("scores", "fires"),
     [(None, False), ([0.99], False), ([0.9, 0.5], False), ([0.5, 0.9], False), ([0.9, 0.85], True),
      ([0.3, 0.95, 0.93], True), ([0.0, 0.0], True)],
 )  # fmt: skip
 def test_candidates_rule_fires_when_the_runner_up_is_close(scores, fires) -> None:
-    r = candidates_rule(scores, Thresholds(max_runner_up_ratio=0.8))
+    r = candidates_rule(None if scores is None else cands(scores), False, Thresholds(max_runner_up_ratio=0.8))
     assert (r is not None) == fires
     if r is not None:
         assert r.cause == Cause.AMBIGUOUS_PERSON and r.measured >= 0.8 and "person box" in r.message
+        assert f"{max(scores):.2f} (chosen)" in r.message
+
+
+def test_a_person_box_settles_a_close_runner_up_but_not_overlapping_bodies() -> None:
+    t = Thresholds(max_runner_up_ratio=0.8, max_candidate_overlap=0.5)
+    apart = cands([0.9, 0.88])
+    assert candidates_rule(apart, False, t) is not None and candidates_rule(apart, True, t) is None
+    on_top = cands([0.9, 0.3], [(0.0, 0.0, 100.0, 100.0), (30.0, 0.0, 130.0, 100.0)])  # covers 70 %
+    assert candidate_features(on_top) == (0, pytest.approx(0.3 / 0.9), pytest.approx(0.7))
+    for box_given in (False, True):
+        r = candidates_rule(on_top, box_given, t)
+        assert r is not None and r.measured == pytest.approx(0.7) and "70%" in r.message
+
+
+def test_the_chosen_candidate_is_the_marked_one_not_the_best() -> None:
+    c = [Candidate(0.95, (0, 0, 10, 10)), Candidate(0.5, (50, 0, 60, 10), chosen=True)]  # a box chose #1
+    k, ratio, _ = candidate_features(c)
+    assert k == 1 and ratio == pytest.approx(1.9)
+    r = candidates_rule(c, False, Thresholds(max_runner_up_ratio=0.85))
+    assert r is not None and "0.50 (chosen), 0.95" in r.message
+
+
+def test_the_spill_test_measures_joints_outside_the_chosen_square() -> None:
+    kp = np.full((15, 2), 50.0)
+    c = cands([0.9])
+    assert skeleton_spill(c, kp) == 0.0
+    kp[J.LEFT_WRIST] = (130.0, 50.0)  # 30 px right of a 100 px square
+    assert skeleton_spill(c, kp) == pytest.approx(0.3)
+    assert candidates_rule(c, False, Thresholds(max_skeleton_spill=0.5), kp) is None
+    r = candidates_rule(c, False, Thresholds(max_skeleton_spill=0.2), kp)
+    assert r is not None and r.measured == pytest.approx(0.3) and "1 person found" in r.message
+    assert skeleton_spill([], kp) == 0.0
 
 
 def test_the_rest_pose_has_exactly_the_anthropometric_proportions() -> None:
@@ -166,7 +208,9 @@ def test_judge_collects_every_firing_rule() -> None:
     kp = np.zeros((15, 2))
     v = judge(
         p_m=long_forearm(rest()), saturated=["j"], type_ii_pct=20.0, person_score=0.1, confidence=c,
-        keypoints_px=kp, box=(50, 50, 100, 100), candidate_scores=[0.9, 0.9], thresholds=THRESHOLDS["blazepose"],
+        keypoints_px=kp, box=(50, 50, 100, 100), candidates=cands([0.9, 0.9], [(0, 0, 10, 10), (0, 0, 10, 10)]),
+        thresholds=Thresholds(min_person_score=0.5, min_mean_confidence=0.1, max_candidate_overlap=0.5,
+                              max_segment_ratio=1.75),
     )  # fmt: skip
     assert [r.cause for r in v.reasons] == [
         Cause.LOW_PERSON_SCORE, Cause.LOW_CONFIDENCE_JOINTS, Cause.AMBIGUOUS_PERSON, Cause.IMPLAUSIBLE_SKELETON,

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pose2robot.pipeline import Pipeline
-from pose2robot.verdict import THRESHOLDS, Cause, Thresholds, candidate_features, candidates_rule
+from pose2robot.verdict import THRESHOLDS, Cause, Thresholds, candidate_features, candidates_rule, skeleton_spill
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
 from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.evaluate import _label_box
@@ -102,3 +102,38 @@ def test_single_person_images_are_not_ambiguous(est: BlazePoseEstimator, name: s
     t = Pipeline(est).from_image(read_image(DATA / f"{name}.png"))
     assert t.estimate is not None and len(t.estimate.candidates) >= 1
     assert Cause.AMBIGUOUS_PERSON not in [r.cause for r in t.verdict.reasons], t.verdict.explain()
+
+
+def _load_eval_ambiguity():  # noqa: ANN202
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[2] / "scripts" / "eval_ambiguity.py"
+    spec = importlib.util.spec_from_file_location("eval_ambiguity", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_eval_ambiguity_flags_as_the_verdict_does() -> None:
+    """The measurement script's vectorised rule agrees with ``candidates_rule`` on random candidate pairs."""
+    ev = _load_eval_ambiguity()
+    rng = np.random.default_rng(3)
+    t = Thresholds(max_runner_up_ratio=0.7, max_candidate_overlap=0.4, max_skeleton_spill=0.1)
+    rows: dict[str, list[float]] = {"ratio": [], "cover": [], "spill": []}
+    expected: dict[bool, list[bool]] = {False: [], True: []}
+    for _ in range(200):
+        s = rng.uniform(0.2, 1.0, 2)
+        b = [(x, 0.0, x + 100.0, 100.0) for x in rng.uniform(0, 150, 2)]
+        c = [Candidate(float(s[i]), b[i], i == 0) for i in range(2)]
+        kp = rng.uniform(-12.0, 112.0, (15, 2)) + [b[0][0], 0.0]  # around the chosen square, sometimes outside
+        _, ratio, cover = candidate_features(c)
+        for key, v in zip(rows, (ratio, cover, skeleton_spill(c, kp)), strict=True):
+            rows[key].append(v)
+        for box_given in (False, True):
+            expected[box_given].append(candidates_rule(c, box_given, t, kp) is not None)
+    f = {f"x_{k}": np.array(v) for k, v in rows.items()}
+    for box_given in (False, True):
+        got = ev.flags(f, "x_", box_given, t.max_runner_up_ratio, t.max_candidate_overlap, t.max_skeleton_spill)
+        np.testing.assert_array_equal(got, expected[box_given])
+    assert 0 < sum(expected[True]) < sum(expected[False]) < 200

@@ -14,7 +14,9 @@ Rules (thresholds in :class:`Thresholds`, chosen and measured in docs/vision.md,
 * ``ambiguous_person``: the estimator's detector found several people (``PoseEstimate.candidates``) and
   either no person box was given and another one scores at least ``max_runner_up_ratio`` of the chosen
   one, or another one's body square covers more than ``max_candidate_overlap`` of the chosen one's (the
-  bodies overlap: the skeleton may take limbs of both, box or not);
+  bodies overlap: the skeleton may take limbs of both, box or not), or the mapped joints reach more than
+  ``max_skeleton_spill`` x the chosen body square's side outside it (BlazePose: only the ratio is on; the
+  other two were measured not to separate, docs/vision.md);
 * ``implausible_skeleton``: a mapped segment's share of the mapped segments' total length is more than
   ``max_segment_ratio`` times (or less than 1 / that) its anthropometric share (Drillis & Contini, the
   human twin's proportions);

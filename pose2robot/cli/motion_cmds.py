@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pose2robot.cli.backend_arg import add_backend_argument
 from pose2robot.errors import InvalidInput
 from pose2robot.robots import ROBOTS
 
@@ -147,6 +148,7 @@ def _source_args(p: argparse.ArgumentParser) -> None:
     src.add_argument("--video", type=Path, help="video file or image folder (vision stage, tracking)")
     p.add_argument("--fast", action="store_true", help="BVH file: do not wait for the frame times")
     p.add_argument("--no-tracking", action="store_true", help="video: run the person finder on every frame")
+    add_backend_argument(p, extra_help=" (video)")
     p.add_argument("--fps", type=float, default=30.0, help="image folder frame rate (default 30)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left drives right)")
     p.add_argument(
@@ -200,7 +202,7 @@ def _open_source(args: argparse.Namespace):  # noqa: ANN202 - a sequences FrameS
     from pose2robot.sequences.video import VideoSource
     from pose2robot.vision.estimator import make_estimator
 
-    return VideoSource(args.video, make_estimator(), fps=args.fps, tracking=not args.no_tracking)
+    return VideoSource(args.video, make_estimator(args.backend), fps=args.fps, tracking=not args.no_tracking)
 
 
 def _mapper(args: argparse.Namespace, q_initial: np.ndarray | None = None):  # noqa: ANN202

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from pose2robot.cli.backend_arg import add_backend_argument
 from pose2robot.errors import InvalidInput
 from pose2robot.mapping.retarget import MappingConfig
 from pose2robot.robots import ROBOTS
@@ -27,8 +28,8 @@ def add_input_arguments(p: argparse.ArgumentParser) -> None:
         help="operator faces the robot: the person's left arm drives the robot's right arm",
     )
     p.add_argument("--robot", choices=ROBOTS, default="yumi", help="robot profile (default yumi; docs/robots.md)")
-    p.add_argument("--backend", choices=("ours", "mediapipe"), default="ours", help="pose estimator (images)")
-    p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
+    add_backend_argument(p, extra_help=" (images)")
+    p.add_argument("--weights", help="the backend's weights file (default: the shipped one in weights/)")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
 
 

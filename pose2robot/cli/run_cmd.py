@@ -8,6 +8,7 @@ import logging
 
 import numpy as np
 
+from pose2robot.cli.backend_arg import add_backend_argument
 from pose2robot.cli.plc_cmds import parse_host_port
 from pose2robot.cli.vision_cmds import person_box_arg
 from pose2robot.mapping.retarget import MappingConfig
@@ -48,8 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="send the pose even when its verdict is uncertain (low confidence, implausible skeleton, robot "
         "cannot reach it, ...; docs/vision.md, Verdict); without it an uncertain pose is not sent (exit 5)",
     )
-    p.add_argument("--backend", choices=("ours", "mediapipe", "blazepose"), default="ours", help="pose estimator")
-    p.add_argument("--weights", default=None, help="PoseNet weights file (default: the shipped weights/)")
+    add_backend_argument(p)
+    p.add_argument("--weights", default=None, help="the backend's weights file (default: the shipped one in weights/)")
     p.add_argument(
         "--box",
         type=person_box_arg,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 
+from pose2robot.cli.backend_arg import add_backend_argument
 from pose2robot.cli.plc_cmds import parse_host_port
 from pose2robot.errors import Pose2RobotError
 from pose2robot.robots import ROBOTS
@@ -37,13 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="FILE",
         help="file whose first line is the robot token (default: $POSE2ROBOT_TOKEN)",
     )
-    p.add_argument(
-        "--backend",
-        choices=("ours", "mediapipe", "blazepose", "none"),
-        default="ours",
-        help="pose estimator for photo uploads (default ours; none = semi-automatic mode only)",
-    )
-    p.add_argument("--weights", metavar="FILE", help="PoseNet weights (default: the shipped weights/posenet.pt)")
+    add_backend_argument(p, extra=("none",), extra_help="; none: no estimator, semi-automatic mode only")
+    p.add_argument("--weights", metavar="FILE", help="the backend's weights file (default: the shipped one)")
     p.add_argument("--mirror", action="store_true", help="operator faces the robot (left arm -> robot's right)")
     p.add_argument("--max-upload-mb", type=float, default=20.0, help="request body limit in MiB (default 20)")
     p.set_defaults(func=run)

@@ -13,6 +13,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from pose2robot.cli.backend_arg import add_backend_argument
+from pose2robot.vision.backend_names import BACKENDS, DEFAULT_BACKEND, DEPRECATED_BACKENDS, canonical_backend
+
 log = logging.getLogger(__name__)
 
 ESTIMATE_DESCRIPTION = """\
@@ -188,7 +191,7 @@ def _device(name: str) -> str:
 
 
 #: ``evaluate --backend`` names that measure several estimators side by side.
-EVALUATE_BACKENDS = {"both": ("ours", "mediapipe"), "all": ("ours", "blazepose", "mediapipe")}
+EVALUATE_BACKENDS = {"both": ("posenet", "mediapipe"), "all": ("blazepose", "posenet", "mediapipe")}
 
 
 def _evaluate(args: argparse.Namespace) -> int:
@@ -201,7 +204,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     cfg = EvalConfig(
         lspet_dir=Path(args.lspet) if args.lspet else None,
         synth_dir=Path(args.synth) if args.synth else None,
-        out_dir=Path(args.out), backends=EVALUATE_BACKENDS.get(args.backend, (args.backend,)),
+        out_dir=Path(args.out), backends=EVALUATE_BACKENDS.get(args.backend, (canonical_backend(args.backend),)),
         weights=Path(args.weights) if args.weights else None, limit=args.limit, threads=args.threads,
     )  # fmt: skip
     summary = run_evaluation(cfg)
@@ -214,14 +217,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("image", help="photo file (JPEG, PNG, BMP, TIFF or WebP; at most 40 megapixels)")
     p.add_argument("--json", action="store_true", help="print the skeleton JSON on stdout (default without --out)")
     p.add_argument("--out", help="also write the skeleton JSON to this file (feeds `pose2robot map --skeleton`)")
-    p.add_argument(
-        "--backend",
-        choices=("ours", "mediapipe", "blazepose"),
-        default="ours",
-        help="pose estimator: ours (the shipped network, default), blazepose (the shipped BlazePose GHUM, "
-        "fine-tuned: more accurate on real photos, docs/vision.md) or mediapipe (Google's, if installed)",
-    )
-    p.add_argument("--weights", help="PoseNet weights file (default: the shipped weights/posenet.pt)")
+    add_backend_argument(p)
+    p.add_argument("--weights", help="the backend's weights file (default: the shipped one in weights/)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
     p.add_argument("--box", type=person_box_arg, metavar="X0,Y0,X1,Y1",
                    help="the person's extent in pixels when known (skips automatic person finding)")  # fmt: skip
@@ -283,10 +280,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     e.add_argument("--synth", help="folder of synthetic shards; held-out takes are used")
     e.add_argument(
         "--backend",
-        choices=("ours", "blazepose", "mediapipe", "both", "all"),
-        default="ours",
-        help="which estimator to measure: ours (PoseNet, default), blazepose, mediapipe, both (ours and "
-        "mediapipe) or all three side by side",
+        choices=(*BACKENDS, "both", "all", *DEPRECATED_BACKENDS),
+        default=DEFAULT_BACKEND,
+        help="which estimator to measure: blazepose (default), posenet ('ours' is its deprecated name), "
+        "mediapipe, both (posenet and mediapipe) or all three side by side",
     )
     e.add_argument("--weights", help="the weights file of a single measured backend (default: the shipped one)")
     e.add_argument("--limit", type=int, help="evaluate at most this many images per set")

@@ -40,6 +40,7 @@ from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
 from pose2robot.vision.augment import SWAP
 from pose2robot.vision.backend import CROP_SCALE, WEIGHTS_FILE, _Lifecycle
+from pose2robot.vision.backend_names import BACKENDS, DEFAULT_BACKEND, canonical_backend
 from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,
@@ -166,19 +167,23 @@ class PoseEstimator(_Lifecycle):
         return PoseEstimate(j3_body, kp2, pred2.confidence[0], score, j3_cam, self.name)
 
 
-BACKENDS = ("ours", "mediapipe", "blazepose")
-#: The shipped BlazePose skeleton weights (opt-in backend, weights/README.md).
+#: The shipped BlazePose skeleton weights (weights/README.md).
 BLAZEPOSE_WEIGHTS_FILE = "blazepose_skeleton.pt"
 
 
 def make_estimator(
-    backend: str = "ours", weights: Path | str | None = None, threads: int = 1, engine: str = "torch"
+    backend: str = DEFAULT_BACKEND, weights: Path | str | None = None, threads: int = 1, engine: str = "torch"
 ) -> _Lifecycle:
-    """The estimator of ``backend`` (one of :data:`BACKENDS`). ``weights``: the backend's weights file
-    (default the shipped one: ``weights/posenet.pt`` for "ours", ``weights/blazepose_skeleton.pt`` for
-    "blazepose"); ``engine`` ("torch" or "onnxruntime", the latter only where the optional ``onnx`` extra is
-    installed) is used by "blazepose" only."""
-    if backend == "ours":
+    """The estimator of ``backend`` (one of :data:`BACKENDS`, default BlazePose; ``ours``, deprecated, is
+    ``posenet``). ``weights``: the backend's weights file (default the shipped one:
+    ``weights/blazepose_skeleton.pt`` for "blazepose", ``weights/posenet.pt`` for "posenet"); ``engine``
+    ("torch" or "onnxruntime", the latter only where the optional ``onnx`` extra is installed) is used by
+    "blazepose" only. PoseNet's estimates keep ``backend == "ours"`` (the recorded name, for the verdict's
+    thresholds and saved skeletons)."""
+    if canonical_backend(backend) != backend:
+        log.warning("backend %r is deprecated: use %r", backend, canonical_backend(backend))
+    backend = canonical_backend(backend)
+    if backend == "posenet":
         return PoseEstimator(weights, threads=threads)
     if backend == "mediapipe":
         from pose2robot.vision.mediapipe_backend import MediaPipeEstimator

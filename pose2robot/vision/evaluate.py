@@ -46,6 +46,7 @@ from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.metrics import mpjpe_body_frame, mpjpe_root, pa_mpjpe, pck, pck_hits, skeleton_chest_arms, type_i
 from pose2robot.twins.human.joints import JOINT_NAMES, HumanJoint
 from pose2robot.vision.backend import Estimator
+from pose2robot.vision.backend_names import DEFAULT_BACKEND
 from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
@@ -72,7 +73,7 @@ class EvalConfig:
     out_dir: Path
     lspet_dir: Path | None = None
     synth_dir: Path | None = None
-    backends: tuple[str, ...] = ("ours",)
+    backends: tuple[str, ...] = (DEFAULT_BACKEND,)
     weights: Path | None = None
     limit: int | None = None
     threads: int = 1

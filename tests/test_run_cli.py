@@ -3,6 +3,8 @@
 Exit codes: 0 delivered, 2 bad input, 3 no person, 4 PLC unreachable / not acknowledged / fault, 5 uncertain
 pose not sent. Uses the shipped weights and the committed synthetic test images (tests/data/vision); the
 uncertain inputs are genuinely uncertain: a committed image cut to its top half, a box beside the person.
+The wiring runs on PoseNet (``--backend posenet``: these images and boxes are chosen with it); one test checks
+that the default backend is BlazePose.
 """
 
 from __future__ import annotations
@@ -43,8 +45,9 @@ def sim():
         yield emulator
 
 
-def _run(capsys, *argv: str) -> tuple[int, str, str]:
-    rc = main(["run", *argv])
+def _run(capsys, *argv: str, backend: str = "posenet") -> tuple[int, str, str]:
+    """``pose2robot run`` on PoseNet (the images and boxes here are chosen with it), or ``backend``."""
+    rc = main(["run", *argv, "--backend", backend])
     out, err = capsys.readouterr()
     return rc, out, err
 
@@ -238,3 +241,18 @@ def test_dry_run_of_an_uncertain_pose_says_so(half_person, capsys) -> None:
     rc, out, err = _run(capsys, str(half_person), "--dry-run")
     assert rc == 0, err
     assert "verdict: uncertain" in out and "mean confidence" in out
+
+
+def test_default_backend_is_blazepose(person_image, capsys) -> None:
+    """Without --backend, ``run`` estimates with BlazePose (the product's default, docs/vision.md)."""
+    rc = main(["run", str(person_image), "--dry-run", "--json"])
+    out, err = capsys.readouterr()
+    assert rc in (0, 5), err  # BlazePose may call a synthetic render uncertain; the dry run says so either way
+    assert json.loads(out)["skeleton"]["backend"] == "blazepose"
+
+
+def test_ours_is_a_deprecated_alias_of_posenet(person_image, capsys) -> None:
+    rc_ours, out_ours, _ = _run(capsys, str(person_image), "--dry-run", "--json", backend="ours")
+    rc_posenet, out_posenet, _ = _run(capsys, str(person_image), "--dry-run", "--json")
+    assert rc_ours == rc_posenet == 0
+    assert json.loads(out_ours)["skeleton"] == json.loads(out_posenet)["skeleton"]

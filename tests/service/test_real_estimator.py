@@ -1,5 +1,6 @@
-"""The service with the shipped estimator (our CNN): whatever it recognises, the API answers exactly what
-the Python API answers for the same bytes (no dependence on recognition quality)."""
+"""The service with the shipped estimators (the default BlazePose, and PoseNet): whatever they recognise,
+the API answers exactly what the Python API answers for the same bytes (no dependence on recognition
+quality)."""
 
 from __future__ import annotations
 
@@ -16,13 +17,16 @@ from pose2robot.vision.image_io import decode_image
 
 from .helpers import assert_error, encode, make_client
 
+#: backend -> the name its estimates record (PoseNet keeps its former name, "ours").
+RECORDED = {"blazepose": "blazepose", "posenet": "ours"}
 
-@pytest.fixture(scope="module")
-def real_estimator():
-    from pose2robot.vision.estimator import PoseEstimator
+
+@pytest.fixture(scope="module", params=sorted(RECORDED))
+def real_estimator(request):
+    from pose2robot.vision.estimator import make_estimator
 
     try:
-        est = PoseEstimator()
+        est = make_estimator(request.param)
     except Pose2RobotError as exc:
         pytest.skip(f"shipped estimator not available: {exc}")
     yield est
@@ -41,9 +45,9 @@ def _api_equals_python(estimator, data: bytes) -> dict | None:  # noqa: ANN001
     out = r.json()
     p = np.array([out["skeleton"]["joints"][n] for n in JOINT_NAMES])
     np.testing.assert_allclose(p, estimate.joints_body_m, atol=1e-5)  # JSON rounds to 1e-5 m
-    expected = map_skeleton(estimate.joints_body_m).robot_joints()
+    expected = map_skeleton(estimate.skeleton).robot_joints()  # with the hands where the backend gives them
     assert out["robot"]["joints"] == expected
-    assert out["skeleton"]["backend"] == "ours"
+    assert out["skeleton"]["backend"] == estimate.backend
     return out
 
 
@@ -54,3 +58,13 @@ def test_demo_photo_through_the_real_estimator(real_estimator):
 
 def test_blank_image_through_the_real_estimator(real_estimator):
     _api_equals_python(real_estimator, encode(np.full((240, 320, 3), 127, np.uint8), ".png"))
+
+
+def test_recorded_backend_names(real_estimator, request):
+    """Each backend's estimates carry the name the verdict's thresholds are looked up by."""
+    from pose2robot.verdict import THRESHOLDS
+
+    data = (Path(STATIC_DIR) / "demo.jpg").read_bytes()
+    estimate = real_estimator.estimate(decode_image(data))
+    assert estimate.backend == RECORDED[request.node.callspec.params["real_estimator"]]
+    assert estimate.backend in THRESHOLDS

@@ -94,17 +94,18 @@ def test_render_mpjpe_uses_the_labels(tmp_path: Path) -> None:
 
 def test_evaluate_command_writes_its_outputs(tiny_lspet: Path, tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:  # fmt: skip
-    """The real command on the shipped weights: summary, per-joint table and plot (values not judged)."""
+    """The real command on the shipped PoseNet weights: summary, per-joint table and plot (values not judged);
+    ``ours``, PoseNet's deprecated name, still selects it (reported under its name, posenet)."""
     _render_shard(tmp_path / "synth", n=2)
     out = tmp_path / "eval"
     assert main(["evaluate", "--lspet", str(tiny_lspet), "--synth", str(tmp_path / "synth"), "--out", str(out),
-                 "--threads", "1"]) == 0  # fmt: skip
+                 "--threads", "1", "--backend", "ours"]) == 0  # fmt: skip
     summary = json.loads((out / "summary.json").read_text())
     assert summary == json.loads(capsys.readouterr().out)
-    ours = summary["backends"]["ours"]
+    ours = summary["backends"]["posenet"]
     assert 0.0 <= ours["lspet"]["pck02"] <= 1.0 and 0.0 <= ours["lspet"]["pck02_labelled_box"] <= 1.0
     assert ours["lspet"]["latency_ms_median"] > 0 and ours["synth_heldout"]["renders"] == 2
-    assert (out / "per_joint_pck.csv").read_text().startswith("joint,ours")
+    assert (out / "per_joint_pck.csv").read_text().startswith("joint,posenet")
     assert (out / "pck_per_joint.png").stat().st_size > 1000
 
 
@@ -123,7 +124,7 @@ def test_evaluate_refuses_one_weights_file_for_several_backends(
 ) -> None:
     code = main(["evaluate", "--synth", str(tmp_path), "--backend", "all", "--weights", "w.pt", "--out", str(tmp_path)])
     assert code == 2
-    assert "--backend all measures several (ours, blazepose, mediapipe)" in capsys.readouterr().err
+    assert "--backend all measures several (blazepose, posenet, mediapipe)" in capsys.readouterr().err
 
 
 class CountingBackend:

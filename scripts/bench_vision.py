@@ -1,6 +1,6 @@
 """Latency of the estimate path (decoded image in, skeleton out; both PoseNet passes) per backend.
 
-    .venv/bin/python scripts/bench_vision.py [IMAGES...] [--backend ours mediapipe] [--threads 1] [--repeat 5]
+    .venv/bin/python scripts/bench_vision.py [IMAGES...] [--backend blazepose posenet] [--threads 1] [--repeat 5]
 
 Without IMAGES it uses the committed test images (tests/data/vision/person_*.png). Prints the median and
 90th percentile per backend, all measured in this one run (``pose2robot.vision.evaluate.estimate_keypoints``
@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pose2robot.vision.backend_names import BACKENDS, DEFAULT_BACKEND
 from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.evaluate import estimate_keypoints
 from pose2robot.vision.image_io import read_image
@@ -33,7 +34,7 @@ def bench(backend: str, images: list[np.ndarray], repeat: int, threads: int) -> 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("images", nargs="*", type=Path)
-    parser.add_argument("--backend", nargs="+", default=["ours"], choices=("ours", "mediapipe"))
+    parser.add_argument("--backend", nargs="+", default=[DEFAULT_BACKEND], choices=(*BACKENDS, "ours"))
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)

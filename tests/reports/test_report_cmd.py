@@ -19,7 +19,7 @@ def fake(monkeypatch):
     """make_estimator -> FakeEstimator showing pose 9; records what was built."""
     built = []
 
-    def make(backend="ours", weights=None, threads=2):
+    def make(backend="blazepose", weights=None, threads=2):
         est = FakeEstimator(twin_pose_skeleton(9))
         built.append((backend, est))
         return est

@@ -106,3 +106,28 @@ def test_an_unwritable_cache_only_costs_the_trace(tmp_path, monkeypatch: pytest.
     config = PoseNetConfig(input_size=96)
     got = PoseNetRunner.from_state(_state(config), threads=1).run(_crops(96))
     np.testing.assert_array_equal(got.coords, PoseNetRunner(trained_like(config), threads=1).run(_crops(96)).coords)
+
+
+def test_the_blazepose_estimator_caches_its_three_frozen_modules(cache, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The shipped BlazePose skeleton network, its person detector and the fallback finder are frozen once;
+    the next estimator loads them (no tracing) and answers exactly what the first one did."""
+    from pathlib import Path
+
+    from pose2robot.vision import runtime
+    from pose2robot.vision.estimator import make_estimator
+    from pose2robot.vision.image_io import read_image
+
+    rgb = read_image(Path(__file__).parents[1] / "data" / "vision" / "person_b.png")
+    with make_estimator("blazepose") as est:
+        first = est.estimate(rgb)
+    kinds = sorted(p.name.rsplit("-", 1)[0] for p in cache.glob("*.pt"))  # kind-<weights digest>.pt
+    assert kinds == ["blazepose-detector", "blazepose-skeleton", "posenet"]
+
+    def no_tracing(*_: object) -> None:
+        raise AssertionError("traced again although the frozen module is cached")
+
+    monkeypatch.setattr(runtime, "_freeze", no_tracing)
+    with make_estimator("blazepose") as est:
+        second = est.estimate(rgb)
+    np.testing.assert_array_equal(second.keypoints_2d_px, first.keypoints_2d_px)
+    np.testing.assert_array_equal(second.joints_body_m, first.joints_body_m)

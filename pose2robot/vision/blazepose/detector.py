@@ -9,7 +9,6 @@ exported to ONNX in memory, as :mod:`.runtime`), :mod:`.detection` decodes, supp
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -29,6 +28,7 @@ from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, load_det
 from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
 from pose2robot.vision.blazepose.runtime import ENGINES, _onnx_session
 from pose2robot.vision.geometry import crop_transform, given_box, invert_affine, letterbox_transform, warp_downscale
+from pose2robot.vision.runtime import frozen_cached
 
 BOX_SCALE = 1.5
 
@@ -62,10 +62,10 @@ class PersonDetector:
         fmt = torch.channels_last if channels_last else torch.contiguous_format
         fn = fn.to(memory_format=fmt)  # type: ignore[call-overload]
         if freeze and self._ort is None:
-            with torch.inference_mode(), warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # tracer shape notes; jit.freeze's deprecation notice
-                example = torch.zeros(1, 3, s, s).contiguous(memory_format=fmt)
-                fn = torch.jit.freeze(torch.jit.trace(fn, example))
+            example = torch.zeros(1, 3, s, s).contiguous(memory_format=fmt)
+            key = {"model": model.state_dict(), "channels_last": channels_last}
+            traced = fn
+            fn = frozen_cached("blazepose-detector", key, lambda: traced, example)
         self._fn: torch.nn.Module | torch.jit.ScriptModule | None = fn
         self.raw(np.zeros((1, s, s, 3), np.uint8))  # warm up
 

@@ -55,7 +55,7 @@ from pose2robot.vision.geometry import (
 )
 from pose2robot.vision.image_io import check_rgb
 from pose2robot.vision.result import Candidate, PoseEstimate
-from pose2robot.vision.runtime import CropPrediction, PoseNetRunner, posenet_from_state, read_weights
+from pose2robot.vision.runtime import CropPrediction, PoseNetRunner, read_weights
 from pose2robot.vision.skeleton3d import NOMINAL_STATURE_CHAIN_M, camera_to_body, normalise_root_relative, stature_chain
 
 #: Crop side / (2 x radius) from the finder's joints: rougher than MediaPipe's detector, so a larger crop
@@ -121,7 +121,7 @@ class BlazePoseEstimator(_Lifecycle):
         self._net = SkeletonRunner(model, size, threads, engine, channels_last, freeze, landmarks=True)
         finder_path = Path(finder_weights) if finder_weights is not None else asset_path("weights", WEIGHTS_FILE)
         state = read_weights(finder_path)
-        self._finder = PoseNetRunner(posenet_from_state(state.get("finder", state), str(finder_path)), threads)
+        self._finder = PoseNetRunner.from_state(state.get("finder", state), str(finder_path), threads)
 
     def close(self) -> None:
         self._net.close()

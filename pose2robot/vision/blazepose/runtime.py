@@ -22,7 +22,7 @@ from torch import nn
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES
-from pose2robot.vision.runtime import CropPrediction
+from pose2robot.vision.runtime import CropPrediction, frozen_cached
 
 ENGINES = ("torch", "onnxruntime")
 
@@ -97,9 +97,9 @@ class SkeletonRunner:
                 example = torch.zeros(1, 3, input_size, input_size)
                 if self.channels_last:
                     example = example.contiguous(memory_format=torch.channels_last)
-                with torch.inference_mode(), warnings.catch_warnings():
-                    warnings.simplefilter("ignore")  # tracer shape notes; jit.freeze's deprecation notice
-                    self._fn = torch.jit.freeze(torch.jit.trace(wrapped, example))
+                key = {"model": model.state_dict(), "input_size": input_size, "channels_last": self.channels_last,
+                       "landmarks": landmarks}  # fmt: skip
+                self._fn = frozen_cached("blazepose-skeleton", key, lambda: wrapped, example)
         self.run(np.zeros((1, input_size, input_size, 3), np.uint8))  # warm up
 
     def run(self, crops: np.ndarray) -> CropPrediction:

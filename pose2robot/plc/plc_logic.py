@@ -152,12 +152,16 @@ class PlcLogic:
 
     # ---- the scan ------------------------------------------------------------------------------------
     def scan(self, hr_words: Sequence[int], now_s: float) -> list[int]:
-        """One PLC scan at monotonic time ``now_s`` (s); returns the 33 input-register words to publish."""
-        self._read_frame(tuple(int(w) for w in hr_words), now_s)
-        self._holding = self._watchdog(now_s)
+        """One PLC scan at monotonic time ``now_s`` (s); returns the 33 input-register words to publish.
+
+        The robot first moves through the time since the last scan toward the target it had then; a command
+        read in this scan acts from ``now_s`` on (before, a new target moved the robot for time that passed
+        before it arrived: up to a scan period early, more when scans run late on a loaded machine)."""
         dt_s = 0.0 if self._last_scan_s is None else now_s - self._last_scan_s
         self._last_scan_s = now_s
         self.robot.step(self.target_rad, dt_s)
+        self._read_frame(tuple(int(w) for w in hr_words), now_s)
+        self._holding = self._watchdog(now_s)
         self._scanned = True
         if not self.injection.stall_heartbeat:
             self.plc_heartbeat = (self.plc_heartbeat + 1) & 0xFFFF

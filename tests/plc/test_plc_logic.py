@@ -72,6 +72,18 @@ def test_robot_moves_at_abb_max_speed(joint):
     assert moved == pytest.approx(MAX_SPEED_RAD_S[joint] * 10 * DT, rel=1e-6)
 
 
+def test_a_command_moves_the_robot_only_from_the_scan_that_reads_it():
+    """A late scan (0.1 s after the last) that reads a new target must not move the robot for the time
+    before the target arrived: the robot starts from that scan (it used to gain up to a whole late scan)."""
+    rig = Rig()
+    rig.run([0] * 32, DT)  # a first scan: the clock is running, no command yet
+    rig.t += 0.1  # the PLC was late: 0.1 s pass before the next scan, which reads the command
+    fb = rig.run(frame(q_with(J1_L=25), 1), DT)
+    assert fb.ack_seq == 1 and fb.q_actual_rad[YumiJoint.J1_L] == 0.0
+    fb = rig.run(frame(q_with(J1_L=25), 1), DT)  # one scan period later it has moved one period's worth
+    assert fb.q_actual_rad[YumiJoint.J1_L] == pytest.approx(MAX_SPEED_RAD_S[YumiJoint.J1_L] * DT, rel=1e-6)
+
+
 def test_synchronised_motion_all_axes_arrive_together():
     rig = Rig()
     q = q_with(J1_L=20, J4_L=20)  # axis 4 is faster, so it is slowed to axis 1's duration

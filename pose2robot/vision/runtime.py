@@ -39,7 +39,7 @@ import torch
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.lifter import load_lifter, normalise_2d
 from pose2robot.vision.model import PoseNet, PoseNetConfig
-from pose2robot.vision.weights_io import read_weights
+from pose2robot.vision.weights_io import read_weights, save_weights
 
 log = logging.getLogger(__name__)
 #: Parts a shipped weights file may carry besides ``model`` (module docstring).
@@ -279,7 +279,5 @@ def export_weights(
         shipped["finder"] = _shippable(finder)
     if lifter is not None:
         shipped["lifter"] = read_weights(lifter)
-    tmp = Path(out).with_suffix(".tmp")
-    torch.save(shipped, tmp)
-    tmp.replace(out)
+    save_weights(shipped, out)
     return shipped

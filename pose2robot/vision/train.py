@@ -12,7 +12,6 @@ from __future__ import annotations
 import csv
 import logging
 import math
-import os
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -30,6 +29,7 @@ from pose2robot.vision.lspet import split_indices
 from pose2robot.vision.model import PoseNet, PoseNetConfig
 from pose2robot.vision.monitor import quick_validation
 from pose2robot.vision.runtime import read_weights
+from pose2robot.vision.weights_io import save_weights
 
 log = logging.getLogger(__name__)
 
@@ -119,10 +119,8 @@ def lr_at(step: int, total: int, cfg: TrainConfig) -> float:
 
 
 def save_checkpoint(path: Path, state: dict) -> None:
-    """Atomic ``torch.save``: write ``path.tmp`` then rename over ``path``."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    """Atomic ``torch.save`` (:func:`~pose2robot.vision.weights_io.save_weights`)."""
+    save_weights(state, path)
 
 
 def _config_dict(cfg: TrainConfig) -> dict:

@@ -24,6 +24,7 @@ from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.layers import TfConv2d, conv_weight_from_tflite, depthwise_weight_from_tflite
 from pose2robot.vision.blazepose.network import BlazePoseGhum
 from pose2robot.vision.blazepose.tflite_graph import TfliteGraph, TfliteOp, read_tflite
+from pose2robot.vision.weights_io import save_weights
 
 LANDMARK_OUTPUTS = ["Identity", "Identity_4", "Identity_1"]
 HEATMAP_OUTPUT = "Identity_3"
@@ -95,11 +96,7 @@ def import_blazepose(tflite_path: Path | str, out: Path | str | None = None, hea
         "source": {"file": tflite_path.name, "sha256": _sha256(tflite_path), "licence": LICENCE},
     }
     if out is not None:
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_suffix(".tmp")
-        torch.save(state, tmp)
-        tmp.replace(out)
+        save_weights(state, out)
     return state
 
 

@@ -27,6 +27,7 @@ from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.convert import LICENCE, _check, _sha256
 from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
 from pose2robot.vision.blazepose.tflite_graph import TfliteGraph, read_tflite
+from pose2robot.vision.weights_io import save_weights
 
 KIND = "blazepose_detector"
 DETECTOR_FILE = "blazepose_detector.pt"
@@ -79,11 +80,7 @@ def import_detector(tflite_path: Path | str, out: Path | str | None = None) -> d
         "source": {"file": tflite_path.name, "sha256": _sha256(tflite_path), "licence": LICENCE},
     }
     if out is not None:
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_suffix(".tmp")
-        torch.save(state, tmp)
-        tmp.replace(out)
+        save_weights(state, out)
     return state
 
 

@@ -43,6 +43,7 @@ from pose2robot.vision.blazepose.weights import read_state, skeleton_from_state,
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
+from pose2robot.vision.weights_io import save_weights
 
 log = logging.getLogger(__name__)
 
@@ -194,12 +195,6 @@ def _param_groups(model: BlazePoseSkeleton, cfg: FinetuneConfig) -> list[dict[st
     return groups
 
 
-def _save(path: Path, state: dict[str, Any]) -> None:
-    tmp = path.with_suffix(".tmp")
-    torch.save(state, tmp)
-    tmp.replace(path)
-
-
 def finetune(cfg: FinetuneConfig) -> Path:
     """Run (or resume) the fine-tuning; returns ``out_dir / "best.pt"``."""
     torch.set_num_threads(max(1, cfg.threads))
@@ -258,9 +253,9 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
     n_batches = len(train_set) // cfg.batch_size
 
     def checkpoint(e: int, b: int) -> None:
-        _save(last, {**skeleton_state(model, cfg.input_size, source=source, train_config=cfg.to_json()),
-                     "optimizer": opt.state_dict(), "epoch": e, "batch": b, "best": best, "step": step,
-                     "teacher": teacher.state_dict()})  # fmt: skip
+        save_weights({**skeleton_state(model, cfg.input_size, source=source, train_config=cfg.to_json()),
+                      "optimizer": opt.state_dict(), "epoch": e, "batch": b, "best": best, "step": step,
+                      "teacher": teacher.state_dict()}, last)  # fmt: skip
 
     metrics_path = out / "metrics.csv"
     if not metrics_path.is_file():
@@ -315,8 +310,8 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
         model.train()
         if v["val_pck02"] > best:
             best = v["val_pck02"]
-            _save(out / "best.pt", {**skeleton_state(model, cfg.input_size, source=source, train_config=cfg.to_json()),
-                                    "epoch": epoch, "metrics": v})  # fmt: skip
+            save_weights({**skeleton_state(model, cfg.input_size, source=source, train_config=cfg.to_json()),
+                          "epoch": epoch, "metrics": v}, out / "best.pt")  # fmt: skip
         checkpoint(epoch, 0)
         t_ck = time.monotonic()
         mean = {k: s / max(count, 1) for k, s in sums.items()}

@@ -20,6 +20,7 @@ from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.convert import blazepose_from_state
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton, skeleton_from_import
 from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
+from pose2robot.vision.weights_io import save_weights
 
 KIND = "blazepose_skeleton"
 
@@ -67,7 +68,5 @@ def export_skeleton(checkpoint: Path | str, out: Path | str, note: str = "") -> 
         **{k: state.get(k) for k in ("source", "train_config", "epoch", "metrics")},
         "note": note,
     }
-    tmp = Path(out).with_suffix(".tmp")
-    torch.save(shipped, tmp)
-    tmp.replace(out)
+    save_weights(shipped, out)
     return shipped

@@ -518,9 +518,12 @@ async function demo(params) {
       await new Promise((r) => setTimeout(r, 20));
     }
   }
-  let blob = await (await fetch("/static/demo.jpg")).blob();
-  if (params.get("crop") === "top") blob = await topHalf(blob);
-  await uploadBlob(blob, "demo.jpg");
+  // &crop=top: the demo photo's top half as a committed file (static/demo_top.png, rows 0-159 of demo.jpg),
+  // not cut by a canvas here: headless Chromium's virtual time does not wait for canvas.toBlob, and on a
+  // loaded machine the page stayed "loading" (the verdict browser tests failed 2 of 7 runs at load 4)
+  const top = params.get("crop") === "top";
+  const blob = await (await fetch(top ? "/static/demo_top.png" : "/static/demo.jpg")).blob();
+  await uploadBlob(blob, top ? "demo_top.png" : "demo.jpg");
   document.body.dataset.demo = "done";
   if (params.get("drag")) await demoDrag(params.get("drag").split(",").map(Number));
   for (const item of (params.get("slider") || "").split(",").filter(Boolean)) {
@@ -539,15 +542,6 @@ async function demo(params) {
   }
   if (params.get("fail") === "1") await demoFail();
   if (params.get("send") === "1") await demoSend(params);
-}
-
-// The demo photo's top half (a PNG), as a cropped photo an operator might upload.
-async function topHalf(blob) {
-  const photo = await createImageBitmap(blob);
-  const canvas = document.createElement("canvas");
-  canvas.width = photo.width; canvas.height = Math.floor(photo.height / 2);
-  canvas.getContext("2d").drawImage(photo, 0, 0);
-  return new Promise((r) => canvas.toBlob(r, "image/png"));
 }
 
 // Type the token, press "Send to robot" as a user does, and (&confirm=1) then the confirmation button.

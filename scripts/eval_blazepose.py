@@ -13,7 +13,6 @@ torch NCHW and onnxruntime, 1 and 2 threads (``--latency-threads``), 1 and 2 pas
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -24,7 +23,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
-from pose2robot.vision.evaluate import _lspet_eval  # noqa: E402
+from pose2robot.vision.evaluate import (
+    _lspet_eval,  # noqa: E402
+    print_report,
+)
 from pose2robot.vision.image_io import read_image  # noqa: E402
 from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
 
@@ -76,11 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         with BlazePoseEstimator(args.weights, threads=args.threads, passes=args.passes, engine=args.engine) as est:
             result = _lspet_eval(est, args.lspet, args.limit)
         result.update(weights=str(args.weights), passes=args.passes, engine=args.engine, threads=args.threads)
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+    print_report(result, args.out)
     return 0
 
 

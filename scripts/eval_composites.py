@@ -33,7 +33,10 @@ from eval_person_finding import VARIANTS  # noqa: E402
 from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.blazepose.composite import Labelled, attribute, compose, pck_person, person_tile  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
-from pose2robot.vision.evaluate import _label_box  # noqa: E402
+from pose2robot.vision.evaluate import (
+    _label_box,  # noqa: E402
+    print_report,
+)
 from pose2robot.vision.image_io import read_image  # noqa: E402
 from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
 
@@ -123,11 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         with BlazePoseEstimator(args.weights, threads=1, **VARIANTS[name]) as est:
             result["variants"][name] = {"config": VARIANTS[name], **evaluate(est, composites, tiles)}
         print(name, json.dumps(result["variants"][name]), flush=True)
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+    print_report(result, args.out)
     return 0
 
 

@@ -18,7 +18,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -34,6 +33,7 @@ from pose2robot.twins.human.correction import correct_twin  # noqa: E402
 from pose2robot.twins.human.joints import ARM_JOINTS, SIDES  # noqa: E402
 from pose2robot.twins.human.skeleton import Skeleton, read_skeleton_file  # noqa: E402
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, arm_slice  # noqa: E402
+from pose2robot.vision.evaluate import print_report
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The neutral hand in the forearm segment frame: direction along the forearm, palm normal along its x.
@@ -161,11 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     out: dict[str, object] = {"synthetic": synthetic(args.skeletons, args.seed)}
     if not args.synthetic_only:
         out["lspet_val"] = photos(args.lspet, args.weights, args.limit)
-    text = json.dumps(out, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+    print_report(out, args.out)
     return 0
 
 

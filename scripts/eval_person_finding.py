@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
-from pose2robot.vision.evaluate import _label_box, estimate_keypoints, pck02_lsp  # noqa: E402
+from pose2robot.vision.evaluate import _label_box, estimate_keypoints, pck02_lsp, print_report  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
 from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
 
@@ -95,11 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.latency:
         result["interleaved_latency_ms_median"] = interleaved_latency(ests, images[: args.latency])
         result["latency_images"] = min(args.latency, len(images))
-    text = json.dumps(result, indent=2)
-    print(text)
-    if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+    print_report(result, args.out)
     return 0
 
 

@@ -255,6 +255,15 @@ def _plot(summary: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def print_report(result: dict[str, Any], out: Path | None) -> None:
+    """Print an evaluation script's result as indented JSON and, with ``out``, write it there too."""
+    text = json.dumps(result, indent=2)
+    print(text)
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text + "\n")
+
+
 def run_evaluation(cfg: EvalConfig) -> dict[str, Any]:
     """Evaluate every backend of ``cfg`` on the given sets; writes and returns the summary."""
     out = Path(cfg.out_dir)

@@ -261,9 +261,12 @@ def test_stop_returns_the_fault_that_stopped_the_robot_while_it_waited(plc, sim,
     plc.send_targets(np.zeros(14))
     sim.injection.ack_delay_s = 0.3  # the stop waits for its ack ...
     answer = {}
+    writes = sim.writes
     stopper = threading.Thread(target=lambda: answer.setdefault("fb", plc.stop(timeout_s=1.0)))
     stopper.start()
-    time.sleep(0.05)
+    # the STOP must be written before the corrupted frame: written after it (a late thread on a loaded
+    # machine) and before the next scan, it would replace the corrupted words and never fault the PLC
+    assert wait_until(lambda: sim.writes > writes)
     words = frame(np.zeros(14), 999, hb=999)
     words[31] ^= 0x8000  # ... and meanwhile a corrupted frame faults the PLC (the STOP is never acknowledged)
     assert not raw.write_registers(0, words, device_id=1).isError()

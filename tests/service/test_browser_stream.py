@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from pose2robot.plc.emulator import PlcEmulator
+from pose2robot.plc.safety import SafetyConfig
 from pose2robot.sequences.bvh_stream import send_bvh
 from pose2robot.service.app import create_app
 from pose2robot.service.config import ServiceConfig
@@ -28,8 +29,11 @@ WALK = Path(__file__).parents[1] / "data" / "bandai_style_walk.bvh"
 def test_stream_page_shows_the_robot_driven_by_the_stream() -> None:
     import httpx
 
-    with PlcEmulator(port=0) as sim:
-        app = create_app(ServiceConfig(plc=("127.0.0.1", sim.port), token=TOKEN))
+    # The page is under test, not the cell's timing: a sender or loop stalled for > 1 s on a loaded machine
+    # (two Chromium launches beside it) would trip the PLC watchdog and end the stream (a PLC fault ending
+    # the stream: tests/service/test_api_stream_robot.py), so this cell allows 5 s stalls, 2 s acks.
+    with PlcEmulator(port=0, safety=SafetyConfig(watchdog_fault_s=5.0)) as sim:
+        app = create_app(ServiceConfig(plc=("127.0.0.1", sim.port), token=TOKEN, plc_ack_timeout_s=2.0))
         with ServerThread(app) as url:
             r = httpx.post(f"{url}/api/stream/start", json={"listen_port": 0, "mapping": "euler", "robot": True},
                            headers=AUTH)  # fmt: skip
@@ -53,7 +57,7 @@ def test_stream_page_shows_the_robot_driven_by_the_stream() -> None:
             status = httpx.get(f"{url}/api/stream/status").json()
             httpx.post(f"{url}/api/stream/stop", headers=AUTH)
     robot = dom.text["robot-status"]
-    assert "DRIVEN by the stream" in robot and f"127.0.0.1:{sim.port}" in robot, robot
+    assert "DRIVEN by the stream" in robot and f"127.0.0.1:{sim.port}" in robot, (robot, status)
     figures = dom.text["figures"]
     assert figures.startswith("running") and "frames/s" in figures and "missed deadlines" in figures, figures
     assert status["robot"]["drives"] and status["state"] == "running"

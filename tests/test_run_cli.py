@@ -62,9 +62,10 @@ def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
     assert plc["delivered"] and plc["ack_seq"] == plc["cmd_seq"] > 0
     assert plc["state"] == "AT_TARGET"
     q_actual = np.array([plc["actual"][n] for n in URDF_JOINT_NAMES])
-    # what the emulator's robot holds is what we asked for (float32 on the wire)
+    # what the emulator's robot holds is what we asked for (float32 on the wire); the read-back that said
+    # AT_TARGET is within the PLC's at-target tolerance (a late scan on a loaded machine reads it on the way)
     assert np.allclose(sim.q_actual_rad(), q_target, atol=1e-5)
-    assert np.allclose(q_actual, q_target, atol=1e-5)
+    assert np.allclose(q_actual, q_target, atol=sim.logic.safety.at_target_tol_rad)
     assert result["accuracy"]["type_ii_robot_actual"]["mean"] > 99.9
     # the joints equal the Python API's mapping of the same estimated skeleton
     p = np.array([result["skeleton"]["joints"][n] for n in result["skeleton"]["joints"]])

@@ -275,12 +275,14 @@ def _stream(args: argparse.Namespace) -> int:
                 q0 = sink.q_actual_rad()
                 result = loop(source, lambda: source.frame_time_s, _mapper(args, q0), sink, q0, limits,
                               on_frame=on_frame)  # fmt: skip
+                step_limited = int(sink.step_limited)  # commands sent step-limited toward a far target
         else:
+            step_limited = 0
             q0 = _home(args.robot)
             result = loop(source, lambda: source.frame_time_s, _mapper(args, None), NullSink(), q0, limits,
                           on_frame=on_frame)  # fmt: skip
         bar.close()
-        summary = result.summary()
+        summary = {**result.summary(), "step_limited": step_limited}
         stats = getattr(source, "stats", None)
         if stats is not None:
             summary["lost_frames"] = max(summary["lost_frames"], stats.lost)

@@ -48,17 +48,21 @@ class JointSink(Protocol):
 
 
 class PlcSink:
-    """A connected ``PlcClient`` as a sink (its public ``send_targets``: checked, step-limited, acknowledged)."""
+    """A connected ``PlcClient`` as a sink (its ``send_toward``: checked, acknowledged; a command beyond the
+    step limit from the actual position, after the PLC's watchdog held the robot through a stall of the
+    stream, is sent step-limited toward it and counted in ``step_limited``: the following commands catch up)."""
 
     def __init__(self, client, timeout_s: float = 0.5) -> None:  # noqa: ANN001 - plc.client.PlcClient
         self.client, self.timeout_s = client, timeout_s
+        self.step_limited = 0  #: commands sent step-limited toward the stream's target
 
     @property
     def address(self) -> str:
         return str(self.client.address)
 
     def send(self, q_rad: np.ndarray) -> None:
-        self.client.send_targets(q_rad, timeout_s=self.timeout_s)
+        if self.client.send_toward(q_rad, timeout_s=self.timeout_s).step_limited:
+            self.step_limited += 1
 
     def q_actual_rad(self) -> np.ndarray:
         return self.client.read_feedback().q_actual_rad

@@ -1,6 +1,6 @@
 """Play a reference trajectory on the robot (``pose2robot play``) and time it on the real (or emulated) robot.
 
-The robot is either the YuMi behind its PLC (``live.PlcSink``: ``PlcClient.send_targets``) or an InMoov /
+The robot is either the YuMi behind its PLC (``live.PlcSink``: ``PlcClient.send_toward``) or an InMoov /
 NAO behind its robot PC (``live.LinkSink``: the line protocol's ``SET``/``ACK``); both check every target
 against the robot's limits before sending and wait for its acknowledgement.
 
@@ -24,7 +24,8 @@ from pose2robot.sequences.pacing import Pacer
 
 
 class RobotSink(Protocol):
-    """A connected robot: ``send`` (checked, acknowledged), the read-back, and the error of a failed play."""
+    """A connected robot: ``send`` (checked, acknowledged), the read-back, and the error of a failed play; a
+    sink that sends far commands step-limited counts them in ``step_limited`` (reported when present)."""
 
     def send(self, q_rad: np.ndarray) -> None: ...
 
@@ -78,4 +79,5 @@ def play_reference(
             break
         time.sleep(0.002)
     return {"execution_time_s": round(time.perf_counter() - t0, 4), "final_error_rad": err, "late_cycles": late,
-            "planned_s": round(len(q_ref) * dt_s, 4)}  # fmt: skip
+            "planned_s": round(len(q_ref) * dt_s, 4),
+            "step_limited": int(getattr(sink, "step_limited", 0))}  # fmt: skip

@@ -274,13 +274,17 @@ class PlcClient:
     def _checked(self, q_rad: ArrayLike) -> np.ndarray:
         return checked_targets(q_rad, self.safety)
 
-    def _deliver(self, q: np.ndarray, ack_timeout_s: float, acked_before: int | None) -> SendResult:
+    def _deliver(
+        self, q: np.ndarray, ack_timeout_s: float, acked_before: int | None, toward: bool = False
+    ) -> SendResult:
         """One checked target (already ``_checked``), acknowledged, reconnecting on a lost link.
 
         ``acked_before``: the cmd_seq the PLC acknowledged last in the running move (None outside a move).
         A step refusal is bad input only when it is the caller's own target against the position the
         caller could know; after a reconnect (or inside a move, whose targets are planned from the last
-        read-back) it means the PLC's state changed underneath: PlcError STATE_CHANGED."""
+        read-back) it means the PLC's state changed underneath: PlcError STATE_CHANGED. ``toward``: a target
+        beyond the step limit from the read-back actual is replaced by the step-limited point toward it
+        (:func:`step_toward`)."""
 
         ours = {acked_before}  # acks the move may find: its last one, or this call's frame that landed before a drop
 
@@ -292,13 +296,16 @@ class PlcClient:
             if acked_before is not None and fb.ack_seq not in ours:
                 how = " after reconnecting" if reconnects else ""
                 raise self._state_changed(fb, f"its ack_seq is {fb.ack_seq}{how}, the move's last was {acked_before}")
-            why = check_target(q, fb.q_actual_rad, self.safety)
+            q_send = step_toward(fb.q_actual_rad, q, self.safety) if toward else q
+            why = check_target(q_send, fb.q_actual_rad, self.safety)
             if why is not None:
                 if reconnects or acked_before is not None:
                     raise self._state_changed(fb, f"the actual position moved: {why.message}")
                 raise why.error("refusing to send joint targets")
-            cmd, fb, rtt = self._command(q, CommandBits.ENABLE, time.monotonic() + ack_timeout_s)
-            return SendResult(cmd.cmd_seq, fb.ack_seq, q, fb.q_actual_rad, fb.state, fb.plc_heartbeat, rtt)
+            cmd, fb, rtt = self._command(q_send, CommandBits.ENABLE, time.monotonic() + ack_timeout_s)
+            limited = toward and not np.array_equal(q_send, q)
+            return SendResult(cmd.cmd_seq, fb.ack_seq, q_send, fb.q_actual_rad, fb.state, fb.plc_heartbeat, rtt,
+                              step_limited=limited)  # fmt: skip
 
         result, reconnects = self._with_reconnect(attempt)
         return result if not reconnects else with_reconnects(result, reconnects)
@@ -321,6 +328,15 @@ class PlcClient:
         reconnect the target is no longer within the step limit (STATE_CHANGED).
         """
         return self._deliver(self._checked(q_rad), timeout_s, None)
+
+    def send_toward(self, q_rad: ArrayLike, timeout_s: float = 0.5) -> SendResult:
+        """One command of a stream: as :meth:`send_targets`, but a target more than the step limit from the
+        actual position (the robot held while the stream stalled, or lags behind it) is sent step-limited:
+        the point 0.9 x the step limit along the joint-space line toward it (:func:`step_toward`, as
+        :meth:`move_to` plans). The result's ``q_target_rad`` is what was sent; the stream's next commands
+        catch up. The target itself must still be finite and inside ABB's range (JointLimitError /
+        InvalidInput, nothing written)."""
+        return self._deliver(self._checked(q_rad), timeout_s, None, toward=True)
 
     def move_to(
         self,

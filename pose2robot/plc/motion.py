@@ -38,7 +38,8 @@ class MoveBudget(NamedTuple):
 class SendResult:
     """Outcome of a delivered command. ``q_*_rad`` (14,) rad in YumiJoint order; ``state`` the PLC's state
     in the read-back; ``round_trip_s`` from the FC16 write to the read-back that carried the ack;
-    ``reconnects`` during this call."""
+    ``reconnects`` during this call; ``step_limited``: ``q_target_rad`` is the step-limited point toward
+    the caller's target (``PlcClient.send_toward``), not the target itself."""
 
     cmd_seq: int
     ack_seq: int
@@ -48,6 +49,7 @@ class SendResult:
     plc_heartbeat: int
     round_trip_s: float
     reconnects: int = 0
+    step_limited: bool = False
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready view, joints by URDF name."""

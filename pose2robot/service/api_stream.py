@@ -231,7 +231,7 @@ class LiveStream:
     def _robot_status(self) -> dict[str, Any]:
         """``name`` / ``label``: the robot the stream maps onto; ``drives``: the stream holds it now;
         ``commands`` acknowledged by its controller; ``heartbeats`` sent to a robot PC while idle;
-        ``step_limited``: robot-PC commands sent clipped around the read-back (``motion.live.LinkSink``)."""
+        ``step_limited``: commands sent step-limited (``motion.live.LinkSink``, ``PlcClient.send_toward``)."""
         hold = self.hold
         named = {"name": self.robot_name, "label": LABELS[self.robot_name]}
         if hold is None:

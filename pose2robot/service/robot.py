@@ -333,6 +333,7 @@ class StreamHold:
         self.commands = 0  #: commands the controller acknowledged
         self.heartbeats = 0  #: robot PC: heartbeats (PING) sent while no command was due
         self._last_seq = 0
+        self._plc_step_limited = 0
         self.q_actual_rad: np.ndarray | None = None  #: the latest read-back (PLC: of the latest command)
         #: how often :meth:`idle` must run while no command is due (robot PC); None for the PLC (no heartbeat:
         #: its watchdog holds the robot when the stream stalls, docs/plc.md)
@@ -380,7 +381,8 @@ class StreamHold:
         try:
             client = self._connected()
             if self._sink is None:
-                result = client.send_targets(q_rad, timeout_s=self.link.ack_timeout_s)
+                result = client.send_toward(q_rad, timeout_s=self.link.ack_timeout_s)
+                self._plc_step_limited += int(result.step_limited)  # beyond the step limit: sent toward it
                 self._last_seq, state = int(result.cmd_seq), result.state.name
                 self.q_actual_rad = np.array(result.q_actual_rad)
             else:
@@ -410,8 +412,9 @@ class StreamHold:
 
     @property
     def step_limited(self) -> int:
-        """Robot PC: commands ``LinkSink`` sent clipped around the read-back (far from the previous one)."""
-        return 0 if self._sink is None else self._sink.step_limited
+        """Commands sent step-limited: robot PC, ``LinkSink`` clipped them around the read-back (far from the
+        previous one); PLC, ``PlcClient.send_toward`` sent them toward a target beyond the step limit."""
+        return self._plc_step_limited if self._sink is None else self._sink.step_limited
 
     def release(self) -> None:
         """End the hold: a controlled stop if anything was sent (STOP: the robot holds, its watchdog

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -175,3 +177,27 @@ def test_online_limiter_reaches_a_far_start_pose() -> None:
     assert np.max(np.abs(q[-1] - target)) < 1e-4
     assert np.all(np.abs(np.diff(q, axis=0)) / dt <= YUMI_LIMITS.v_max_rad_s * 1.001)
     assert np.all(q >= YUMI_LIMITS.lower_rad) and np.all(q <= YUMI_LIMITS.upper_rad)
+
+
+def test_plc_sink_sends_a_command_beyond_the_step_limit_toward_it_and_counts_it() -> None:
+    """After the PLC's watchdog held the robot through a stall of the stream, the stream's next command can be
+    far from the held robot: it goes out step-limited toward it (never refused, never a jump), counted."""
+    from pose2robot.motion.live import PlcSink
+    from pose2robot.plc.client import PlcClient
+    from pose2robot.plc.emulator import PlcEmulator
+
+    with PlcEmulator(port=0) as sim, PlcClient("127.0.0.1", sim.port) as client:
+        sink = PlcSink(client)
+        far = np.zeros(14)
+        far[0] = 2.5 * float(client.safety.step_limit_rad[0])
+        sink.send(far)
+        assert sink.step_limited == 1 and sim.logic.fault_code == 0
+        assert 0 < sim.logic.accepted[-1].q_target_rad[0] < far[0]
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:  # the following commands catch up as the robot moves
+            if np.max(np.abs(sink.q_actual_rad() - far)) < 0.9 * float(client.safety.step_limit_rad[0]):
+                break
+            sink.send(far)
+            time.sleep(0.01)
+        sink.send(far)
+        assert sim.logic.accepted[-1].q_target_rad[0] == pytest.approx(far[0], abs=1e-6)

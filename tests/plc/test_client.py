@@ -47,6 +47,31 @@ def test_move_to_far_pose_streams_step_limited_commands_at_max_speed(plc, sim):
     assert len(sim.logic.accepted) > 4  # split into several commands, none rejected by the PLC's step check
 
 
+def test_send_toward_sends_a_far_stream_target_step_limited_and_a_near_one_exactly(plc, sim):
+    step = plc.safety.step_limit_rad
+    far = np.zeros(14)
+    far[YumiJoint.J1_L], far[YumiJoint.J2_R] = 3.0 * step[YumiJoint.J1_L], -1.5 * step[YumiJoint.J2_R]
+    with pytest.raises(JointLimitError):  # a single command never jumps beyond the step limit ...
+        plc.send_targets(far)
+    result = plc.send_toward(far)  # ... a stream's command is sent toward it instead
+    sent = result.q_target_rad
+    assert result.step_limited
+    np.testing.assert_allclose(np.max(np.abs(sent) / step), 0.9)  # the largest axis step: 0.9 x its limit
+    np.testing.assert_allclose(sent / np.linalg.norm(sent), far / np.linalg.norm(far))  # on the line to it
+    np.testing.assert_array_equal(sim.logic.accepted[-1].q_target_rad, np.float32(sent))
+    assert sim.logic.fault_code == 0
+    near = np.array(sent) + 0.01
+    exact = plc.send_toward(near)
+    assert not exact.step_limited
+    np.testing.assert_allclose(exact.q_target_rad, near, atol=1e-6)  # float32 on the wire
+    outside = np.zeros(14)
+    outside[YumiJoint.J1_L] = UPPER_RAD[YumiJoint.J1_L] + 0.1
+    writes = sim.writes
+    with pytest.raises(JointLimitError):  # the target itself must be inside ABB's range: nothing written
+        plc.send_toward(outside)
+    assert sim.writes == writes
+
+
 def test_nan_and_out_of_limit_never_leave_the_pc(plc, sim, raw):
     plc.send_targets(np.zeros(14))
     before, writes = hr_words(raw, sim), sim.writes

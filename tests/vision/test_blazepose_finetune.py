@@ -34,6 +34,25 @@ def test_crop_labels_follow_the_crop() -> None:
             np.testing.assert_allclose(coords[label] * 128 - 0.5, [x, y], atol=1.5)
 
 
+def test_detector_roi_crops_follow_the_roi_not_the_labels() -> None:
+    rgb = np.zeros((300, 300, 3), np.uint8)
+    kp = np.tile([100.0, 100.0], (15, 1))
+    kp[J.LEFT_HIP], kp[J.RIGHT_HIP], kp[J.NECK] = [110.0, 120.0], [90.0, 120.0], [100.0, 60.0]
+    vis = np.ones(15, bool)
+    roi = np.array([200.0, 180.0, 80.0, 90.0])  # centre (200, 180), side 80 px, turned 90 degrees
+    exact = CropAugment(p_flip=0.0, colour=0.0, p_detector=1.0, roi_scale_range=(1.0, 1.0), roi_shift=0.0,
+                        roi_rotation_sigma_deg=0.0)  # fmt: skip
+    _, coords, _ = make_crop(rgb, kp, vis, 128, np.random.default_rng(0), exact, roi)
+    # the neck 100 px left of and 120 px above the ROI centre: turned by 90 degrees in the crop
+    centre = 0.5 * (coords[J.LEFT_HIP] + coords[J.RIGHT_HIP]) - 0.5
+    neck_px = (coords[J.NECK] - 0.5) * 80.0
+    assert np.hypot(*neck_px) == pytest.approx(np.hypot(100.0, 120.0), rel=0.02)
+    assert np.hypot(*(centre * 80.0)) == pytest.approx(np.hypot(100.0, 60.0), rel=0.02)
+    labels_only = dataclasses.replace(exact, p_detector=0.0, shift=0.0)
+    _, from_labels, _ = make_crop(rgb, kp, vis, 128, np.random.default_rng(0), labels_only, roi)
+    assert np.linalg.norm(0.5 * (from_labels[J.LEFT_HIP] + from_labels[J.RIGHT_HIP]) - 0.5) < 0.01
+
+
 @pytest.mark.slow
 def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> None:
     torch.manual_seed(0)

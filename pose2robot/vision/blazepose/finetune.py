@@ -35,7 +35,7 @@ import torch.nn.functional as F
 from pose2robot.errors import NoPersonDetected
 from pose2robot.metrics import pck_hits
 from pose2robot.vision.augment import SWAP
-from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops, RenderCrops
+from pose2robot.vision.blazepose.finetune_data import CropAugment, DetectorRois, LspetCrops, RenderCrops
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import TO_OURS
 from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
@@ -88,6 +88,11 @@ class FinetuneConfig:
     w_person: float = 0.05
     w_aux: float = 0.1
     augment: CropAugment = CropAugment()
+    #: ``scripts/detector_rois.py`` output for the LSPET folder: crops as the estimator makes them
+    #: (``augment.p_detector`` of the samples); None: crops from the labels only.
+    detector_rois: Path | None = None
+    #: Clip the gradients' global L2 norm to this (None: no clipping); an unfrozen trunk diverged without.
+    grad_clip: float | None = None
 
     def to_json(self) -> dict[str, Any]:
         return json.loads(json.dumps(dataclasses.asdict(self), default=str))
@@ -219,7 +224,14 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
     train_idx, val_idx = split_indices(len(data))
     val_sub = val_idx[: cfg.val_images]
     train_idx = train_idx[: cfg.train_images] if cfg.train_images else train_idx
-    train_set = LspetCrops(data.subset(train_idx), cfg.input_size, cfg.seed, cfg.augment)
+    rois = None
+    if cfg.detector_rois is not None:
+        all_rois = DetectorRois.load(cfg.detector_rois)
+        if len(all_rois.rois) != len(data):
+            raise ValueError(f"{cfg.detector_rois}: {len(all_rois.rois)} ROIs for {len(data)} LSPET photos")
+        rois = DetectorRois(all_rois.rois[train_idx])
+        log.info("detector ROIs for %d of %d training photos", int(np.isfinite(rois.rois[:, 0]).sum()), len(rois.rois))
+    train_set = LspetCrops(data.subset(train_idx), cfg.input_size, cfg.seed, cfg.augment, rois)
     renders = RenderCrops(cfg.synth_dir, cfg.input_size, cfg.seed, cfg.augment) if cfg.synth_dir else None
     if renders is not None:
         log.info("%d synthetic renders from %s, %d per batch", len(renders), cfg.synth_dir, cfg.synth_per_batch)
@@ -292,6 +304,9 @@ def _run(cfg: FinetuneConfig, out: Path) -> Path:
                 group["lr"] = cfg.lr * group["lr_mult"] * min(1.0, (step + 1) / max(cfg.warmup_steps, 1))
             opt.zero_grad(set_to_none=True)
             total.backward()
+            if cfg.grad_clip is not None:
+                norm = float(torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip))
+                sums["grad_norm"] = sums.get("grad_norm", 0.0) + norm
             opt.step()
             step += 1
             count += 1

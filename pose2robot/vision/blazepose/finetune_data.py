@@ -35,6 +35,33 @@ class CropAugment:
     p_axis_aligned: float = 0.15
     p_flip: float = 0.5
     colour: float = 0.2
+    #: With a photo's detector ROI (:class:`DetectorRois`): the share of its samples cropped as the shipped
+    #: estimator crops it (the detector's ROI, jittered by ``roi_scale_range`` x side, ``roi_shift`` x side
+    #: and ``roi_rotation_sigma_deg``) instead of from its labels.
+    p_detector: float = 0.7
+    roi_scale_range: tuple[float, float] = (0.9, 1.15)
+    roi_shift: float = 0.03
+    roi_rotation_sigma_deg: float = 5.0
+
+
+class DetectorRois:
+    """The shipped person detector's ROI per photo (``scripts/detector_rois.py``: an ``.npz`` with ``rois``
+    (n, 4) = centre x, y, side px, rotation deg, NaN where nobody was detected or the chosen detection is not
+    the labelled person), so that fine-tuning sees the crops the estimator makes."""
+
+    def __init__(self, rois: np.ndarray) -> None:
+        self.rois = np.asarray(rois, np.float64)
+        if self.rois.ndim != 2 or self.rois.shape[1] != 4:
+            raise ValueError(f"detector ROIs must be (n, 4) centre x, y, side, rotation; got {self.rois.shape}")
+
+    @classmethod
+    def load(cls, path: Path) -> DetectorRois:
+        with np.load(path) as z:
+            return cls(z["rois"])
+
+    def get(self, i: int) -> np.ndarray | None:
+        roi = self.rois[i]
+        return None if not np.all(np.isfinite(roi)) else roi
 
 
 def crop_geometry(kp: np.ndarray, vis: np.ndarray) -> tuple[np.ndarray, float, float]:
@@ -50,12 +77,22 @@ def crop_geometry(kp: np.ndarray, vis: np.ndarray) -> tuple[np.ndarray, float, f
 
 
 def _crop_params(
-    kp: np.ndarray, vis: np.ndarray, rng: np.random.Generator, aug: CropAugment | None
+    kp: np.ndarray,
+    vis: np.ndarray,
+    rng: np.random.Generator,
+    aug: CropAugment | None,
+    roi: np.ndarray | None = None,
 ) -> tuple[np.ndarray, float, float, bool]:
-    """(centre px, side px, rotation deg, flip) of one sample's crop (the module docstring's rule)."""
+    """(centre px, side px, rotation deg, flip) of one sample's crop (the module docstring's rule; ``roi``:
+    the photo's detector ROI, used for ``aug.p_detector`` of the samples)."""
     centre, radius, rot = crop_geometry(kp, vis)
     if aug is None:
         return centre, 2.0 * radius * float(np.mean(CropAugment().scale_range)), rot, False
+    if roi is not None and rng.random() < aug.p_detector:
+        side = float(roi[2]) * float(rng.uniform(*aug.roi_scale_range))
+        centre = roi[:2] + rng.normal(0.0, aug.roi_shift * side, 2)
+        rot = float(roi[3]) + float(rng.normal(0.0, aug.roi_rotation_sigma_deg))
+        return centre, side, rot, bool(rng.random() < aug.p_flip)
     side = 2.0 * radius * float(rng.uniform(*aug.scale_range))
     centre = centre + rng.normal(0.0, aug.shift * side, 2)
     rot = 0.0 if rng.random() < aug.p_axis_aligned else rot + float(rng.normal(0.0, aug.rotation_sigma_deg))
@@ -63,18 +100,30 @@ def _crop_params(
 
 
 def make_crop(
-    rgb: np.ndarray, kp: np.ndarray, vis: np.ndarray, size: int, rng: np.random.Generator, aug: CropAugment | None
+    rgb: np.ndarray,
+    kp: np.ndarray,
+    vis: np.ndarray,
+    size: int,
+    rng: np.random.Generator,
+    aug: CropAugment | None,
+    roi: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(crop (S, S, 3) uint8, coords (15, 2) normalised, visible (15,)) of one labelled photo; ``aug`` None:
-    the plain crop at the middle of the scale range."""
-    crop, coords, visible, _, _ = _make_crop(rgb, kp, vis, size, rng, aug)
+    the plain crop at the middle of the scale range; ``roi``: the photo's detector ROI (:class:`DetectorRois`)."""
+    crop, coords, visible, _, _ = _make_crop(rgb, kp, vis, size, rng, aug, roi)
     return crop, coords, visible
 
 
 def _make_crop(
-    rgb: np.ndarray, kp: np.ndarray, vis: np.ndarray, size: int, rng: np.random.Generator, aug: CropAugment | None
+    rgb: np.ndarray,
+    kp: np.ndarray,
+    vis: np.ndarray,
+    size: int,
+    rng: np.random.Generator,
+    aug: CropAugment | None,
+    roi: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, bool]:
-    centre, side, rot, flip = _crop_params(kp, vis, rng, aug)
+    centre, side, rot, flip = _crop_params(kp, vis, rng, aug, roi)
     affine = crop_transform(centre, side, size, rot, flip)
     crop = warp_downscale(rgb, affine, size)
     coords = to_normalised(apply_affine(affine, kp), size).astype(np.float32)
@@ -107,8 +156,12 @@ def joints_in_crop_axes(joints_camera_m: np.ndarray, rotation_deg: float, flip: 
 class LspetCrops:
     """Indexable samples of ``data[index]`` for epoch ``epoch`` (see the module docstring)."""
 
-    def __init__(self, data: LspetSet, size: int, seed: int, aug: CropAugment | None) -> None:
-        self.data, self.size, self.seed, self.aug = data, size, seed, aug
+    def __init__(
+        self, data: LspetSet, size: int, seed: int, aug: CropAugment | None, rois: DetectorRois | None = None
+    ) -> None:
+        if rois is not None and len(rois.rois) != len(data):
+            raise ValueError(f"{len(rois.rois)} detector ROIs for {len(data)} photos")
+        self.data, self.size, self.seed, self.aug, self.rois = data, size, seed, aug, rois
 
     def __len__(self) -> int:
         return len(self.data)
@@ -118,8 +171,9 @@ class LspetCrops:
         crops, coords, vis = [], [], []
         for i in indices:
             rng = np.random.default_rng([self.seed, epoch, int(i)])
+            roi = None if self.rois is None else self.rois.get(int(i))
             c, k, v = make_crop(read_image(self.data.files[i]), self.data.keypoints_px[i], self.data.visible[i],
-                                self.size, rng, self.aug)  # fmt: skip
+                                self.size, rng, self.aug, roi)  # fmt: skip
             crops.append(c)
             coords.append(k)
             vis.append(v)

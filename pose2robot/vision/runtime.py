@@ -224,6 +224,37 @@ def frozen_cached(
     return module
 
 
+def onnx_cached(kind: str, state: dict, export: Callable[[], bytes], refresh: bool = False) -> bytes:
+    """The ONNX model of ``export()`` (bytes), read from the cache folder's sibling ``onnx/`` when the same
+    weights ``state`` were exported before, else exported and written there (atomically; a cache that
+    cannot be written is logged, the model is exported at every start). ``refresh``: export again and
+    overwrite the entry (the caller found it unusable)."""
+    folder = _cache_dir()
+    if folder is None:
+        return export()
+    path = folder.with_name("onnx") / f"{kind}-{weights_digest(state)[:40]}.onnx"
+    if path.is_file() and not refresh:
+        try:
+            data = path.read_bytes()
+            log.info("%s: ONNX model loaded from the cache %s", kind, path)
+            return data
+        except OSError as exc:
+            log.warning("%s: cache entry %s unreadable (%s); exporting again", kind, path, exc)
+    started = time.perf_counter()
+    data = export()
+    log.info("%s: exported to ONNX in %.2f s", kind, time.perf_counter() - started)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp.write_bytes(data)
+        tmp.replace(path)
+    except OSError as exc:
+        log.info("%s: cannot cache the ONNX model in %s (%s); it is exported at every start", kind, path.parent, exc)
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return data
+
+
 def weights_parts(path: Path | str) -> frozenset[str]:
     """Which optional parts (``finder``, ``lifter``) the weights file carries."""
     return OPTIONAL_PARTS & set(read_weights(path))

@@ -11,6 +11,7 @@ imported heads' 39 landmarks (the hands' among them).
 from __future__ import annotations
 
 import io
+import logging
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,9 +23,11 @@ from torch import nn
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES
-from pose2robot.vision.runtime import CropPrediction, frozen_cached
+from pose2robot.vision.runtime import CropPrediction, frozen_cached, onnx_cached
 
 ENGINES = ("torch", "onnxruntime")
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -48,19 +51,37 @@ class _Outputs(nn.Module):
         return out + (o.aux.landmarks, o.aux.world) if o.aux is not None else out
 
 
-def _onnx_session(wrapped: nn.Module, size: int, threads: int) -> Callable[[np.ndarray], list[np.ndarray]]:
+def _onnx_session(
+    wrapped: nn.Module, size: int, threads: int, cache: tuple[str, dict] | None = None
+) -> Callable[[np.ndarray], list[np.ndarray]]:
+    """An onnxruntime CPU session of ``wrapped`` for (n, 3, size, size) inputs. ``cache``: (kind, weights
+    state) to keep the exported model in the cache folder (:func:`~pose2robot.vision.runtime.onnx_cached`),
+    so a later start skips the export."""
     try:
         import onnxruntime as ort
     except ImportError:
         raise Pose2RobotError("engine 'onnxruntime' needs: pip install onnxruntime==1.31.1 onnx==1.20.1") from None
-    buf = io.BytesIO()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        torch.onnx.export(wrapped, (torch.zeros(1, 3, size, size),), buf, dynamo=False, opset_version=17,  # type: ignore[arg-type]
-                          input_names=["x"], dynamic_axes={"x": {0: "n"}})  # fmt: skip
+
+    def export() -> bytes:
+        buf = io.BytesIO()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            torch.onnx.export(wrapped, (torch.zeros(1, 3, size, size),), buf, dynamo=False, opset_version=17,  # type: ignore[arg-type]
+                              input_names=["x"], dynamic_axes={"x": {0: "n"}})  # fmt: skip
+        return buf.getvalue()
+
     opts = ort.SessionOptions()
     opts.intra_op_num_threads, opts.inter_op_num_threads = max(1, threads), 1
-    sess = ort.InferenceSession(buf.getvalue(), opts, providers=["CPUExecutionProvider"])
+    if cache is None:
+        sess = ort.InferenceSession(export(), opts, providers=["CPUExecutionProvider"])
+    else:
+        kind, state = cache
+        try:
+            sess = ort.InferenceSession(onnx_cached(kind, state, export), opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # noqa: BLE001 - onnxruntime's errors are not one class; a bad entry is rebuilt
+            log.warning("%s: cached ONNX model unusable (%s); exporting again", kind, exc)
+            data = onnx_cached(kind, state, export, refresh=True)
+            sess = ort.InferenceSession(data, opts, providers=["CPUExecutionProvider"])
     return lambda x: sess.run(None, {"x": x})
 
 
@@ -88,7 +109,8 @@ class SkeletonRunner:
         self._ort: Callable[[np.ndarray], list[np.ndarray]] | None = None
         self._fn: nn.Module | None = None
         if engine == "onnxruntime":
-            self._ort = _onnx_session(wrapped, input_size, threads)
+            key = {"model": model.state_dict(), "input_size": input_size, "landmarks": landmarks}
+            self._ort = _onnx_session(wrapped, input_size, threads, ("blazepose-skeleton", key))
         else:
             if self.channels_last:
                 wrapped = wrapped.to(memory_format=torch.channels_last)  # type: ignore[call-overload]

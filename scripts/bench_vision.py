@@ -3,7 +3,7 @@
     .venv/bin/python scripts/bench_vision.py [IMAGES...] [--backend blazepose posenet] [--threads 1] [--repeat 5]
 
 Without IMAGES it uses the committed test images (tests/data/vision/person_*.png). Prints the median and
-90th percentile per backend, all measured in this one run (``pose2robot.vision.evaluate.estimate_keypoints``
+90th percentile per backend, all measured in this one run (``pose2robot.vision.training.evaluate.estimate_keypoints``
 times each call; a miss counts like a hit).
 """
 
@@ -18,8 +18,8 @@ import numpy as np
 
 from pose2robot.vision.backend_names import BACKENDS, DEFAULT_BACKEND
 from pose2robot.vision.estimator import make_estimator
-from pose2robot.vision.evaluate import estimate_keypoints
 from pose2robot.vision.image_io import read_image
+from pose2robot.vision.training.evaluate import estimate_keypoints
 
 TEST_IMAGES = Path(__file__).resolve().parents[1] / "tests" / "data" / "vision"
 

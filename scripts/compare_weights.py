@@ -3,7 +3,7 @@
     .venv/bin/python scripts/compare_weights.py --lspet ../shared/data/lspet \
         --weights weights/posenet.pt runs/cand/new.pt --crop-scale 1.6 1.7 1.8 [--train-every 9] [--repeat 3]
 
-For every (weights, crop scale) pair: full estimate path PCK@0.2 (``pose2robot.vision.evaluate.pck02_lsp``:
+For every (weights, crop scale) pair: full estimate path PCK@0.2 (``pose2robot.vision.training.evaluate.pck02_lsp``:
 LSP convention, 14 labelled joints, visible only; a photo where no person is found misses every joint) on
 the validation split, and with ``--train-every K`` also on every K-th training photo (a second opinion when
 choosing a setting, so the choice is not tuned to the validation split alone). Latency: the estimators run
@@ -24,9 +24,9 @@ from tqdm import tqdm
 
 from pose2robot.vision.backend import Estimator
 from pose2robot.vision.estimator import PoseEstimator
-from pose2robot.vision.evaluate import estimate_keypoints, pck02_lsp
 from pose2robot.vision.image_io import read_image
-from pose2robot.vision.lspet import load_lspet, split_indices
+from pose2robot.vision.training.evaluate import estimate_keypoints, pck02_lsp
+from pose2robot.vision.training.lspet import load_lspet, split_indices
 
 
 def _latency(estimators: dict[str, Estimator], images: list[np.ndarray], repeat: int) -> dict[str, float]:

@@ -34,10 +34,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.errors import InvalidInput, NoPersonDetected  # noqa: E402
 from pose2robot.verdict import MAPPED_JOINTS, candidate_features, skeleton_spill  # noqa: E402
-from pose2robot.vision.blazepose.composite import attribute, compose, person_tile  # noqa: E402
-from pose2robot.vision.evaluate import _label_box  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.training.blazepose.composite import attribute, compose, person_tile  # noqa: E402
+from pose2robot.vision.training.evaluate import _label_box  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 RUNS = ("nobox", "box0", "box1")
 

@@ -1,5 +1,5 @@
 """Evaluate the BlazePose-based estimator on the LSPET validation split with the project's own evaluation
-(``pose2robot.vision.evaluate``: full path PCK@0.2, labelled-box PCK, person found, per-joint, latency).
+(``pose2robot.vision.training.evaluate``: full path PCK@0.2, labelled-box PCK, person found, per-joint, latency).
 
     python scripts/eval_blazepose.py WEIGHTS --lspet ../shared/data/lspet --out runs/h4/zero_shot.json \
         [--limit 200] [--passes 1|2] [--engine torch|onnxruntime] [--threads 1]
@@ -23,12 +23,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
-from pose2robot.vision.evaluate import (
+from pose2robot.vision.image_io import read_image  # noqa: E402
+from pose2robot.vision.training.evaluate import (
     _lspet_eval,  # noqa: E402
     print_report,
 )
-from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 
 def latency(weights: Path, lspet: Path, n: int, thread_counts: tuple[int, ...] = (1, 2)) -> dict[str, float]:

@@ -4,7 +4,7 @@
         [--variants finder det] [--pairs 350] [--tile 288] [--save-examples runs/h15/composites]
 
 Validation photos 2k and 2k + 1 (annotation order) make composite k: each person cut out as a square tile
-(``pose2robot.vision.blazepose.composite.person_tile``: labelled box 75 % of the tile), left and right in
+(``pose2robot.vision.training.blazepose.composite.person_tile``: labelled box 75 % of the tile), left and right in
 one canvas. Per variant (``BlazePoseEstimator`` keyword arguments, as ``eval_person_finding.py``):
 
 * no box: the share of composites with a skeleton (found), of skeletons that mix the people (``mixed``:
@@ -31,14 +31,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from eval_person_finding import VARIANTS  # noqa: E402
 
 from pose2robot.errors import NoPersonDetected  # noqa: E402
-from pose2robot.vision.blazepose.composite import Labelled, attribute, compose, pck_person, person_tile  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
-from pose2robot.vision.evaluate import (
+from pose2robot.vision.image_io import read_image  # noqa: E402
+from pose2robot.vision.training.blazepose.composite import Labelled, attribute, compose, pck_person, person_tile  # noqa: E402
+from pose2robot.vision.training.evaluate import (
     _label_box,  # noqa: E402
     print_report,
 )
-from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

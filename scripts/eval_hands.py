@@ -33,7 +33,7 @@ from pose2robot.twins.human.correction import correct_twin  # noqa: E402
 from pose2robot.twins.human.joints import ARM_JOINTS, SIDES  # noqa: E402
 from pose2robot.twins.human.skeleton import Skeleton, read_skeleton_file  # noqa: E402
 from pose2robot.twins.yumi.joints import LOWER_RAD, UPPER_RAD, arm_slice  # noqa: E402
-from pose2robot.vision.evaluate import print_report
+from pose2robot.vision.training.evaluate import print_report
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The neutral hand in the forearm segment frame: direction along the forearm, palm normal along its x.
@@ -96,7 +96,7 @@ def photos(lspet: Path, weights: Path, limit: int) -> dict[str, object]:
 
     from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
     from pose2robot.vision.image_io import read_image
-    from pose2robot.vision.lspet import load_lspet, split_indices
+    from pose2robot.vision.training.lspet import load_lspet, split_indices
 
     torch.set_num_threads(1)
     data = load_lspet(lspet)

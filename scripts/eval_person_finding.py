@@ -5,7 +5,7 @@
 
 For each variant (:data:`VARIANTS`, keyword arguments of ``BlazePoseEstimator``) on the LSPET validation
 split (every ``--every``-th photo): PCK@0.2 of the full path, person found %, PCK@0.2 with the labelled
-box given (``pose2robot.vision.evaluate``'s definitions), and the median ``estimate()`` time of the full
+box given (``pose2robot.vision.training.evaluate``'s definitions), and the median ``estimate()`` time of the full
 path. ``--latency N`` adds medians timed interleaved (every variant on one photo before the next photo)
 on the first N photos, which compares variants fairly on a shared CPU. 1 thread.
 """
@@ -25,9 +25,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
-from pose2robot.vision.evaluate import _label_box, estimate_keypoints, pck02_lsp, print_report  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.training.evaluate import _label_box, estimate_keypoints, pck02_lsp, print_report  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS: dict[str, dict[str, Any]] = {

@@ -17,7 +17,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.vision.blazepose.convert import import_blazepose  # noqa: E402
-from pose2robot.vision.blazepose.source import default_cache, download_wheel, extract_models  # noqa: E402
+from pose2robot.vision.training.blazepose.source import default_cache, download_wheel, extract_models  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     n = sum(v.numel() for v in state["model"].values())
     print(f"wrote {out} ({n / 1e6:.2f} M parameters, from {tflite}, sha256 {state['source']['sha256'][:12]})")
     if args.check:
-        from pose2robot.vision.blazepose.reference import compare_with_litert
+        from pose2robot.vision.training.blazepose.reference import compare_with_litert
 
         root = Path(__file__).resolve().parents[1]
         diff = compare_with_litert(out, tflite, root / "tests" / "data" / "vision" / "person_a.png")

@@ -17,7 +17,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, import_detector  # noqa: E402
-from pose2robot.vision.blazepose.source import default_cache, download_wheel, extract_models  # noqa: E402
+from pose2robot.vision.training.blazepose.source import default_cache, download_wheel, extract_models  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"wrote {args.out} ({args.out.stat().st_size / 1e6:.2f} MB, from {tflite}, "
           f"sha256 {state['source']['sha256'][:12]})")  # fmt: skip
     if args.check:
-        from pose2robot.vision.blazepose.reference import compare_detector_with_litert
+        from pose2robot.vision.training.blazepose.reference import compare_detector_with_litert
 
         for image in sorted((ROOT / "tests" / "data" / "vision").glob("person_*.png")):
             diff = compare_detector_with_litert(args.out, tflite, image)

@@ -43,9 +43,9 @@ from pose2robot.verdict import (  # noqa: E402
     skeleton_spill,
     thresholds_for,
 )
-from pose2robot.vision.evaluate import _label_box  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.training.evaluate import _label_box  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 SHIFT = 0.8  # the barely-overlapping box: the labelled box moved sideways by this fraction of its side
 

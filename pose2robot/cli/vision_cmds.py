@@ -84,7 +84,7 @@ def _estimate(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     if args.arch == "blazepose":
-        from pose2robot.vision.blazepose.cli import train_from_args
+        from pose2robot.vision.training.blazepose.cli import train_from_args
 
         return train_from_args(args)
     if args.trainable:
@@ -196,7 +196,7 @@ EVALUATE_BACKENDS = {"both": ("posenet", "mediapipe"), "all": ("blazepose", "pos
 
 def _evaluate(args: argparse.Namespace) -> int:
     from pose2robot.errors import InvalidInput
-    from pose2robot.vision.evaluate import EvalConfig, run_evaluation
+    from pose2robot.vision.training.evaluate import EvalConfig, run_evaluation
 
     if args.weights and args.backend in EVALUATE_BACKENDS:
         raise InvalidInput(f"evaluate --weights names one backend's weights; --backend {args.backend} measures "

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from pose2robot.vision.geometry import apply_affine, letterbox_transform, warp_downscale
-from pose2robot.vision.lspet import load_lspet
+from pose2robot.vision.training.lspet import load_lspet
 
 log = logging.getLogger(__name__)
 CACHE_SIZE = 256

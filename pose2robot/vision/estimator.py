@@ -38,7 +38,7 @@ import numpy as np
 
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.resources import asset_path
-from pose2robot.vision.augment import SWAP
+from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
 from pose2robot.vision.backend import CROP_SCALE, WEIGHTS_FILE, _Lifecycle
 from pose2robot.vision.backend_names import BACKENDS, DEFAULT_BACKEND, canonical_backend
 from pose2robot.vision.geometry import (

@@ -43,8 +43,8 @@ from tqdm import tqdm
 
 from pose2robot.errors import Pose2RobotError
 from pose2robot.metrics import mpjpe
+from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.augment import SWAP
 from pose2robot.vision.skeleton3d import normalise_root_relative
 
 log = logging.getLogger(__name__)

@@ -4,7 +4,7 @@ PCK@0.2 on the LSPET validation split from tight crops (1.35 x the labelled pers
 images (``pck02``: what the refine pass can reach) and from the whole images letterboxed (``pck02_whole``:
 the find pass), person-present accuracy on those crops plus an equal number of fixed procedural negatives, and
 root-aligned MPJPE (``mpjpe_root_mm``, nominal stature) on held-out synthetic renders when given. The reported
-figures come from :mod:`pose2robot.vision.evaluate`, which runs the full estimate path on the original photos.
+figures come from :mod:`pose2robot.vision.training.evaluate`, which runs the full estimate path on the original photos.
 """
 
 from __future__ import annotations

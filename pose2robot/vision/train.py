@@ -25,10 +25,10 @@ from pose2robot.vision.augment import AugmentConfig, Sample, draw, role_config
 from pose2robot.vision.cache import ImageBank, load_lspet_cache
 from pose2robot.vision.grow import grow_state
 from pose2robot.vision.losses import LossWeights, pose_losses
-from pose2robot.vision.lspet import split_indices
 from pose2robot.vision.model import PoseNet, PoseNetConfig
 from pose2robot.vision.monitor import quick_validation
 from pose2robot.vision.runtime import read_weights
+from pose2robot.vision.training.lspet import split_indices
 from pose2robot.vision.weights_io import save_weights
 
 log = logging.getLogger(__name__)

@@ -12,8 +12,8 @@ import pytest
 import torch
 
 from pose2robot.twins.human.joints import PARENT
-from pose2robot.vision.lspet import LSPET_ORDER
 from pose2robot.vision.model import PoseNet, PoseNetConfig
+from pose2robot.vision.training.lspet import LSPET_ORDER
 
 
 def trained_like(config: PoseNetConfig | None = None, seed: int = 0) -> PoseNet:

@@ -4,7 +4,7 @@
 
 Two committed synthetic renders (``person_b``, ``person_d``: :mod:`pose2robot.vision.synth`, no photo data)
 cut out around their render labels (``golden.json``) as 160 px tiles and put side by side
-(:mod:`pose2robot.vision.blazepose.composite`, the LSPET composites' recipe). The JSON holds both people's
+(:mod:`pose2robot.vision.training.blazepose.composite`, the LSPET composites' recipe). The JSON holds both people's
 labels in composite pixels (all joints marked visible: the renders label every joint).
 """
 
@@ -20,8 +20,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
-from pose2robot.vision.blazepose.composite import compose, person_tile  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
+from pose2robot.vision.training.blazepose.composite import compose, person_tile  # noqa: E402
 
 DATA = ROOT / "tests" / "data" / "vision"
 PEOPLE = ("person_b", "person_d")

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pose2robot.vision.blazepose.composite import MIXED_JOINTS, attribute, compose, person_tile
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
 from pose2robot.vision.estimator import make_estimator
-from pose2robot.vision.evaluate import _label_box
 from pose2robot.vision.image_io import read_image
+from pose2robot.vision.training.blazepose.composite import MIXED_JOINTS, attribute, compose, person_tile
+from pose2robot.vision.training.evaluate import _label_box
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
 DOC = json.loads((DATA / "composite_bd.json").read_text())

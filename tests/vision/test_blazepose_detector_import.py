@@ -16,7 +16,7 @@ import pytest
 import torch
 
 from pose2robot.resources import asset_path
-from pose2robot.vision.blazepose.source import find_detector_model
+from pose2robot.vision.training.blazepose.source import find_detector_model
 
 TFLITE = find_detector_model()
 HERE = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -47,7 +47,7 @@ def converted(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.parametrize("image", _images(), ids=lambda p: p.name)
 def test_matches_litert(converted: Path, image: Path) -> None:
-    from pose2robot.vision.blazepose.reference import compare_detector_with_litert
+    from pose2robot.vision.training.blazepose.reference import compare_detector_with_litert
 
     for weights in (converted, asset_path("weights", "blazepose_detector.pt")):
         diff = compare_detector_with_litert(weights, TFLITE, image)  # type: ignore[arg-type]

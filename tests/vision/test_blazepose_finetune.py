@@ -12,10 +12,10 @@ import pytest
 import torch
 
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.blazepose.finetune import FinetuneConfig, finetune
-from pose2robot.vision.blazepose.finetune_data import CropAugment, make_crop
 from pose2robot.vision.blazepose.network import BlazePoseGhum
 from pose2robot.vision.blazepose.weights import read_state
+from pose2robot.vision.training.blazepose.finetune import FinetuneConfig, finetune
+from pose2robot.vision.training.blazepose.finetune_data import CropAugment, make_crop
 
 
 def test_crop_labels_follow_the_crop() -> None:
@@ -61,8 +61,8 @@ def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> N
 
 def test_swap_tolerant_2d_loss() -> None:
     from pose2robot.vision.augment import SWAP
-    from pose2robot.vision.blazepose.finetune import losses
     from pose2robot.vision.blazepose.heads import skeleton_from_import
+    from pose2robot.vision.training.blazepose.finetune import losses
 
     torch.manual_seed(0)
     model = skeleton_from_import(BlazePoseGhum()).eval()
@@ -100,8 +100,8 @@ def test_train_trainable_parts_are_checked_before_training(
 def test_render_joints_follow_the_crop(tmp_path: Path) -> None:
     """Render crops carry 3D joints in the crop's axes: for joints at one depth their (x, y) from the hips is
     proportional to the crop's 2D offsets, through the upright turn, the jitter and the mirror."""
-    from pose2robot.vision.blazepose.finetune_data import RenderCrops, joints_in_crop_axes
     from pose2robot.vision.blazepose.landmarks import rotate_world_to_camera
+    from pose2robot.vision.training.blazepose.finetune_data import RenderCrops, joints_in_crop_axes
 
     rng = np.random.default_rng(3)
     n, f, c = 6, 150.0, 64.0
@@ -126,7 +126,7 @@ def test_render_joints_follow_the_crop(tmp_path: Path) -> None:
 
 
 def test_render_shards_are_required_when_named(tmp_path: Path) -> None:
-    from pose2robot.vision.blazepose.finetune_data import RenderCrops
+    from pose2robot.vision.training.blazepose.finetune_data import RenderCrops
 
     with pytest.raises(FileNotFoundError, match="no synth_train_"):
         RenderCrops(tmp_path, 96, 0, None)

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from pose2robot.vision.blazepose.source import find_landmark_model
+from pose2robot.vision.training.blazepose.source import find_landmark_model
 
 TFLITE = find_landmark_model()
 HERE = Path(__file__).resolve().parents[1] / "data" / "vision"
@@ -44,7 +44,7 @@ def weights(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.parametrize("image", _images(), ids=lambda p: p.name)
 def test_matches_litert(weights: Path, image: Path) -> None:
-    from pose2robot.vision.blazepose.reference import compare_with_litert
+    from pose2robot.vision.training.blazepose.reference import compare_with_litert
 
     diff = compare_with_litert(weights, TFLITE, image)
     assert diff["landmarks_xy_px"] <= 0.01, diff

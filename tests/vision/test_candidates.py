@@ -15,9 +15,9 @@ from pose2robot.pipeline import Pipeline
 from pose2robot.verdict import THRESHOLDS, Cause, Thresholds, candidate_features, candidates_rule, skeleton_spill
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
 from pose2robot.vision.estimator import make_estimator
-from pose2robot.vision.evaluate import _label_box
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.result import Candidate, PoseEstimate, candidates_from_json
+from pose2robot.vision.training.evaluate import _label_box
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
 DOC = json.loads((DATA / "composite_bd.json").read_text())

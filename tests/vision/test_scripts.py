@@ -1,5 +1,5 @@
 """The vision scripts of the model card run end to end on tiny inputs: detect_renders.py (the lifter's detection
-pairs). compare_weights.py and bench_vision.py are thin loops over ``vision.evaluate.estimate_keypoints``,
+pairs). compare_weights.py and bench_vision.py are thin loops over ``vision.training.evaluate.estimate_keypoints``,
 which tests/vision/test_evaluate.py tests."""
 
 from __future__ import annotations

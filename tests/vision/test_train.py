@@ -12,10 +12,10 @@ from pose2robot.cli import vision_cmds
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.vision.cache import load_lspet_cache
 from pose2robot.vision.losses import LossWeights, gaussian_targets, pose_losses
-from pose2robot.vision.lspet import load_lspet, split_indices, to_ours
 from pose2robot.vision.model import PoseNet
 from pose2robot.vision.runtime import load_posenet
 from pose2robot.vision.train import TrainConfig, train
+from pose2robot.vision.training.lspet import load_lspet, split_indices, to_ours
 
 
 def test_lspet_mapping_adds_pelvis_between_hips(tiny_lspet: Path) -> None:

@@ -130,9 +130,9 @@ class BackgroundBank:
         cls, lspet_dir: str | Path, split: str, size: int, max_images: int = 2000, seed: int = 0
     ) -> BackgroundBank:
         """Patches cut away from the labelled person in up to ``max_images`` LSPET images of ``split``
-        ("train": the LSPET training images, "val": the validation 10 %, see ``pose2robot.vision.lspet``),
+        ("train": the LSPET training images, "val": the validation 10 %, see ``pose2robot.vision.training.lspet``),
         resized to ``size``."""
-        from pose2robot.vision.lspet import load_lspet, split_indices
+        from pose2robot.vision.training.lspet import load_lspet, split_indices
 
         data = load_lspet(lspet_dir)
         train, val = split_indices(len(data))

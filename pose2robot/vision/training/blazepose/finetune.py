@@ -34,15 +34,15 @@ import torch.nn.functional as F
 
 from pose2robot.errors import NoPersonDetected
 from pose2robot.metrics import pck_hits
-from pose2robot.vision.augment import SWAP
-from pose2robot.vision.blazepose.finetune_data import CropAugment, LspetCrops, RenderCrops
+from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import TO_OURS
 from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
 from pose2robot.vision.blazepose.weights import read_state, skeleton_from_state, skeleton_state
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
-from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
+from pose2robot.vision.training.blazepose.finetune_data import CropAugment, LspetCrops, RenderCrops
+from pose2robot.vision.training.lspet import LSPET_ORDER, load_lspet, split_indices
 from pose2robot.vision.weights_io import save_weights
 
 log = logging.getLogger(__name__)

@@ -50,9 +50,9 @@ from pose2robot.vision.backend_names import DEFAULT_BACKEND
 from pose2robot.vision.estimator import make_estimator
 from pose2robot.vision.geometry import person_box
 from pose2robot.vision.image_io import read_image
-from pose2robot.vision.lspet import LSPET_ORDER, load_lspet, split_indices
 from pose2robot.vision.result import PoseEstimate
 from pose2robot.vision.skeleton3d import normalise_root_relative
+from pose2robot.vision.training.lspet import LSPET_ORDER, load_lspet, split_indices
 
 log = logging.getLogger(__name__)
 Box = tuple[float, float, float, float]

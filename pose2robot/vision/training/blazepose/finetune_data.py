@@ -19,12 +19,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.augment import SWAP
 from pose2robot.vision.blazepose.landmarks import upright_rotation_deg
 from pose2robot.vision.geometry import apply_affine, crop_transform, to_normalised, warp_downscale
 from pose2robot.vision.image_io import read_image
-from pose2robot.vision.lspet import LspetSet
+from pose2robot.vision.training.lspet import LspetSet
 
 
 @dataclass(frozen=True)

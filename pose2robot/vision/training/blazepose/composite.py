@@ -21,7 +21,7 @@ import numpy as np
 
 from pose2robot.metrics import pck_hits
 from pose2robot.vision.geometry import apply_affine, crop_transform, person_box, warp
-from pose2robot.vision.lspet import LSPET_ORDER
+from pose2robot.vision.training.lspet import LSPET_ORDER
 
 MIXED_JOINTS = 3
 GREY = 114

@@ -12,7 +12,7 @@ DEFAULT_LR = 1e-4
 
 
 def train_from_args(args: argparse.Namespace) -> int:
-    from pose2robot.vision.blazepose.finetune import TRUNK, FinetuneConfig, finetune
+    from pose2robot.vision.training.blazepose.finetune import TRUNK, FinetuneConfig, finetune
 
     if not args.init:
         raise InvalidInput("train --arch blazepose needs --init: the converted BlazePose weights "

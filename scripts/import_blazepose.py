@@ -3,7 +3,7 @@
     python scripts/import_blazepose.py                       # pip download the wheel into the cache, convert
     python scripts/import_blazepose.py --tflite /path/pose_landmark_full.tflite --out blazepose_ghum_full.pt
 
-Writes the converted weights (``pose2robot.vision.blazepose.convert``; default
+Writes the converted weights (``pose2robot.vision.training.blazepose.convert``; default
 ``<cache>/blazepose/blazepose_ghum_full.pt``) and, with ``--check``, compares them with the LiteRT
 interpreter (``ai-edge-litert``) on a test photo. Never run at run time; nothing here is committed.
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pose2robot.vision.blazepose.convert import import_blazepose  # noqa: E402
+from pose2robot.vision.training.blazepose.convert import import_blazepose  # noqa: E402
 from pose2robot.vision.training.blazepose.source import default_cache, download_wheel, extract_models  # noqa: E402
 
 

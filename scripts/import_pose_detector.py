@@ -3,7 +3,7 @@
     python scripts/import_pose_detector.py --check               # pip download the wheel into the cache
     python scripts/import_pose_detector.py --tflite /path/pose_detection.tflite --out weights/blazepose_detector.pt
 
-Writes ``weights/blazepose_detector.pt`` (``pose2robot.vision.blazepose.detector_convert``: the graph's
+Writes ``weights/blazepose_detector.pt`` (``pose2robot.vision.training.blazepose.detector_convert``: the graph's
 float16 weights, packed) and, with ``--check``, compares it with the LiteRT interpreter (``ai-edge-litert``)
 on test photos. Build time only: the product reads the weights file, never the wheel.
 """
@@ -16,7 +16,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, import_detector  # noqa: E402
+from pose2robot.vision.blazepose.detector_weights import DETECTOR_FILE  # noqa: E402
+from pose2robot.vision.training.blazepose.detector_convert import import_detector  # noqa: E402
 from pose2robot.vision.training.blazepose.source import default_cache, download_wheel, extract_models  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -24,17 +24,17 @@ from pose2robot.vision.blazepose.detection import (
     weighted_nms,
 )
 from pose2robot.vision.blazepose.detector import PersonDetector
-from pose2robot.vision.blazepose.detector_convert import (
+from pose2robot.vision.blazepose.detector_net import BlazePoseDetectorNet, depth_to_space_tf
+from pose2robot.vision.blazepose.detector_weights import (
     DETECTOR_FILE,
     detector_from_state,
     load_detector,
-    pack_tensor,
     unpack_tensor,
 )
-from pose2robot.vision.blazepose.detector_net import BlazePoseDetectorNet, depth_to_space_tf
-from pose2robot.vision.blazepose.tflite_graph import densify_csr
 from pose2robot.vision.geometry import apply_affine, crop_transform, invert_affine, letterbox_transform
 from pose2robot.vision.image_io import read_image
+from pose2robot.vision.training.blazepose.detector_convert import pack_tensor
+from pose2robot.vision.training.blazepose.tflite_graph import densify_csr
 
 DATA = Path(__file__).resolve().parents[1] / "data" / "vision"
 

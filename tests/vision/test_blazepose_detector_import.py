@@ -38,7 +38,7 @@ def _images() -> list[Path]:
 
 @pytest.fixture(scope="module")
 def converted(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from pose2robot.vision.blazepose.detector_convert import import_detector
+    from pose2robot.vision.training.blazepose.detector_convert import import_detector
 
     out = tmp_path_factory.mktemp("detector") / "detector.pt"
     import_detector(TFLITE, out)  # type: ignore[arg-type]
@@ -57,7 +57,7 @@ def test_matches_litert(converted: Path, image: Path) -> None:
 
 
 def test_shipped_file_equals_a_fresh_conversion(converted: Path) -> None:
-    from pose2robot.vision.blazepose.detector_convert import load_detector
+    from pose2robot.vision.blazepose.detector_weights import load_detector
 
     fresh, shipped = load_detector(converted), load_detector(asset_path("weights", "blazepose_detector.pt"))
     for (name, a), (_, b) in zip(fresh.state_dict().items(), shipped.state_dict().items(), strict=True):

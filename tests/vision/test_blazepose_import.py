@@ -35,7 +35,7 @@ def _images() -> list[Path]:
 
 @pytest.fixture(scope="module")
 def weights(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from pose2robot.vision.blazepose.convert import import_blazepose
+    from pose2robot.vision.training.blazepose.convert import import_blazepose
 
     out = tmp_path_factory.mktemp("blazepose") / "converted.pt"
     import_blazepose(TFLITE, out, heatmaps=True)

@@ -10,7 +10,6 @@ import pytest
 import torch
 
 from pose2robot.errors import Pose2RobotError
-from pose2robot.vision.blazepose.convert import LANDMARK_OUTPUTS, load_from_graph
 from pose2robot.vision.blazepose.layers import (
     TfConv2d,
     conv_weight_from_tflite,
@@ -20,7 +19,8 @@ from pose2robot.vision.blazepose.layers import (
     tf_same_padding,
 )
 from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES, BlazePoseGhum
-from pose2robot.vision.blazepose.tflite_graph import TfliteGraph, TfliteOp
+from pose2robot.vision.training.blazepose.convert import LANDMARK_OUTPUTS, load_from_graph
+from pose2robot.vision.training.blazepose.tflite_graph import TfliteGraph, TfliteOp
 
 
 @pytest.mark.parametrize(

@@ -14,10 +14,10 @@ from pose2robot.cli.main import main
 from pose2robot.errors import NoPersonDetected
 from pose2robot.twins.human.joints import HumanJoint as J
 from pose2robot.twins.human.model import HumanTwin
-from pose2robot.vision.training import evaluate
 from pose2robot.vision.image_io import read_image
 from pose2robot.vision.result import PoseEstimate
 from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
+from pose2robot.vision.training import evaluate
 from pose2robot.vision.training.lspet import load_lspet
 
 

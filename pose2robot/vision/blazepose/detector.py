@@ -24,8 +24,8 @@ from pose2robot.vision.blazepose.detection import (
     ssd_anchors,
     weighted_nms,
 )
-from pose2robot.vision.blazepose.detector_convert import DETECTOR_FILE, load_detector
 from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
+from pose2robot.vision.blazepose.detector_weights import DETECTOR_FILE, load_detector
 from pose2robot.vision.blazepose.runtime import ENGINES, _onnx_session
 from pose2robot.vision.geometry import crop_transform, given_box, invert_affine, letterbox_transform, warp_downscale
 from pose2robot.vision.runtime import frozen_cached

@@ -1,8 +1,10 @@
 """Weights files of :class:`~.heads.BlazePoseSkeleton`: load any of the three kinds, export the shippable one.
 
-* the converted import (:mod:`.convert`, ``model_config`` without ``kind``): the head is initialised from
-  the imported heads (zero-shot);
-* a fine-tuning checkpoint (``last.pt`` / ``best.pt`` of :mod:`.finetune`) or a shipped file:
+* the converted import (``scripts/import_blazepose.py``, :mod:`pose2robot.vision.training.blazepose.convert`;
+  ``model_config`` without ``kind``, read by :func:`load_blazepose`): the head is initialised from the
+  imported heads (zero-shot);
+* a fine-tuning checkpoint (``last.pt`` / ``best.pt`` of ``pose2robot train``,
+  :mod:`pose2robot.vision.training.blazepose.finetune`) or a shipped file:
   ``{"model": state dict, "model_config": {"kind": "blazepose_skeleton", "input_size": S}, ...}``.
   Shipped files hold the state dict in float16 (:func:`export_skeleton`; 3.1 M parameters, ~6.3 MB), loaded
   as float32.
@@ -17,12 +19,30 @@ from typing import Any
 import torch
 
 from pose2robot.errors import Pose2RobotError
-from pose2robot.vision.blazepose.convert import blazepose_from_state
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton, skeleton_from_import
-from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE
+from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE, BlazePoseGhum
 from pose2robot.vision.weights_io import save_weights
 
 KIND = "blazepose_skeleton"
+
+
+def blazepose_from_state(state: dict[str, Any], where: str = "weights") -> BlazePoseGhum:
+    """The module (eval mode, float32) from a converted-weights dict."""
+    try:
+        model = BlazePoseGhum(heatmaps=bool(state["model_config"].get("heatmaps", False)))
+        model.load_state_dict({k: v.float() for k, v in state["model"].items()})
+    except (KeyError, RuntimeError, TypeError, AttributeError) as exc:
+        raise Pose2RobotError(f"cannot load BlazePose weights from {where}: {exc}") from None
+    return model.eval()
+
+
+def load_blazepose(path: Path | str) -> BlazePoseGhum:
+    """The module from a converted-weights file (Pose2RobotError when unreadable)."""
+    try:
+        state = torch.load(Path(path), map_location="cpu", weights_only=True)
+    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
+        raise Pose2RobotError(f"cannot load BlazePose weights from {path}: {exc}") from None
+    return blazepose_from_state(state, str(path))
 
 
 def read_state(path: Path | str) -> dict[str, Any]:

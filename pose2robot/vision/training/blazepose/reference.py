@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from pose2robot.errors import Pose2RobotError
-from pose2robot.vision.blazepose.convert import load_blazepose
+from pose2robot.vision.blazepose.weights import load_blazepose
 from pose2robot.vision.image_io import read_image
 
 INPUT_SIZE = 256
@@ -78,7 +78,7 @@ def compare_detector_with_litert(weights: Path | str, tflite: Path | str, image:
     """Max abs differences torch (the shipped float16 file) vs LiteRT on ``image``: score logits, box and
     keypoint regressions (input px), and the decoded top detection's keypoints (input px)."""
     from pose2robot.vision.blazepose.detection import decode, ssd_anchors, weighted_nms
-    from pose2robot.vision.blazepose.detector_convert import load_detector
+    from pose2robot.vision.blazepose.detector_weights import load_detector
 
     x = detector_input(read_image(image))
     ref_logits, ref_reg = detector_litert_outputs(tflite, x)

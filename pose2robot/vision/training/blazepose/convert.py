@@ -1,4 +1,4 @@
-"""The BlazePose tflite graph -> :class:`~.network.BlazePoseGhum` weights, and the converted weights file.
+"""Build time: the BlazePose tflite graph -> :class:`~pose2robot.vision.blazepose.network.BlazePoseGhum` weights.
 
 Matching: the landmark/world/flag outputs depend on a chain of convolutions with residual shortcuts, so
 their convolution ops, in the graph's (topological) order, are exactly the module's
@@ -7,13 +7,13 @@ pair is checked (kind, filter shape, stride, padding, fused activation) before i
 the equivalence test against the LiteRT interpreter checks the rest (adds, pads, pools, resizes).
 
 The converted file (``torch.save``): ``{"model": state dict, "model_config": {"heatmaps": bool},
-"source": {"file", "sha256", "licence"}}``, float32 (the graph's float16 weights, exactly).
+"source": {"file", "sha256", "licence"}}``, float32 (the graph's float16 weights, exactly). Run time reads it
+with :func:`pose2robot.vision.blazepose.weights.load_blazepose`.
 """
 
 from __future__ import annotations
 
 import hashlib
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +23,7 @@ import torch
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.layers import TfConv2d, conv_weight_from_tflite, depthwise_weight_from_tflite
 from pose2robot.vision.blazepose.network import BlazePoseGhum
-from pose2robot.vision.blazepose.tflite_graph import TfliteGraph, TfliteOp, read_tflite
+from pose2robot.vision.training.blazepose.tflite_graph import TfliteGraph, TfliteOp, read_tflite
 from pose2robot.vision.weights_io import save_weights
 
 LANDMARK_OUTPUTS = ["Identity", "Identity_4", "Identity_1"]
@@ -98,22 +98,3 @@ def import_blazepose(tflite_path: Path | str, out: Path | str | None = None, hea
     if out is not None:
         save_weights(state, out)
     return state
-
-
-def blazepose_from_state(state: dict[str, Any], where: str = "weights") -> BlazePoseGhum:
-    """The module (eval mode, float32) from a converted-weights dict."""
-    try:
-        model = BlazePoseGhum(heatmaps=bool(state["model_config"].get("heatmaps", False)))
-        model.load_state_dict({k: v.float() for k, v in state["model"].items()})
-    except (KeyError, RuntimeError, TypeError, AttributeError) as exc:
-        raise Pose2RobotError(f"cannot load BlazePose weights from {where}: {exc}") from None
-    return model.eval()
-
-
-def load_blazepose(path: Path | str) -> BlazePoseGhum:
-    """The module from a converted-weights file (Pose2RobotError when unreadable)."""
-    try:
-        state = torch.load(Path(path), map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
-        raise Pose2RobotError(f"cannot load BlazePose weights from {path}: {exc}") from None
-    return blazepose_from_state(state, str(path))

@@ -1,6 +1,6 @@
 """Pose accuracy metrics, one implementation each (pure numpy); each name says what is aligned to what.
 
-The vision evaluation (``vision/training/evaluate.py``, ``vision/monitor.py``, ``vision/lifter.py``) and the
+The vision evaluation (``vision/training/evaluate.py``, the BlazePose fine-tuning's validation) and the
 reports (``reports/evaluation.py``) import this module; it imports only the human twin's frames and the
 paper's accuracy (``mapping/accuracy.py``), never vision or reports, so the layers point one way.
 

@@ -62,8 +62,6 @@ ADAPTERS: dict[tuple[str, str], str] = {
     ("vision.skeleton3d", "twins.human.frames"): "the stage writes its 3D output in the twin's body frame",
     ("vision.blazepose.hands", "twins.human.frames"): "hand points go into the same body frame as the joints",
     ("vision.training.evaluate", "metrics"): "evaluation scores with the project's one metric definitions",
-    ("vision.monitor", "metrics"): "the training monitor scores with the project's one metric definitions",
-    ("vision.lifter", "metrics"): "the lifter's training loss reports the project's MPJPE",
     ("vision.training.blazepose.finetune", "metrics"): "fine-tuning validates with the project's one PCK definition",
     ("vision.training.blazepose.composite", "metrics"): "two-person composites are scored with the project's one PCK",
     ("sequences.temporal", "mapping"): "the sequence wrapper of the stateless per-frame mapping (warm start)",

@@ -50,9 +50,14 @@ COMMANDS: dict[str, Command] = {
     "fit": Command("motion_cmds", "fit smooth time functions to a recorded demonstration"),
     "optimise": Command("motion_cmds", "make a taught motion faster within the robot's limits"),
     "play": Command("motion_cmds", "play an optimised motion on the robot via the PLC, timed"),
-    "train": Command("vision_cmds", "train the pose network (developers; needs LSPET)"),
-    "train-lifter": Command("vision_cmds", "train the 2D -> 3D lifter on motion capture (developers)"),
+    "train": Command("vision_cmds", "fine-tune the BlazePose pose network (developers; needs LSPET)"),
     "evaluate": Command("vision_cmds", "measure the pose network's accuracy and speed (developers)"),
+}
+
+#: Commands that were removed: what ``pose2robot COMMAND`` says instead of argparse's "invalid choice" (exit 2).
+REMOVED_COMMANDS: dict[str, str] = {
+    "train-lifter": "removed with PoseNet's training (issue 12): the posenet backend's lifter stays at its shipped "
+    "weights (weights/posenet.pt; provenance in weights/README.md); `pose2robot train` fine-tunes BlazePose",
 }
 
 #: The exit codes every command uses (errors.py maps each error type to one).
@@ -123,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     start = time.perf_counter()
     command = _command_of(argv)
+    if command in REMOVED_COMMANDS:
+        print(f"pose2robot {command}: error: {REMOVED_COMMANDS[command]}", file=sys.stderr)
+        return 2
     parser = build_parser([command] if command else [])
     args = parser.parse_args(argv)
     logging.basicConfig(

@@ -1,7 +1,8 @@
-"""Vision sub-commands: ``estimate`` (image -> skeleton JSON), ``train``, ``train-lifter`` and ``evaluate``.
+"""Vision sub-commands: ``estimate`` (image -> skeleton JSON), ``train`` and ``evaluate``.
 
 Input is validated before anything heavy is imported or loaded: ``estimate`` decodes the photo and checks
-``--box`` against it before torch and the weights load."""
+``--box`` against it before torch and the weights load. ``estimate`` imports nothing of
+:mod:`pose2robot.vision.training`; ``train`` and ``evaluate`` import it when they run."""
 
 from __future__ import annotations
 
@@ -10,7 +11,6 @@ import json
 import logging
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 from pose2robot.cli.backend_arg import add_backend_argument
@@ -31,17 +31,20 @@ exit codes:
   3  no person found in the photo (or in the --box)"""
 
 TRAIN_DESCRIPTION = """\
-Train the pose network (PoseNet) on LSPET (2D keypoints) and synthetic renders (3D joints); for
-developers (docs/vision.md). Writes checkpoints and metrics.csv to --out; `scripts/train_export_weights.py`
-turns a checkpoint into shippable weights.
+Fine-tune BlazePose (the default backend) on LSPET photos (2D keypoints) and, optionally, synthetic renders
+(3D joints), starting from the imported weights (scripts/import_blazepose.py) or a fine-tuning checkpoint
+(--init); for developers (docs/vision.md). Writes last.pt, best.pt, metrics.csv and train.log to --out;
+`scripts/export_blazepose.py` turns a checkpoint into shippable weights. (PoseNet's training was removed:
+the posenet backend stays at its shipped weights.)
 
 exit codes: 0 trained, 2 bad option or data folder"""
 
-TRAIN_LIFTER_DESCRIPTION = """\
-Train the lifter, the small network that turns 2D keypoints into 3D joints, on motion-capture takes
-(BVH) seen from random cameras; for developers (docs/vision.md). Writes lifter.pt and metrics.csv to --out.
-
-exit codes: 0 trained, 2 bad option or data folder"""
+#: What ``train --arch posenet`` says: PoseNet is frozen at its shipped weights.
+POSENET_TRAINING_REMOVED = (
+    "train --arch posenet: PoseNet training was removed (issue 12); the posenet backend stays at its shipped "
+    "weights (weights/posenet.pt, provenance in weights/README.md). `pose2robot train` fine-tunes BlazePose: "
+    "pose2robot train --lspet DIR --init BLAZEPOSE_WEIGHTS --out RUN_DIR"
+)
 
 EVALUATE_DESCRIPTION = """\
 Measure the pose network on test data; for developers (docs/vision.md): PCK@0.2 on the LSPET validation
@@ -83,55 +86,15 @@ def _estimate(args: argparse.Namespace) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    if args.arch == "blazepose":
-        from pose2robot.vision.training.blazepose.cli import train_from_args
-
-        return train_from_args(args)
-    if args.trainable:
-        from pose2robot.errors import InvalidInput
-
-        raise InvalidInput("train --trainable applies to --arch blazepose (PoseNet trains all its layers)")
-    from pose2robot.vision.losses import LossWeights
-    from pose2robot.vision.train import TrainConfig, role_settings, train
-
-    model = _model_config(args)
-    cfg = TrainConfig(
-        lspet_dir=Path(args.lspet), out_dir=Path(args.out),
-        synth_dir=Path(args.synth) if args.synth else None, cache_dir=Path(args.cache),
-        epochs=args.epochs, batch_size=args.batch_size, lr=2e-3 if args.lr is None else args.lr, seed=args.seed,
-        device=_device(args.device), threads=args.threads,
-        checkpoint_minutes=args.checkpoint_minutes, resume=args.resume,
-        init=Path(args.init) if args.init else None, **role_settings(args.role, model.input_size),
-        synth_fraction=args.synth_fraction, losses=LossWeights(joints_3d=args.loss_3d_weight),
-        model=model,
-    )  # fmt: skip
-    print(f"checkpoints and metrics.csv in {train(cfg).parent}", file=sys.stderr)
-    return 0
-
-
-def _model_config(args: argparse.Namespace):  # noqa: ANN202 - PoseNetConfig, imported lazily
-    """PoseNetConfig of ``train``: the --init checkpoint's (or the default), with --expand / --blocks /
-    --input-size applied (a larger one than --init's grows it, :mod:`pose2robot.vision.grow`)."""
     from pose2robot.errors import InvalidInput
-    from pose2robot.vision.model import PoseNetConfig
-    from pose2robot.vision.train import checkpoint_config
 
-    last = Path(args.out) / "last.pt"
-    resuming = args.resume and last.is_file()
-    if resuming:
-        base = checkpoint_config(last)
-    else:
-        base = checkpoint_config(Path(args.init)) if args.init else PoseNetConfig()
-    given = {"expand": args.expand, "blocks": args.blocks, "input_size": args.input_size}
-    fields = {k: v for k, v in given.items() if v is not None}
-    try:
-        config = replace(base, **fields)
-    except ValueError as exc:
-        raise InvalidInput(f"train: {exc}") from None
-    if resuming and config != base:
-        raise InvalidInput(f"train --resume continues {last} with its architecture ({base}); "
-                           "drop --expand / --blocks / --input-size, or start a new --out with --init")  # fmt: skip
-    return config
+    if args.arch not in (None, "blazepose"):
+        if args.arch == "posenet":
+            raise InvalidInput(POSENET_TRAINING_REMOVED)
+        raise InvalidInput(f"train --arch {args.arch}: unknown; `pose2robot train` fine-tunes BlazePose (drop --arch)")
+    from pose2robot.vision.training.blazepose.cli import train_from_args
+
+    return train_from_args(args)
 
 
 def person_box_arg(text: str) -> tuple[float, ...]:
@@ -145,49 +108,11 @@ def person_box_arg(text: str) -> tuple[float, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _blocks(text: str) -> tuple[int, ...]:
-    try:
-        blocks = tuple(int(b) for b in text.split(","))
-    except ValueError:
-        blocks = ()
-    if len(blocks) != 4 or min(blocks) < 1:
-        raise argparse.ArgumentTypeError(f"expected 4 positive block counts like 2,3,3,3, got {text!r}")
-    return blocks
-
-
 def _parts(text: str) -> tuple[str, ...]:
     parts = tuple(p.strip() for p in text.split(",") if p.strip())
     if not parts:
         raise argparse.ArgumentTypeError(f"expected comma-separated trunk part names like stage8,tail8, got {text!r}")
     return parts
-
-
-def _train_lifter(args: argparse.Namespace) -> int:
-    from pose2robot.errors import InvalidInput
-    from pose2robot.vision.lifter import LifterConfig, LifterTrainConfig, NoiseConfig, train_lifter
-
-    try:
-        cfg = LifterTrainConfig(
-            mocap_dir=Path(args.mocap), out_dir=Path(args.out), pairs=args.pairs, steps=args.steps,
-            batch_size=args.batch_size, lr=args.lr, seed=args.seed, threads=args.threads,
-            model=LifterConfig(width=args.width),
-            noise=NoiseConfig(sigma_max=args.noise_sigma, p_outlier=args.noise_outliers,
-                              outlier_max=args.noise_outlier_max, p_limb_swap=args.noise_limb_swap),
-            detections=Path(args.detections) if args.detections else None,
-            detected_fraction=args.detected_fraction, init=Path(args.init) if args.init else None,
-        )  # fmt: skip
-    except ValueError as exc:
-        raise InvalidInput(f"train-lifter: {exc}") from None
-    print(f"lifter weights in {train_lifter(cfg)}", file=sys.stderr)
-    return 0
-
-
-def _device(name: str) -> str:
-    if name != "auto":
-        return name
-    import torch
-
-    return "cuda" if torch.cuda.is_available() else "cpu"
 
 
 #: ``evaluate --backend`` names that measure several estimators side by side.
@@ -226,54 +151,26 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     t = subparsers.add_parser("train", description=TRAIN_DESCRIPTION)
     t.add_argument("--lspet", required=True, help="LSPET folder (annotations.json + images/)")
-    t.add_argument("--synth", help="folder of synthetic shards (*.npz from scripts/make_synth.py)")
-    t.add_argument("--out", required=True, help="run folder: last.pt, best.pt, metrics.csv")
-    t.add_argument("--cache", default="runs/cache", help="pre-decoded image cache folder (default runs/cache)")
+    t.add_argument("--init", help="start from these weights: the converted import (scripts/import_blazepose.py) or a "
+                                  "fine-tuning checkpoint (required)")  # fmt: skip
+    t.add_argument("--out", required=True, help="run folder: last.pt, best.pt, metrics.csv, train.log")
+    t.add_argument("--synth", help="folder of render shards (synth_train_*.npz from scripts/make_synth.py)")
+    t.add_argument("--synth-fraction", type=float, default=0.25, help="share of renders per batch (default 0.25)")
     t.add_argument("--epochs", type=int, default=60, help="passes over the training data (default 60)")
     t.add_argument("--batch-size", type=int, default=32, help="images per optimiser step (default 32)")
-    t.add_argument("--arch", choices=("posenet", "blazepose"), default="posenet",
-                   help="posenet: from scratch; blazepose: fine-tune the imported BlazePose (--init)")  # fmt: skip
-    t.add_argument("--lr", type=float, help="peak learning rate (default 2e-3 posenet, 1e-4 blazepose)")
-    t.add_argument("--synth-fraction", type=float, default=0.25, help="share of synthetic samples per batch")
-    t.add_argument("--loss-3d-weight", type=float, default=4.0, help="weight of the 3D L1 loss (m)")
+    t.add_argument("--lr", type=float, help="peak learning rate (default 1e-4)")
     t.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     t.add_argument("--device", choices=("auto", "cpu", "cuda"), default="auto", help="default: cuda if present")
     t.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1: leave a core free)")
     t.add_argument("--checkpoint-minutes", type=float, default=5.0, help="save last.pt this often (default 5)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
-    t.add_argument("--init", help="warm start from this checkpoint's weights (new optimiser and schedule)")
-    t.add_argument(
-        "--role",
-        choices=("both", "find", "refine"),
-        default="both",
-        help="which estimate pass the network is for (augmentation preset; default both)",
-    )
-    t.add_argument("--expand", type=int, help="inverted-residual expansion (default: --init's, else 3)")
-    t.add_argument("--blocks", type=_blocks, help="blocks at stride 4,8,16,16 (default: --init's, else 2,3,3,3)")
-    t.add_argument("--input-size", type=int, help="crop side in pixels, a multiple of 16 (default: --init's, else 128)")
+    t.add_argument("--input-size", type=int, help="crop side in pixels (default 256, the imported network's)")
     t.add_argument("--trainable", type=_parts, metavar="PART[,PART]",
-                   help="blazepose: trunk parts to fine-tune besides the tail and heads (stem, block128, stage64, "
-                        "stage32, stage16, stage8, tail8; default none: the trunk stays frozen)")  # fmt: skip
+                   help="trunk parts to fine-tune besides the tail and heads (stem, block128, stage64, stage32, "
+                        "stage16, stage8, tail8; default none: the trunk stays frozen)")  # fmt: skip
+    # --arch was posenet | blazepose; kept hidden so that `--arch posenet` says what happened to it
+    t.add_argument("--arch", help=argparse.SUPPRESS)
     t.set_defaults(func=_train)
-
-    lt = subparsers.add_parser("train-lifter", description=TRAIN_LIFTER_DESCRIPTION)
-    lt.add_argument("--mocap", required=True, help="folder of .bvh / .bvh.gz takes (searched recursively)")
-    lt.add_argument("--out", required=True, help="run folder: lifter.pt, metrics.csv")
-    lt.add_argument("--pairs", type=int, default=150_000, help="2D/3D pairs drawn (random bodies and cameras)")
-    lt.add_argument("--steps", type=int, default=12_000, help="optimiser steps (default 12000)")
-    lt.add_argument("--batch-size", type=int, default=256, help="pairs per optimiser step (default 256)")
-    lt.add_argument("--width", type=int, default=384, help="hidden width of the MLP")
-    lt.add_argument("--noise-sigma", type=float, default=0.08, help="max std of the 2D jitter (normalised)")
-    lt.add_argument("--noise-outliers", type=float, default=0.05, help="per-joint probability of a 2D jump")
-    lt.add_argument("--noise-outlier-max", type=float, default=0.6, help="largest 2D jump (normalised)")
-    lt.add_argument("--noise-limb-swap", type=float, default=0.0, help="per-limb probability of a L/R swap")
-    lt.add_argument("--lr", type=float, default=1e-3, help="peak learning rate (cosine decay)")
-    lt.add_argument("--detections", help="the estimator's 2D on training renders (scripts/detect_renders.py)")
-    lt.add_argument("--detected-fraction", type=float, default=0.5, help="share of each batch from --detections")
-    lt.add_argument("--init", help="start from this lifter (lifter.pt or a weights file; its width is kept)")
-    lt.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    lt.add_argument("--threads", type=int, default=1, help="torch CPU threads (default 1)")
-    lt.set_defaults(func=_train_lifter)
 
     e = subparsers.add_parser("evaluate", description=EVALUATE_DESCRIPTION)
     e.add_argument("--lspet", help="LSPET folder; the fixed validation split is used")

@@ -1,7 +1,8 @@
 """The torch adapter of the estimator: loads PoseNet weights and runs crops, numpy in and out.
 
 Weights files are ``torch.save`` dicts with ``model`` (state dict) and ``model_config`` (PoseNetConfig
-fields); training checkpoints (``last.pt`` / ``best.pt``) have the same keys. A shipped file may also hold
+fields); ``weights/posenet.pt`` is the one shipped (PoseNet's training was removed in issue 12: it stays
+frozen at these weights, whose provenance weights/README.md keeps). A shipped file may also hold
 ``finder``: a second network (its own ``model`` and ``model_config``) for the estimator's first, whole-image
 pass; without it one network serves both passes. It may also hold ``lifter`` (:mod:`.lifter`: 2D keypoints
 -> 3D), which then replaces the CNN's own 3D head, and ``crop_scale`` (the refine crop measured best for
@@ -39,7 +40,7 @@ import torch
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.lifter import load_lifter, normalise_2d
 from pose2robot.vision.model import PoseNet, PoseNetConfig
-from pose2robot.vision.weights_io import read_weights, save_weights
+from pose2robot.vision.weights_io import read_weights
 
 log = logging.getLogger(__name__)
 #: Parts a shipped weights file may carry besides ``model`` (module docstring).
@@ -246,38 +247,3 @@ class LifterRunner:
         x = torch.from_numpy(normalise_2d(np.asarray(keypoints_px, np.float64))[None].astype(np.float32))
         with torch.inference_mode():
             return self._model(x)[0].numpy().astype(np.float64)
-
-
-def _shippable(checkpoint: Path | str) -> dict:
-    state = read_weights(checkpoint)
-    return {
-        "model": {k: v.contiguous() for k, v in state["model"].items()},
-        "model_config": state["model_config"],
-        "step": state.get("step"),
-        "train_config": state.get("train_config"),
-    }
-
-
-def export_weights(
-    checkpoint: Path | str,
-    out: Path | str,
-    note: str = "",
-    finder: Path | str | None = None,
-    lifter: Path | str | None = None,
-    crop_scale: float | None = None,
-) -> dict:
-    """Write the shippable weights (state dict + config + provenance, no optimizer) from a checkpoint;
-    ``finder``: the checkpoint of a separate first-pass network, ``lifter``: a ``lifter.pt``, to ship
-    beside it; ``crop_scale``: the refine crop (x the found person box) measured best for these networks
-    (the estimator's default when given)."""
-    if crop_scale is not None and not 1.0 < crop_scale <= 4.0:
-        raise ValueError(f"crop_scale must be in (1, 4], got {crop_scale}")
-    shipped = {**_shippable(checkpoint), "note": note}
-    if crop_scale is not None:
-        shipped["crop_scale"] = float(crop_scale)
-    if finder is not None:
-        shipped["finder"] = _shippable(finder)
-    if lifter is not None:
-        shipped["lifter"] = read_weights(lifter)
-    save_weights(shipped, out)
-    return shipped

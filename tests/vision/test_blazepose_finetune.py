@@ -60,7 +60,7 @@ def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> N
 
 
 def test_swap_tolerant_2d_loss() -> None:
-    from pose2robot.vision.augment import SWAP
+    from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
     from pose2robot.vision.blazepose.heads import skeleton_from_import
     from pose2robot.vision.training.blazepose.finetune import losses
 
@@ -81,11 +81,13 @@ def test_swap_tolerant_2d_loss() -> None:
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
+        (["--trainable", "stage8,bogus"], "unknown trunk part(s) bogus; valid: stem"),
         (["--arch", "blazepose", "--trainable", "stage8,bogus"], "unknown trunk part(s) bogus; valid: stem"),
-        (["--arch", "posenet", "--trainable", "stage8"], "--trainable applies to --arch blazepose"),
+        (["--arch", "posenet"], "PoseNet training was removed"),
+        (["--arch", "resnet"], "train --arch resnet: unknown"),
     ],
 )
-def test_train_trainable_parts_are_checked_before_training(
+def test_train_options_are_checked_before_training(
     argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from pose2robot.cli.main import main
@@ -95,6 +97,16 @@ def test_train_trainable_parts_are_checked_before_training(
     assert code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "run").exists()
+
+
+def test_removed_training_commands_say_what_to_use(capsys: pytest.CaptureFixture[str]) -> None:
+    """``train-lifter`` (and ``train --arch posenet``, above) went with PoseNet's training: exit 2, one line."""
+    from pose2robot.cli.main import main
+
+    assert main(["train-lifter", "--mocap", "x", "--out", "y"]) == 2
+    err = capsys.readouterr().err
+    assert "pose2robot train-lifter: error: removed" in err and "`pose2robot train` fine-tunes BlazePose" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
 def test_render_joints_follow_the_crop(tmp_path: Path) -> None:

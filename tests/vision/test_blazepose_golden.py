@@ -105,8 +105,7 @@ def test_cli_empty_image_exit_3(capsys: pytest.CaptureFixture[str]) -> None:
 def test_run_time_path_loads_no_training_code_and_no_onnxruntime() -> None:
     code = (
         "import sys; from pose2robot.vision.estimator import make_estimator; make_estimator('blazepose').close(); "
-        "bad = [m for m in sys.modules if m.startswith(('pose2robot.vision.training.blazepose.finetune', "
-        "'pose2robot.vision.train', 'pose2robot.vision.losses', 'onnxruntime', 'tflite'))]; "
+        "bad = [m for m in sys.modules if m.startswith(('pose2robot.vision.training', 'onnxruntime', 'tflite'))]; "
         "print(bad); sys.exit(1 if bad else 0)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)

@@ -100,7 +100,7 @@ def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
     import torch
 
     from pose2robot.resources import asset_path
-    from pose2robot.vision.runtime import export_weights, weights_parts
+    from pose2robot.vision.runtime import weights_parts
 
     state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)
     single = {k: v for k, v in state.items() if k not in ("finder", "lifter")}  # the refine network alone
@@ -108,13 +108,13 @@ def test_a_shipped_finder_runs_the_first_pass(tmp_path: Path) -> None:
     blind = {**single, "model": dict(single["model"])}
     blind["model"]["person_head.bias"] = torch.tensor([-50.0])  # a network that never sees a person
     torch.save(blind, tmp_path / "blind.pt")
-    export_weights(tmp_path / "single.pt", tmp_path / "with_finder.pt", finder=tmp_path / "blind.pt")
+    torch.save({**single, "finder": blind}, tmp_path / "with_finder.pt")
     assert weights_parts(tmp_path / "with_finder.pt") == {"finder"} and not weights_parts(tmp_path / "single.pt")
     name = next(n for n, g in GOLDEN["people"].items() if not g.get("no_person"))
     with PoseEstimator(tmp_path / "with_finder.pt", threads=1) as e:
         with pytest.raises(NoPersonDetected, match="no person found"):
             e.estimate(_rgb(name))
-    export_weights(tmp_path / "blind.pt", tmp_path / "blind_refiner.pt", finder=tmp_path / "single.pt")
+    torch.save({**blind, "finder": single}, tmp_path / "blind_refiner.pt")
     with PoseEstimator(tmp_path / "blind_refiner.pt", threads=1) as e:
         with pytest.raises(NoPersonDetected, match="no person confirmed"):  # passes find, fails the refine score
             e.estimate(_rgb(name))
@@ -186,15 +186,12 @@ def test_crop_scale_comes_from_the_weights_unless_given(tmp_path: Path) -> None:
 
     from pose2robot.resources import asset_path
     from pose2robot.vision.backend import CROP_SCALE
-    from pose2robot.vision.runtime import export_weights
 
     state = torch.load(asset_path("weights", "posenet.pt"), weights_only=False)
     bare = {k: v for k, v in state.items() if k not in ("finder", "lifter", "crop_scale")}
     torch.save(bare, tmp_path / "bare.pt")
-    export_weights(tmp_path / "bare.pt", tmp_path / "scaled.pt", crop_scale=1.8)
+    torch.save({**bare, "crop_scale": 1.8}, tmp_path / "scaled.pt")
     with PoseEstimator(tmp_path / "bare.pt") as a, PoseEstimator(tmp_path / "scaled.pt") as b:
         assert a.crop_scale == CROP_SCALE and b.crop_scale == 1.8
     with PoseEstimator(tmp_path / "scaled.pt", crop_scale=1.3) as c:
         assert c.crop_scale == 1.3
-    with pytest.raises(ValueError, match="crop_scale"):
-        export_weights(tmp_path / "bare.pt", tmp_path / "bad.pt", crop_scale=0.9)

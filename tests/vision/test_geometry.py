@@ -1,4 +1,4 @@
-"""Crop / letterbox transforms and the augmentation's label bookkeeping."""
+"""Crop / letterbox transforms and the mirror permutation of flipped crops."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
+from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.augment import SWAP, AugmentConfig, positive_sample, procedural_negative, role_config
 from pose2robot.vision.geometry import (
     apply_affine,
     crop_transform,
@@ -71,62 +71,6 @@ def test_person_box_uses_confident_points() -> None:
 def test_swap_is_an_involution_that_exchanges_sides() -> None:
     assert np.array_equal(SWAP[SWAP], np.arange(15))
     assert SWAP[J.LEFT_WRIST] == J.RIGHT_WRIST and SWAP[J.PELVIS] == J.PELVIS
-
-
-@pytest.mark.parametrize("role", ["both", "find", "refine"])
-@pytest.mark.parametrize("seed", range(6))
-def test_positive_sample_labels_follow_the_pixels(seed: int, role: str) -> None:
-    """Every label of an augmented crop (each role's preset) sits on the dot drawn at that joint in the source."""
-    rng = np.random.default_rng(seed)
-    kp = rng.uniform(60, 180, (15, 2))
-    img = _dot_image(kp, 240, 240)
-    cfg = role_config(role)
-    s = positive_sample(rng, cfg, img, kp, np.ones(15, bool), joints_3d=rng.normal(size=(15, 3)))
-    px = from_normalised(s.coords, cfg.input_size)
-    for j in np.nonzero(s.visible)[0]:
-        x, y = np.clip(np.round(px[j]).astype(int), 0, cfg.input_size - 1)
-        assert s.image[y, x].max() > 60, f"joint {j} label is off its dot"
-
-
-def test_whole_image_samples_are_letterboxed_images() -> None:
-    """p_whole = 1: the crop shows the whole (non-square) image at about the letterbox scale."""
-    rng = np.random.default_rng(3)
-    h, w = 150, 300
-    kp = rng.uniform([120, 50], [180, 100], (15, 2))
-    cfg = AugmentConfig(p_whole=1.0, p_rotate=0.0, p_flip=0.0)
-    for _ in range(5):
-        s = positive_sample(rng, cfg, _dot_image(kp, h, w), kp, np.ones(15, bool))
-        box_side = np.ptp(s.coords, axis=0).max()
-        # the letterbox shrinks the 300 px side to the crop: the keypoint box keeps its share (+-15 % jitter)
-        assert 0.8 * np.ptp(kp, axis=0).max() / w < box_side < 1.2 * np.ptp(kp, axis=0).max() / w
-        assert s.visible.all()
-
-
-def test_unknown_role_is_refused() -> None:
-    with pytest.raises(ValueError, match="valid: both, find, refine"):
-        role_config("detect")
-
-
-def test_flip_mirrors_3d_and_swaps_sides() -> None:
-    rng = np.random.default_rng(1)
-    kp = rng.uniform(60, 180, (15, 2))
-    j3 = rng.normal(size=(15, 3))
-    cfg = AugmentConfig(p_rotate=0.0, p_flip=1.0)
-    s = positive_sample(rng, cfg, _dot_image(kp, 240, 240), kp, np.ones(15, bool), j3)
-    np.testing.assert_allclose(s.joints_3d, j3[SWAP] * [-1, 1, 1], atol=1e-6)
-    # an in-plane rotation turns x, y about the optical axis: norms and depths unchanged
-    s = positive_sample(
-        rng, AugmentConfig(p_rotate=1.0, p_flip=0.0), _dot_image(kp, 240, 240), kp, np.ones(15, bool), j3
-    )
-    np.testing.assert_allclose(np.linalg.norm(s.joints_3d, axis=1), np.linalg.norm(j3, axis=1), rtol=1e-5)
-    np.testing.assert_allclose(s.joints_3d[:, 2], j3[:, 2], rtol=1e-6)
-
-
-def test_procedural_negatives_are_images() -> None:
-    rng = np.random.default_rng(0)
-    for _ in range(12):
-        img = procedural_negative(rng, 128)
-        assert img.shape == (128, 128, 3) and img.dtype == np.uint8
 
 
 def test_warp_pads_with_grey() -> None:

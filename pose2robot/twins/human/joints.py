@@ -95,6 +95,6 @@ MIRROR_OF: dict[HumanJoint, HumanJoint] = {
     j: HumanJoint[j.name.replace("LEFT", "TMP").replace("RIGHT", "LEFT").replace("TMP", "RIGHT")] for j in HumanJoint
 }
 #: The same as an index array: row ``j`` of a mirrored (15, ...) array is row ``MIRROR_INDEX[j]`` of the
-#: original (``twins.human.skeleton.mirror_skeleton``, the flipped crops of ``vision.augment``).
+#: original (``twins.human.skeleton.mirror_skeleton``, BlazePose fine-tuning's flipped crops).
 MIRROR_INDEX: np.ndarray = np.array([int(MIRROR_OF[j]) for j in HumanJoint])
 MIRROR_INDEX.setflags(write=False)

@@ -1,4 +1,4 @@
-"""``pose2robot train --arch blazepose``: the fine-tuning of :mod:`.finetune` from the CLI's arguments."""
+"""``pose2robot train``: the BlazePose fine-tuning of :mod:`.finetune` from the CLI's arguments."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def train_from_args(args: argparse.Namespace) -> int:
     from pose2robot.vision.training.blazepose.finetune import TRUNK, FinetuneConfig, finetune
 
     if not args.init:
-        raise InvalidInput("train --arch blazepose needs --init: the converted BlazePose weights "
+        raise InvalidInput("train needs --init: the converted BlazePose weights "
                            "(scripts/import_blazepose.py) or a fine-tuning checkpoint")  # fmt: skip
     trainable: tuple[str, ...] = getattr(args, "trainable", None) or ()
     unknown = sorted(set(trainable) - set(TRUNK))
@@ -38,7 +38,7 @@ def train_from_args(args: argparse.Namespace) -> int:
             synth_per_batch=_renders_per_batch(args),
         )  # fmt: skip
     except (TypeError, ValueError) as exc:
-        raise InvalidInput(f"train --arch blazepose: {exc}") from None
+        raise InvalidInput(f"train: {exc}") from None
     print(f"best checkpoint: {finetune(cfg)}", file=sys.stderr)
     return 0
 

@@ -257,6 +257,21 @@ def test_no_import_cycles_between_packages(graph: dict[str, set[str]]) -> None:
     assert cycles(unit_graph(_without_pending(graph))) == []
 
 
+#: The modules outside ``vision.training`` that may import it, each with its reason: the training side is
+#: never reached from ``estimate`` (tests/vision/test_runtime_imports.py runs it) or any other run-time path.
+TRAINING_FRONT_ENDS: dict[str, str] = {
+    "cli.vision_cmds": "`train` and `evaluate` import it lazily, inside their own functions",
+    "vision.synth.appearance": "render backgrounds cut from LSPET photos (BackgroundBank.from_lspet, lazily)",
+}
+
+
+def test_only_training_front_ends_import_the_training_side(graph: dict[str, set[str]]) -> None:
+    importers = {m for m, ts in graph.items() if not _within(m, "vision.training")
+                 and any(_within(t, "vision.training") for t in ts)}  # fmt: skip
+    assert importers - set(TRAINING_FRONT_ENDS) == set(), "run-time modules import vision.training"
+    assert set(TRAINING_FRONT_ENDS) - importers == set(), "stale TRAINING_FRONT_ENDS entries"
+
+
 def test_reports_do_not_load_meshcat_or_zmq_at_import() -> None:
     """reports -> viewer is one-way, and meshcat (with zmq) loads only when a report writes scene.html."""
     code = (

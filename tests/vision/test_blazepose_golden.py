@@ -10,8 +10,6 @@ the golden run, person score within 0.05 (thread counts and CPU kernels change f
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -100,13 +98,3 @@ def test_cli_empty_image_exit_3(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["estimate", str(DATA / "empty_grey.png"), "--backend", "blazepose", "--threads", "1"]) == 3
     err = capsys.readouterr().err
     assert "no person" in err and "Traceback" not in err
-
-
-def test_run_time_path_loads_no_training_code_and_no_onnxruntime() -> None:
-    code = (
-        "import sys; from pose2robot.vision.estimator import make_estimator; make_estimator('blazepose').close(); "
-        "bad = [m for m in sys.modules if m.startswith(('pose2robot.vision.training', 'onnxruntime', 'tflite'))]; "
-        "print(bad); sys.exit(1 if bad else 0)"
-    )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stdout + done.stderr

@@ -10,7 +10,7 @@ Metrics are those of :mod:`pose2robot.metrics` (one implementation each, named b
   (``estimate(rgb, box=...)``, no person finding), which separates the finding's share of the error from
   the pose network's.
 * 3D, on renders of held-out mocap takes (``synth_val_*.npz``), estimates against the labels, both at the
-  nominal stature (the network's output scale, :mod:`.skeleton3d`):
+  nominal stature (the network's output scale, :mod:`pose2robot.vision.skeleton3d`):
 
   - ``mpjpe_root_mm`` and ``pa_mpjpe_mm``: root-aligned camera-axis joints, and Procrustes-aligned;
   - ``mpjpe_body_frame_mm``: each in its own body frame (the product's output);
@@ -164,7 +164,7 @@ def _lspet_eval(est: Estimator, lspet_dir: Path, limit: int | None) -> dict[str,
 
 def _label_box(keypoints_px: np.ndarray, visible: np.ndarray) -> Box:
     """The person box a perfect person finder would give: the box of the labelled visible joints
-    (:func:`.geometry.person_box`) as ``(x0, y0, x1, y1)``, at least the 8 px a given box needs."""
+    (:func:`pose2robot.vision.geometry.person_box`) as ``(x0, y0, x1, y1)``, at least the 8 px a given box needs."""
     box = person_box(keypoints_px, visible)
     half = 0.5 * max(box.size_px, 8.0)
     (cx, cy) = box.centre_px

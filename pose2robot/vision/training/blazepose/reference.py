@@ -66,7 +66,7 @@ def detector_litert_outputs(tflite: Path | str, x_nhwc: np.ndarray, threads: int
 
 def detector_input(rgb: np.ndarray) -> np.ndarray:
     """An image letterboxed (black border) into the detector's (1, 224, 224, 3) float32 input in [-1, 1], as
-    :class:`~.detector.PersonDetector` makes it."""
+    :class:`~pose2robot.vision.blazepose.detector.PersonDetector` makes it."""
     from pose2robot.vision.geometry import letterbox_transform, warp_downscale
 
     h, w = rgb.shape[:2]

@@ -85,6 +85,7 @@ def test_swap_tolerant_2d_loss() -> None:
         (["--arch", "blazepose", "--trainable", "stage8,bogus"], "unknown trunk part(s) bogus; valid: stem"),
         (["--arch", "posenet"], "PoseNet training was removed"),
         (["--arch", "resnet"], "train --arch resnet: unknown"),
+        (["--input-size", "128"], "train --input-size 128: the network runs at 160, 192, 224, 256 px"),
     ],
 )
 def test_train_options_are_checked_before_training(

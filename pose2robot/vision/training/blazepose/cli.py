@@ -22,6 +22,12 @@ def train_from_args(args: argparse.Namespace) -> int:
     if unknown:
         raise InvalidInput(f"train --trainable: unknown trunk part(s) {', '.join(unknown)}; "
                            f"valid: {', '.join(TRUNK)}")  # fmt: skip
+    from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES
+
+    input_size = args.input_size or 256
+    if input_size not in SUPPORTED_INPUT_SIZES:
+        raise InvalidInput(f"train --input-size {input_size}: the network runs at "
+                           f"{', '.join(map(str, SUPPORTED_INPUT_SIZES))} px")  # fmt: skip
     device = args.device
     if device == "auto":
         import torch
@@ -32,7 +38,7 @@ def train_from_args(args: argparse.Namespace) -> int:
             lspet_dir=Path(args.lspet), out_dir=Path(args.out), init=Path(args.init),
             epochs=args.epochs, batch_size=args.batch_size, lr=args.lr if args.lr is not None else DEFAULT_LR,
             seed=args.seed, device=device, threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
-            resume=args.resume, input_size=args.input_size or 256,
+            resume=args.resume, input_size=input_size,
             frozen=tuple(p for p in TRUNK if p not in trainable),
             synth_dir=Path(args.synth) if getattr(args, "synth", None) else None,
             synth_per_batch=_renders_per_batch(args),

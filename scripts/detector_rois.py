@@ -22,9 +22,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pose2robot.vision.blazepose.detection import roi_from_detection, select_person  # noqa: E402
 from pose2robot.vision.blazepose.detector import PersonDetector  # noqa: E402
-from pose2robot.vision.evaluate import _label_box  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.training.evaluate import _label_box  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 
 def main() -> int:

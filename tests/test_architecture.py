@@ -61,11 +61,9 @@ ADAPTERS: dict[tuple[str, str], str] = {
     ("mapping", "twins.yumi"): "the mapping solves the YuMi twin's arm joints: it bridges the two twins",
     ("vision.skeleton3d", "twins.human.frames"): "the stage writes its 3D output in the twin's body frame",
     ("vision.blazepose.hands", "twins.human.frames"): "hand points go into the same body frame as the joints",
-    ("vision.evaluate", "metrics"): "evaluation scores with the project's one metric definitions",
-    ("vision.monitor", "metrics"): "the training monitor scores with the project's one metric definitions",
-    ("vision.lifter", "metrics"): "the lifter's training loss reports the project's MPJPE",
-    ("vision.blazepose.finetune", "metrics"): "fine-tuning validates with the project's one PCK definition",
-    ("vision.blazepose.composite", "metrics"): "two-person composites are scored with the project's one PCK",
+    ("vision.training.evaluate", "metrics"): "evaluation scores with the project's one metric definitions",
+    ("vision.training.blazepose.finetune", "metrics"): "fine-tuning validates with the project's one PCK definition",
+    ("vision.training.blazepose.composite", "metrics"): "two-person composites are scored with the project's one PCK",
     ("sequences.temporal", "mapping"): "the sequence wrapper of the stateless per-frame mapping (warm start)",
     ("sequences.temporal", "twins.yumi"): "its rate limit and clipping use the YuMi twin's speed and limits",
 }
@@ -257,6 +255,21 @@ def test_no_import_cycles_between_modules(graph: dict[str, set[str]]) -> None:
 def test_no_import_cycles_between_packages(graph: dict[str, set[str]]) -> None:
     """(The PENDING edges are left out: they close the reports <-> viewer cycle until they go.)"""
     assert cycles(unit_graph(_without_pending(graph))) == []
+
+
+#: The modules outside ``vision.training`` that may import it, each with its reason: the training side is
+#: never reached from ``estimate`` (tests/vision/test_runtime_imports.py runs it) or any other run-time path.
+TRAINING_FRONT_ENDS: dict[str, str] = {
+    "cli.vision_cmds": "`train` and `evaluate` import it lazily, inside their own functions",
+    "vision.synth.appearance": "render backgrounds cut from LSPET photos (BackgroundBank.from_lspet, lazily)",
+}
+
+
+def test_only_training_front_ends_import_the_training_side(graph: dict[str, set[str]]) -> None:
+    importers = {m for m, ts in graph.items() if not _within(m, "vision.training")
+                 and any(_within(t, "vision.training") for t in ts)}  # fmt: skip
+    assert importers - set(TRAINING_FRONT_ENDS) == set(), "run-time modules import vision.training"
+    assert set(TRAINING_FRONT_ENDS) - importers == set(), "stale TRAINING_FRONT_ENDS entries"
 
 
 def test_reports_do_not_load_meshcat_or_zmq_at_import() -> None:

@@ -12,10 +12,10 @@ import pytest
 import torch
 
 from pose2robot.twins.human.joints import HumanJoint as J
-from pose2robot.vision.blazepose.finetune import FinetuneConfig, finetune
-from pose2robot.vision.blazepose.finetune_data import CropAugment, make_crop
 from pose2robot.vision.blazepose.network import BlazePoseGhum
 from pose2robot.vision.blazepose.weights import read_state
+from pose2robot.vision.training.blazepose.finetune import FinetuneConfig, finetune
+from pose2robot.vision.training.blazepose.finetune_data import CropAugment, make_crop
 
 
 def test_crop_labels_follow_the_crop() -> None:
@@ -79,9 +79,9 @@ def test_finetune_checkpoints_and_resumes(tiny_lspet: Path, tmp_path: Path) -> N
 
 
 def test_swap_tolerant_2d_loss() -> None:
-    from pose2robot.vision.augment import SWAP
-    from pose2robot.vision.blazepose.finetune import losses
+    from pose2robot.twins.human.joints import MIRROR_INDEX as SWAP
     from pose2robot.vision.blazepose.heads import skeleton_from_import
+    from pose2robot.vision.training.blazepose.finetune import losses
 
     torch.manual_seed(0)
     model = skeleton_from_import(BlazePoseGhum()).eval()
@@ -100,11 +100,14 @@ def test_swap_tolerant_2d_loss() -> None:
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
+        (["--trainable", "stage8,bogus"], "unknown trunk part(s) bogus; valid: stem"),
         (["--arch", "blazepose", "--trainable", "stage8,bogus"], "unknown trunk part(s) bogus; valid: stem"),
-        (["--arch", "posenet", "--trainable", "stage8"], "--trainable applies to --arch blazepose"),
+        (["--arch", "posenet"], "PoseNet training was removed"),
+        (["--arch", "resnet"], "train --arch resnet: unknown"),
+        (["--input-size", "128"], "train --input-size 128: the network runs at 160, 192, 224, 256 px"),
     ],
 )
-def test_train_trainable_parts_are_checked_before_training(
+def test_train_options_are_checked_before_training(
     argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from pose2robot.cli.main import main
@@ -116,11 +119,21 @@ def test_train_trainable_parts_are_checked_before_training(
     assert not (tmp_path / "run").exists()
 
 
+def test_removed_training_commands_say_what_to_use(capsys: pytest.CaptureFixture[str]) -> None:
+    """``train-lifter`` (and ``train --arch posenet``, above) went with PoseNet's training: exit 2, one line."""
+    from pose2robot.cli.main import main
+
+    assert main(["train-lifter", "--mocap", "x", "--out", "y"]) == 2
+    err = capsys.readouterr().err
+    assert "pose2robot train-lifter: error: removed" in err and "`pose2robot train` fine-tunes BlazePose" in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
 def test_render_joints_follow_the_crop(tmp_path: Path) -> None:
     """Render crops carry 3D joints in the crop's axes: for joints at one depth their (x, y) from the hips is
     proportional to the crop's 2D offsets, through the upright turn, the jitter and the mirror."""
-    from pose2robot.vision.blazepose.finetune_data import RenderCrops, joints_in_crop_axes
     from pose2robot.vision.blazepose.landmarks import rotate_world_to_camera
+    from pose2robot.vision.training.blazepose.finetune_data import RenderCrops, joints_in_crop_axes
 
     rng = np.random.default_rng(3)
     n, f, c = 6, 150.0, 64.0
@@ -145,7 +158,7 @@ def test_render_joints_follow_the_crop(tmp_path: Path) -> None:
 
 
 def test_render_shards_are_required_when_named(tmp_path: Path) -> None:
-    from pose2robot.vision.blazepose.finetune_data import RenderCrops
+    from pose2robot.vision.training.blazepose.finetune_data import RenderCrops
 
     with pytest.raises(FileNotFoundError, match="no synth_train_"):
         RenderCrops(tmp_path, 96, 0, None)

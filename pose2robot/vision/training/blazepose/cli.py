@@ -1,4 +1,4 @@
-"""``pose2robot train --arch blazepose``: the fine-tuning of :mod:`.finetune` from the CLI's arguments."""
+"""``pose2robot train``: the BlazePose fine-tuning of :mod:`.finetune` from the CLI's arguments."""
 
 from __future__ import annotations
 
@@ -12,16 +12,22 @@ DEFAULT_LR = 1e-4
 
 
 def train_from_args(args: argparse.Namespace) -> int:
-    from pose2robot.vision.blazepose.finetune import TRUNK, FinetuneConfig, finetune
+    from pose2robot.vision.training.blazepose.finetune import TRUNK, FinetuneConfig, finetune
 
     if not args.init:
-        raise InvalidInput("train --arch blazepose needs --init: the converted BlazePose weights "
+        raise InvalidInput("train needs --init: the converted BlazePose weights "
                            "(scripts/import_blazepose.py) or a fine-tuning checkpoint")  # fmt: skip
     trainable: tuple[str, ...] = getattr(args, "trainable", None) or ()
     unknown = sorted(set(trainable) - set(TRUNK))
     if unknown:
         raise InvalidInput(f"train --trainable: unknown trunk part(s) {', '.join(unknown)}; "
                            f"valid: {', '.join(TRUNK)}")  # fmt: skip
+    from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES
+
+    input_size = args.input_size or 256
+    if input_size not in SUPPORTED_INPUT_SIZES:
+        raise InvalidInput(f"train --input-size {input_size}: the network runs at "
+                           f"{', '.join(map(str, SUPPORTED_INPUT_SIZES))} px")  # fmt: skip
     device = args.device
     if device == "auto":
         import torch
@@ -32,13 +38,13 @@ def train_from_args(args: argparse.Namespace) -> int:
             lspet_dir=Path(args.lspet), out_dir=Path(args.out), init=Path(args.init),
             epochs=args.epochs, batch_size=args.batch_size, lr=args.lr if args.lr is not None else DEFAULT_LR,
             seed=args.seed, device=device, threads=args.threads, checkpoint_minutes=args.checkpoint_minutes,
-            resume=args.resume, input_size=args.input_size or 256,
+            resume=args.resume, input_size=input_size,
             frozen=tuple(p for p in TRUNK if p not in trainable),
             synth_dir=Path(args.synth) if getattr(args, "synth", None) else None,
             synth_per_batch=_renders_per_batch(args),
         )  # fmt: skip
     except (TypeError, ValueError) as exc:
-        raise InvalidInput(f"train --arch blazepose: {exc}") from None
+        raise InvalidInput(f"train: {exc}") from None
     print(f"best checkpoint: {finetune(cfg)}", file=sys.stderr)
     return 0
 

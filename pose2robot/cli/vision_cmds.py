@@ -168,6 +168,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     t.add_argument("--trainable", type=_parts, metavar="PART[,PART]",
                    help="trunk parts to fine-tune besides the tail and heads (stem, block128, stage64, stage32, "
                         "stage16, stage8, tail8; default none: the trunk stays frozen)")  # fmt: skip
+    t.add_argument("--detector-rois", metavar="NPZ",
+                   help="crop as the estimator does: each photo's detector ROI (scripts/detector_rois.py)")  # fmt: skip
+    t.add_argument("--grad-clip", type=float, metavar="NORM", help="clip the gradients' L2 norm (default: off)")
+    t.add_argument("--warmup-steps", type=int, default=200, help="linear learning-rate warm-up (default 200)")
     # --arch was posenet | blazepose; kept hidden so that `--arch posenet` says what happened to it
     t.add_argument("--arch", help=argparse.SUPPRESS)
     t.set_defaults(func=_train)

@@ -105,6 +105,9 @@ def test_swap_tolerant_2d_loss() -> None:
         (["--arch", "posenet"], "PoseNet training was removed"),
         (["--arch", "resnet"], "train --arch resnet: unknown"),
         (["--input-size", "128"], "train --input-size 128: the network runs at 160, 192, 224, 256 px"),
+        (["--grad-clip", "0"], "train --grad-clip must be a positive finite norm, got 0.0"),
+        (["--grad-clip", "nan"], "train --grad-clip must be a positive finite norm, got nan"),
+        (["--detector-rois", "missing.npz"], "train --detector-rois: no file missing.npz (make it with"),
     ],
 )
 def test_train_options_are_checked_before_training(

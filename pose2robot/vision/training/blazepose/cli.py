@@ -42,6 +42,8 @@ def train_from_args(args: argparse.Namespace) -> int:
             frozen=tuple(p for p in TRUNK if p not in trainable),
             synth_dir=Path(args.synth) if getattr(args, "synth", None) else None,
             synth_per_batch=_renders_per_batch(args),
+            detector_rois=_detector_rois(args), grad_clip=_grad_clip(args),
+            warmup_steps=int(getattr(args, "warmup_steps", 200)),
         )  # fmt: skip
     except (TypeError, ValueError) as exc:
         raise InvalidInput(f"train: {exc}") from None
@@ -55,3 +57,21 @@ def _renders_per_batch(args: argparse.Namespace) -> int:
     if not 0.0 <= fraction < 1.0:
         raise InvalidInput(f"train --synth-fraction must be in [0, 1), got {fraction}")
     return round(fraction * args.batch_size / (1.0 - fraction))
+
+
+def _detector_rois(args: argparse.Namespace) -> Path | None:
+    given = getattr(args, "detector_rois", None)
+    if given is None:
+        return None
+    path = Path(given)
+    if not path.is_file():
+        raise InvalidInput(f"train --detector-rois: no file {path} (make it with scripts/detector_rois.py --lspet "
+                           f"{args.lspet} --out {path})")  # fmt: skip
+    return path
+
+
+def _grad_clip(args: argparse.Namespace) -> float | None:
+    clip = getattr(args, "grad_clip", None)
+    if clip is not None and not (clip > 0 and clip < float("inf")):
+        raise InvalidInput(f"train --grad-clip must be a positive finite norm, got {clip}")
+    return None if clip is None else float(clip)

@@ -60,7 +60,7 @@ def test_send_toward_sends_a_far_stream_target_step_limited_and_a_near_one_exact
     np.testing.assert_allclose(sent / np.linalg.norm(sent), far / np.linalg.norm(far))  # on the line to it
     np.testing.assert_array_equal(sim.logic.accepted[-1].q_target_rad, np.float32(sent))
     assert sim.logic.fault_code == 0
-    near = np.array(sent) + 0.01
+    near = plc.read_feedback().q_actual_rad + 0.01  # well within the step limit of where the robot is
     exact = plc.send_toward(near)
     assert not exact.step_limited
     np.testing.assert_allclose(exact.q_target_rad, near, atol=1e-6)  # float32 on the wire

@@ -34,6 +34,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "finder": {"first_crop": "finder"},
     "finder2": {"first_crop": "finder", "passes": 2},
     "det": {"first_crop": "detector"},
+    "det_fallback_image": {"first_crop": "detector", "fallback_in_weak": False},
     "det15": {"first_crop": "detector", "detection_scale": 1.5},
     "det175": {"first_crop": "detector", "detection_scale": 1.75},
     "det_size": {"first_crop": "detector", "select": "size"},

@@ -103,6 +103,7 @@ class BlazePoseEstimator(_Lifecycle):
         detector_weights: Path | str | None = None,
         min_detection_score: float = MIN_DETECTION_SCORE,
         candidate_score: float = CANDIDATE_SCORE,
+        fallback_in_weak: bool = True,
     ) -> None:
         if passes not in (1, 2) or min(roi_scale, track_scale, box_scale, detection_scale) <= 0.5:
             raise ValueError(f"passes in (1, 2) and scales > 0.5 required, got {passes}, "
@@ -114,6 +115,7 @@ class BlazePoseEstimator(_Lifecycle):
         self.first_crop, self.select, self.fallback = first_crop, select, fallback
         self.detection_scale, self.min_detection_score = detection_scale, min_detection_score
         self.min_person_score, self.candidate_score = min_person_score, candidate_score
+        self.fallback_in_weak = fallback_in_weak
         self._detector = None
         if first_crop == "detector":
             self._detector = PersonDetector(detector_weights, threads, freeze, box_scale, channels_last, engine)
@@ -167,6 +169,17 @@ class BlazePoseEstimator(_Lifecycle):
                 where = f"the {w}x{h} image" if box is None else f"the given box of the {w}x{h} image"
                 raise NoPersonDetected(f"no person detected in {where}; use a photo showing a person, "
                                        "most of the body in view")  # fmt: skip
+            if self.fallback_in_weak and box is None and len(everyone):
+                # no box, nobody >= min_detection_score, but someone weaker: the finder looks inside the best weak
+                # detection's ROI square only (not at whoever else is in the image), as the low-score fallback
+                try:
+                    return (
+                        *self.locate_with_finder(rgb, _square(roi_from_detection(everyone, 0, self.detection_scale))),
+                        "finder",
+                        (),
+                    )
+                except (NoPersonDetected, InvalidInput):  # nobody there, or the square lies off the image
+                    pass
         return *self.locate_with_finder(rgb, box), "finder", ()
 
     def locate_with_finder(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> tuple[Roi, float]:
@@ -221,10 +234,8 @@ class BlazePoseEstimator(_Lifecycle):
         pred, px, score = self._run(rgb, roi, p1)
         if source == "detector" and self.fallback and score < self.min_person_score:
             # the finder looks only inside the chosen detection's square, never at another person
-            c, half = roi.centre_px, 0.5 * roi.side_px
-            region = (c[0] - half, c[1] - half, c[0] + half, c[1] + half)
             try:
-                other = self._run(rgb, *self.locate_with_finder(rgb, region))
+                other = self._run(rgb, *self.locate_with_finder(rgb, _square(roi)))
             except (NoPersonDetected, InvalidInput):  # nobody there, or the square lies off the image
                 other = None
             if other is not None and other[2] > score:
@@ -246,3 +257,9 @@ class BlazePoseEstimator(_Lifecycle):
             scale = NOMINAL_STATURE_CHAIN_M / max(float(stature_chain(to_ours(world))), 1e-6)
             hands = hands_in_body_frame(world, pred.landmarks[0, :, 3], j3_cam, j3_body, scale)
         return PoseEstimate(j3_body, px, pred.confidence[0], score, j3_cam, self.name, hands, candidates)
+
+
+def _square(roi: Roi) -> tuple[float, float, float, float]:
+    """The axis-aligned square (x0, y0, x1, y1, image px) of the ROI's side about its centre."""
+    c, half = roi.centre_px, 0.5 * roi.side_px
+    return (float(c[0] - half), float(c[1] - half), float(c[0] + half), float(c[1] + half))

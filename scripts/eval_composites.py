@@ -12,7 +12,11 @@ one canvas. Per variant (``BlazePoseEstimator`` keyword arguments, as ``eval_per
   PCK@0.2 against the chosen person; and the *single-person figure*: the same estimator on the chosen
   person's tile alone, PCK against that person (paired: the same people);
 * ``box`` = either person's labelled box: the share where the skeleton belongs to the boxed person, and
-  PCK against that person.
+  PCK against that person;
+* each mixed skeleton (no box and boxed) judged by the verdict's image rules (``pose2robot.verdict``: person
+  score, joint confidence, candidates, box; the backend's thresholds): ``mixed_ok`` (no image rule fires: the
+  robot would get it without confirmation, unless the skeleton or robot rules fire) and ``mixed_uncertain``
+  with the causes.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from eval_person_finding import VARIANTS  # noqa: E402
 
+from pose2robot import verdict  # noqa: E402
 from pose2robot.errors import NoPersonDetected  # noqa: E402
 from pose2robot.vision.blazepose.composite import Labelled, attribute, compose, pck_person, person_tile  # noqa: E402
 from pose2robot.vision.blazepose.estimator import BlazePoseEstimator  # noqa: E402
@@ -39,15 +44,34 @@ from pose2robot.vision.evaluate import (
 )
 from pose2robot.vision.image_io import read_image  # noqa: E402
 from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
+from pose2robot.vision.result import PoseEstimate  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _skeleton(est: BlazePoseEstimator, image: np.ndarray, box: Any = None) -> np.ndarray | None:
+def _estimate(est: BlazePoseEstimator, image: np.ndarray, box: Any = None) -> PoseEstimate | None:
     try:
-        return np.asarray(est.estimate(image, box=box).keypoints_2d_px, float)
+        return est.estimate(image, box=box)
     except NoPersonDetected:
         return None
+
+
+def _skeleton(est: BlazePoseEstimator, image: np.ndarray, box: Any = None) -> np.ndarray | None:
+    e = _estimate(est, image, box)
+    return None if e is None else np.asarray(e.keypoints_2d_px, float)
+
+
+def image_causes(e: PoseEstimate, box: Any = None) -> list[str]:
+    """The causes of the verdict's image rules that fire on ``e`` (empty: ``ok`` as far as the image goes)."""
+    t = verdict.thresholds_for(e.backend)
+    kp = np.asarray(e.keypoints_2d_px, float)
+    found = [
+        verdict.person_score_rule(e.person_score, t),
+        verdict.confidence_rule(np.asarray(e.confidence, float), t),
+        verdict.candidates_rule(e.candidates, box is not None, t, kp),
+        verdict.box_rule(box, kp, t),
+    ]
+    return [str(r.cause) for r in found if r is not None]
 
 
 def evaluate(
@@ -60,12 +84,17 @@ def evaluate(
     on_other: list[int] = []
     box_right = box_total = 0
     pck_box: list[float] = []
-    for comp, pair in zip(composites, tiles, strict=True):
-        sk = _skeleton(est, comp.image)
-        if sk is not None:
+    mixed_cases: list[dict[str, Any]] = []
+    for k, (comp, pair) in enumerate(zip(composites, tiles, strict=True)):
+        e = _estimate(est, comp.image)
+        if e is not None:
+            sk = np.asarray(e.keypoints_2d_px, float)
             found += 1
             a = attribute(sk, comp.keypoints_px, comp.visible)
             mixed += a.mixed
+            if a.mixed:
+                mixed_cases.append({"composite": k, "box": None, "on_other": a.joints_on_other,
+                                    "causes": image_causes(e)})  # fmt: skip
             chosen_left += a.chosen == 0
             on_other.append(a.joints_on_other)
             pck_chosen.append(a.pck[a.chosen])
@@ -74,12 +103,15 @@ def evaluate(
             pck_single.append(0.0 if single is None else pck_person(single, tile.keypoints_px[0], tile.visible[0]))
         for p in range(2):
             box = _label_box(comp.keypoints_px[p], comp.visible[p])
-            skb = _skeleton(est, comp.image, box)
+            eb = _estimate(est, comp.image, box)
             box_total += 1
-            if skb is None:
+            if eb is None:
                 pck_box.append(0.0)
                 continue
-            a = attribute(skb, comp.keypoints_px, comp.visible)
+            a = attribute(np.asarray(eb.keypoints_2d_px, float), comp.keypoints_px, comp.visible)
+            if a.mixed:
+                mixed_cases.append({"composite": k, "box": p, "on_other": a.joints_on_other,
+                                    "causes": image_causes(eb, box)})  # fmt: skip
             box_right += a.chosen == p and not a.mixed
             pck_box.append(a.pck[p])
     n = len(composites)
@@ -95,6 +127,9 @@ def evaluate(
         "pck02_same_people_alone": float(np.mean(pck_single)) if pck_single else float("nan"),
         "box_selects_boxed_person": box_right / box_total,
         "pck02_boxed_person": float(np.mean(pck_box)),
+        "mixed_ok": sum(not c["causes"] for c in mixed_cases),
+        "mixed_uncertain": sum(bool(c["causes"]) for c in mixed_cases),
+        "mixed_cases": mixed_cases,
     }
 
 

@@ -1,11 +1,13 @@
-"""Regenerate the committed two-person composite deliberately (``tests/data/vision/composite_bd.png`` + ``.json``).
+"""Regenerate the committed two-person composites deliberately (``tests/data/vision/composite_<xy>.png`` + ``.json``).
 
     .venv/bin/python tests/vision/make_composite.py
 
-Two committed synthetic renders (``person_b``, ``person_d``: :mod:`pose2robot.vision.synth`, no photo data)
-cut out around their render labels (``golden.json``) as 160 px tiles and put side by side
-(:mod:`pose2robot.vision.blazepose.composite`, the LSPET composites' recipe). The JSON holds both people's
-labels in composite pixels (all joints marked visible: the renders label every joint).
+Two committed synthetic renders each (:mod:`pose2robot.vision.synth`, no photo data) cut out around their
+render labels (``golden.json``) as 160 px tiles and put side by side (:mod:`pose2robot.vision.blazepose.composite`,
+the LSPET composites' recipe): ``composite_bd`` (``person_b``, ``person_d``: the detector finds both) and
+``composite_da`` (``person_d``, ``person_a``: the detector finds only ``person_d`` at its 0.5 floor, the case of
+most mixed LSPET composites). The JSON holds both people's labels in composite pixels (all joints marked
+visible: the renders label every joint).
 """
 
 from __future__ import annotations
@@ -24,23 +26,24 @@ from pose2robot.vision.blazepose.composite import compose, person_tile  # noqa: 
 from pose2robot.vision.image_io import read_image  # noqa: E402
 
 DATA = ROOT / "tests" / "data" / "vision"
-PEOPLE = ("person_b", "person_d")
+PAIRS = {"composite_bd": ("person_b", "person_d"), "composite_da": ("person_d", "person_a")}
 TILE = 160
 
 
 def main() -> int:
     labels = json.loads((DATA / "golden.json").read_text())["people"]
-    tiles = []
-    for name in PEOPLE:
-        rgb = read_image(DATA / f"{name}.png")
-        kp = np.asarray(labels[name]["label_keypoints_2d_px"], float)
-        tiles.append(person_tile(rgb, kp, np.ones(15, bool), TILE))
-    comp = compose(tiles[0], tiles[1])
-    cv2.imwrite(str(DATA / "composite_bd.png"), cv2.cvtColor(comp.image, cv2.COLOR_RGB2BGR))
-    doc = {"people": list(PEOPLE), "tile": TILE,
-           "keypoints_2d_px": np.round(comp.keypoints_px, 3).tolist(), "visible": comp.visible.tolist()}  # fmt: skip
-    (DATA / "composite_bd.json").write_text(json.dumps(doc, indent=1) + "\n")
-    print(f"wrote {DATA / 'composite_bd.png'} {comp.image.shape[1]}x{comp.image.shape[0]}")
+    for stem, people in PAIRS.items():
+        tiles = []
+        for name in people:
+            rgb = read_image(DATA / f"{name}.png")
+            kp = np.asarray(labels[name]["label_keypoints_2d_px"], float)
+            tiles.append(person_tile(rgb, kp, np.ones(15, bool), TILE))
+        comp = compose(tiles[0], tiles[1])
+        cv2.imwrite(str(DATA / f"{stem}.png"), cv2.cvtColor(comp.image, cv2.COLOR_RGB2BGR))
+        kp = np.round(comp.keypoints_px, 3).tolist()
+        doc = {"people": list(people), "tile": TILE, "keypoints_2d_px": kp, "visible": comp.visible.tolist()}
+        (DATA / f"{stem}.json").write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"wrote {DATA / f'{stem}.png'} {comp.image.shape[1]}x{comp.image.shape[0]}")
     return 0
 
 

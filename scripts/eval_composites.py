@@ -13,10 +13,12 @@ one canvas. Per variant (``BlazePoseEstimator`` keyword arguments, as ``eval_per
   person's tile alone, PCK against that person (paired: the same people);
 * ``box`` = either person's labelled box: the share where the skeleton belongs to the boxed person, and
   PCK against that person;
-* each mixed skeleton (no box and boxed) judged by the verdict's image rules (``pose2robot.verdict``: person
-  score, joint confidence, candidates, box; the backend's thresholds): ``mixed_ok`` (no image rule fires: the
-  robot would get it without confirmation, unless the skeleton or robot rules fire) and ``mixed_uncertain``
-  with the causes.
+* each mixed skeleton (no box and boxed; ``mixed_cases``: composite, box, candidates, skeleton) judged by
+  the verdict's image rules (``pose2robot.verdict``: person score, joint confidence, candidates, box; the
+  backend's thresholds): ``mixed_ok`` (no image rule fires: the robot would get it without confirmation,
+  unless the skeleton or robot rules fire) and ``mixed_uncertain`` with the causes. ``--save-mixed DIR``
+  draws each (candidates' body squares, the chosen one green; the skeleton magenta; the two people's
+  visible labels yellow and blue) as ``DIR/<variant>_<composite>_<box>.png``.
 """
 
 from __future__ import annotations
@@ -74,6 +76,38 @@ def image_causes(e: PoseEstimate, box: Any = None) -> list[str]:
     return [str(r.cause) for r in found if r is not None]
 
 
+def _case(k: int, person: int | None, on_other: int, e: PoseEstimate, box: Any = None) -> dict[str, Any]:
+    """One mixed skeleton for the report: composite, whose box (None: no box), joints on the other person,
+    the verdict's image causes, the person score, the detector's candidates and the skeleton (image px)."""
+    return {
+        "composite": k,
+        "box": person,
+        "on_other": on_other,
+        "causes": image_causes(e, box),
+        "person_score": round(float(e.person_score), 4),
+        "candidates": [
+            {"score": round(c.score, 4), "box_px": [round(v, 1) for v in c.box_px], "chosen": c.chosen}
+            for c in e.candidates
+        ],  # fmt: skip
+        "skeleton_px": np.round(np.asarray(e.keypoints_2d_px, float), 1).tolist(),
+    }
+
+
+def draw_case(comp: Labelled, case: dict[str, Any]) -> np.ndarray:
+    """A mixed case drawn on its composite (BGR, for cv2.imwrite; colours as the module docstring)."""
+    img = cv2.cvtColor(comp.image, cv2.COLOR_RGB2BGR)
+    for c in case["candidates"]:
+        x0, y0, x1, y1 = (int(round(v)) for v in c["box_px"])
+        cv2.rectangle(img, (x0, y0), (x1, y1), (0, 255, 0) if c["chosen"] else (0, 0, 255), 1)
+    for person, colour in ((0, (0, 255, 255)), (1, (255, 128, 0))):
+        for (x, y), seen in zip(comp.keypoints_px[person], comp.visible[person], strict=True):
+            if seen:
+                cv2.circle(img, (int(round(x)), int(round(y))), 2, colour, -1)
+    for x, y in case["skeleton_px"]:
+        cv2.circle(img, (int(round(x)), int(round(y))), 3, (255, 0, 255), -1)
+    return img
+
+
 def evaluate(
     est: BlazePoseEstimator, composites: list[Labelled], tiles: list[tuple[Labelled, Labelled]]
 ) -> dict[str, Any]:
@@ -93,8 +127,7 @@ def evaluate(
             a = attribute(sk, comp.keypoints_px, comp.visible)
             mixed += a.mixed
             if a.mixed:
-                mixed_cases.append({"composite": k, "box": None, "on_other": a.joints_on_other,
-                                    "causes": image_causes(e)})  # fmt: skip
+                mixed_cases.append(_case(k, None, a.joints_on_other, e))
             chosen_left += a.chosen == 0
             on_other.append(a.joints_on_other)
             pck_chosen.append(a.pck[a.chosen])
@@ -110,8 +143,7 @@ def evaluate(
                 continue
             a = attribute(np.asarray(eb.keypoints_2d_px, float), comp.keypoints_px, comp.visible)
             if a.mixed:
-                mixed_cases.append({"composite": k, "box": p, "on_other": a.joints_on_other,
-                                    "causes": image_causes(eb, box)})  # fmt: skip
+                mixed_cases.append(_case(k, p, a.joints_on_other, eb, box))
             box_right += a.chosen == p and not a.mixed
             pck_box.append(a.pck[p])
     n = len(composites)
@@ -141,6 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pairs", type=int, default=350, help="number of composites (at most 350)")
     p.add_argument("--tile", type=int, default=288, help="tile side px (canvas tile x 2 tile)")
     p.add_argument("--save-examples", type=Path, help="write the first 8 composites as PNG here")
+    p.add_argument("--save-mixed", type=Path, help="draw each mixed skeleton as PNG here")
     p.add_argument("--out", type=Path)
     args = p.parse_args(argv)
     data = load_lspet(args.lspet)
@@ -160,6 +193,11 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.variants:
         with BlazePoseEstimator(args.weights, threads=1, **VARIANTS[name]) as est:
             result["variants"][name] = {"config": VARIANTS[name], **evaluate(est, composites, tiles)}
+        if args.save_mixed:
+            args.save_mixed.mkdir(parents=True, exist_ok=True)
+            for case in result["variants"][name]["mixed_cases"]:
+                stem = f"{name}_{case['composite']:03d}_{'none' if case['box'] is None else case['box']}"
+                cv2.imwrite(str(args.save_mixed / f"{stem}.png"), draw_case(composites[case["composite"]], case))
         print(name, json.dumps(result["variants"][name]), flush=True)
     print_report(result, args.out)
     return 0

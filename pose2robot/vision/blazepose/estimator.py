@@ -9,7 +9,10 @@
      the most prominent (``select``: highest score, as MediaPipe, or largest). Its ROI is MediaPipe's
      (:func:`.detection.roi_from_detection`, side ``detection_scale`` x the body diameter), ``p1`` its
      score. Nobody found -> the finder's path below when ``fallback`` (also tried when the detection's
-     skeleton is not confirmed, see :meth:`estimate`), else :class:`NoPersonDetected`.
+     skeleton is not confirmed, see :meth:`estimate`), else :class:`NoPersonDetected`; without a box and
+     with a detection below ``min_detection_score`` but above ``candidate_score``, the finder looks only
+     inside the best such detection's ROI square (``fallback_in_weak``; the whole image when it finds
+     nobody there), so it does not take in whoever else the image holds.
    * ``"finder"``: our PoseNet finder (the ``finder`` part of ``weights/posenet.pt``) on the same image
      gives rough joints and a person score ``p1`` (< ``min_person_score`` -> :class:`NoPersonDetected`);
      the crop is MediaPipe's ROI of those joints (:func:`.landmarks.roi_from_joints`, ``roi_scale``).

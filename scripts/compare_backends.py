@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import importlib.metadata
 import json
 import os
 import sys
@@ -153,7 +154,14 @@ def summarise(full: Timed, boxed: Timed, labels: np.ndarray, visible: np.ndarray
 
 
 def ratios(full: dict[str, Timed], results: dict[str, dict[str, Any]], reference: str = "mediapipe") -> None:
-    """Add ``ratio_to_<reference>`` (median / reference median, median of per-photo ratios) to each result."""
+    """Add to each result ``latency_ms_median_all_found`` (the median over the photos where every estimator
+    found a person: a miss can end early, e.g. MediaPipe's detector alone) and, beside ``reference``,
+    ``ratio_to_<reference>``: median / reference median, the median of the per-photo ratios, and the ratio
+    of the all-found medians."""
+    found = np.all([full[n].found for n in full], axis=0)
+    for name, res in results.items():
+        res["latency_ms_median_all_found"] = 1000.0 * float(np.median(np.array(full[name].wall_s)[found]))
+        res["photos_all_found"] = int(found.sum())
     if reference not in full:
         return
     ref = np.array(full[reference].wall_s)
@@ -162,6 +170,8 @@ def ratios(full: dict[str, Timed], results: dict[str, dict[str, Any]], reference
             res[f"ratio_to_{reference}"] = {
                 "of_medians": res["latency_ms_median"] / results[reference]["latency_ms_median"],
                 "median_per_photo": float(np.median(np.array(full[name].wall_s) / ref)),
+                "of_medians_all_found": res["latency_ms_median_all_found"]
+                / results[reference]["latency_ms_median_all_found"],
             }
 
 
@@ -174,15 +184,18 @@ def markdown(result: dict[str, Any]) -> str:
         f"start, {result['load_end'][0]:.2f} at the end (1 min); {result['date']}.",
         "",
         "| estimator | PCK@0.2 full path | person found | PCK@0.2 labelled box | `estimate()` median | p90 | "
-        "CPU / wall | ours / MediaPipe (of medians; per photo) |",
-        "|---|---|---|---|---|---|---|---|",
+        "CPU / wall | median, photos all found | ours / MediaPipe (of medians; per photo; all found) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in res.items():
         ratio = r.get("ratio_to_mediapipe")
-        ratio_txt = f"{ratio['of_medians']:.2f}×; {ratio['median_per_photo']:.2f}×" if ratio else "–"
+        keys = ("of_medians", "median_per_photo", "of_medians_all_found")
+        ratio_txt = "; ".join(f"{ratio[k]:.2f}×" for k in keys) if ratio else "–"
         lines.append(f"| {LABELS.get(name, name)} | {pct(100 * r['pck02'])} | {pct(100 * r['detected'])} | "
                      f"{pct(100 * r['pck02_labelled_box'])} | {r['latency_ms_median']:.1f} ms | "
-                     f"{r['latency_ms_p90']:.1f} ms | {r['cpu_over_wall']:.2f} | {ratio_txt} |")  # fmt: skip
+                     f"{r['latency_ms_p90']:.1f} ms | {r['cpu_over_wall']:.2f} | "
+                     f"{r['latency_ms_median_all_found']:.1f} ms ({r['photos_all_found']}) | "
+                     f"{ratio_txt} |")  # fmt: skip
     lines += ["", "| joint (PCK@0.2, full path) | " + " | ".join(SHORT.get(n, n) for n in res) + " |",
               "|---|" + "---|" * len(res)]  # fmt: skip
     for joint in JOINT_NAMES:
@@ -190,6 +203,13 @@ def markdown(result: dict[str, Any]) -> str:
     for name, why in result["skipped"].items():
         lines.append(f"\nSkipped {name}: {why}")
     return "\n".join(lines) + "\n"
+
+
+def _version(package: str) -> str | None:
+    try:
+        return importlib.metadata.version(package)
+    except importlib.metadata.PackageNotFoundError:
+        return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -251,9 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     result["estimators"] = {n: summarise(full[n], boxed[n], labels, visible) for n in ests}
     ratios(full, result["estimators"])
     if "mediapipe" in ests:
-        import mediapipe as mp
-
-        result["mediapipe_version"] = mp.__version__
+        result["mediapipe_version"] = _version("mediapipe")
     for est in ests.values():
         est.close()
     args.out.mkdir(parents=True, exist_ok=True)

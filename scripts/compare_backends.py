@@ -184,8 +184,8 @@ def markdown(result: dict[str, Any]) -> str:
         f"start, {result['load_end'][0]:.2f} at the end (1 min); {result['date']}.",
         "",
         "| estimator | PCK@0.2 full path | person found | PCK@0.2 labelled box | `estimate()` median | p90 | "
-        "CPU / wall | median, photos all found | ours / MediaPipe (of medians; per photo; all found) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "CPU median | CPU / wall | median, photos all found | ours / MediaPipe (of medians; per photo; all found) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in res.items():
         ratio = r.get("ratio_to_mediapipe")
@@ -193,7 +193,7 @@ def markdown(result: dict[str, Any]) -> str:
         ratio_txt = "; ".join(f"{ratio[k]:.2f}×" for k in keys) if ratio else "–"
         lines.append(f"| {LABELS.get(name, name)} | {pct(100 * r['pck02'])} | {pct(100 * r['detected'])} | "
                      f"{pct(100 * r['pck02_labelled_box'])} | {r['latency_ms_median']:.1f} ms | "
-                     f"{r['latency_ms_p90']:.1f} ms | {r['cpu_over_wall']:.2f} | "
+                     f"{r['latency_ms_p90']:.1f} ms | {r['cpu_ms_median']:.1f} ms | {r['cpu_over_wall']:.2f} | "
                      f"{r['latency_ms_median_all_found']:.1f} ms ({r['photos_all_found']}) | "
                      f"{ratio_txt} |")  # fmt: skip
     lines += ["", "| joint (PCK@0.2, full path) | " + " | ".join(SHORT.get(n, n) for n in res) + " |",

@@ -18,7 +18,7 @@ On the LSPET validation split (``lspet.split_indices``; ``--limit`` keeps the fi
 decoded once, then given to each estimator in turn, the order rotating from photo to photo (photo k starts
 with estimator k mod 3), first the full path (``estimate(rgb)``), then with the labelled person box
 (``estimate(rgb, box)``, ``evaluate._label_box``). Each estimator is warmed up on the first photo first
-(not counted). Reported per estimator, with ``pose2robot.vision.evaluate``'s definitions: PCK@0.2 of the
+(not counted). Reported per estimator, with ``pose2robot.vision.training.evaluate``'s definitions: PCK@0.2 of the
 full path, person found, PCK@0.2 with the labelled box, per-joint PCK of the full path; the ``estimate()``
 wall time of the full path (decoded image in, skeleton out: median, p90) and its process CPU time (all
 threads; CPU / wall ≈ 1 means one busy thread); ``ratio_to_mediapipe``: the median over MediaPipe's, and the
@@ -47,11 +47,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pose2robot.errors import NoPersonDetected, Pose2RobotError  # noqa: E402
 from pose2robot.metrics import pck_hits  # noqa: E402
 from pose2robot.twins.human.joints import JOINT_NAMES  # noqa: E402
-from pose2robot.vision.blazepose.source import default_cache  # noqa: E402
-from pose2robot.vision.evaluate import _label_box, _plot, pck02_lsp  # noqa: E402
 from pose2robot.vision.image_io import read_image  # noqa: E402
-from pose2robot.vision.lspet import load_lspet, split_indices  # noqa: E402
 from pose2robot.vision.result import PoseEstimate  # noqa: E402
+from pose2robot.vision.training.blazepose.source import default_cache  # noqa: E402
+from pose2robot.vision.training.evaluate import _label_box, _plot, pck02_lsp  # noqa: E402
+from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 ESTIMATORS = ("finetuned", "zero_shot", "mediapipe", "finetuned_onnx")

@@ -16,9 +16,9 @@ import pytest
 from pose2robot.errors import NoPersonDetected, Pose2RobotError
 from pose2robot.twins.human.model import HumanTwin
 from pose2robot.vision.image_io import read_image
-from pose2robot.vision.lspet import load_lspet
 from pose2robot.vision.result import PoseEstimate
 from pose2robot.vision.skeleton3d import camera_to_body, normalise_root_relative
+from pose2robot.vision.training.lspet import load_lspet
 
 ROOT = Path(__file__).resolve().parents[2]
 

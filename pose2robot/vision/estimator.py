@@ -172,14 +172,13 @@ BLAZEPOSE_WEIGHTS_FILE = "blazepose_skeleton.pt"
 
 
 def make_estimator(
-    backend: str = DEFAULT_BACKEND, weights: Path | str | None = None, threads: int = 1, engine: str = "torch"
+    backend: str = DEFAULT_BACKEND, weights: Path | str | None = None, threads: int = 1, engine: str | None = None
 ) -> _Lifecycle:
     """The estimator of ``backend`` (one of :data:`BACKENDS`, default BlazePose; ``ours``, deprecated, is
     ``posenet``). ``weights``: the backend's weights file (default the shipped one:
     ``weights/blazepose_skeleton.pt`` for "blazepose", ``weights/posenet.pt`` for "posenet"); ``engine``
-    ("torch" or "onnxruntime", the latter only where the optional ``onnx`` extra is installed) is used by
-    "blazepose" only. PoseNet's estimates keep ``backend == "ours"`` (the recorded name, for the verdict's
-    thresholds and saved skeletons)."""
+    ("onnxruntime", the default, or "torch") is used by "blazepose" only. PoseNet's estimates keep
+    ``backend == "ours"`` (the recorded name, for the verdict's thresholds and saved skeletons)."""
     if canonical_backend(backend) != backend:
         log.warning("backend %r is deprecated: use %r", backend, canonical_backend(backend))
     backend = canonical_backend(backend)
@@ -191,7 +190,8 @@ def make_estimator(
         return MediaPipeEstimator()
     if backend == "blazepose":
         from pose2robot.vision.blazepose.estimator import BlazePoseEstimator
+        from pose2robot.vision.blazepose.runtime import DEFAULT_ENGINE
 
         path = Path(weights) if weights is not None else asset_path("weights", BLAZEPOSE_WEIGHTS_FILE)
-        return BlazePoseEstimator(path, threads=threads, engine=engine)
+        return BlazePoseEstimator(path, threads=threads, engine=engine or DEFAULT_ENGINE)
     raise ValueError(f"unknown backend {backend!r}; valid: {', '.join(map(repr, BACKENDS))}")

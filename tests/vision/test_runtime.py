@@ -108,26 +108,69 @@ def test_an_unwritable_cache_only_costs_the_trace(tmp_path, monkeypatch: pytest.
     np.testing.assert_array_equal(got.coords, PoseNetRunner(trained_like(config), threads=1).run(_crops(96)).coords)
 
 
-def test_the_blazepose_estimator_caches_its_three_frozen_modules(cache, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The shipped BlazePose skeleton network, its person detector and the fallback finder are frozen once;
-    the next estimator loads them (no tracing) and answers exactly what the first one did."""
+@pytest.mark.parametrize("engine", ["torch", "onnxruntime"])
+def test_the_blazepose_estimator_caches_its_three_modules(cache, monkeypatch: pytest.MonkeyPatch, engine: str) -> None:
+    """The shipped BlazePose skeleton network and its person detector are frozen (torch) or exported to ONNX
+    (onnxruntime, the default) once, the fallback finder frozen once; the next estimator loads them (no
+    tracing, no export) and answers exactly what the first one did."""
     from pathlib import Path
+
+    import torch
 
     from pose2robot.vision import runtime
     from pose2robot.vision.estimator import make_estimator
     from pose2robot.vision.image_io import read_image
 
     rgb = read_image(Path(__file__).parents[1] / "data" / "vision" / "person_b.png")
-    with make_estimator("blazepose") as est:
+    with make_estimator("blazepose", engine=engine) as est:
         first = est.estimate(rgb)
     kinds = sorted(p.name.rsplit("-", 1)[0] for p in cache.glob("*.pt"))  # kind-<weights digest>.pt
-    assert kinds == ["blazepose-detector", "blazepose-skeleton", "posenet"]
+    exported = sorted(p.name.rsplit("-", 1)[0] for p in cache.with_name("onnx").glob("*.onnx"))
+    if engine == "torch":
+        assert kinds == ["blazepose-detector", "blazepose-skeleton", "posenet"] and exported == []
+    else:
+        assert kinds == ["posenet"] and exported == ["blazepose-detector", "blazepose-skeleton"]
 
-    def no_tracing(*_: object) -> None:
-        raise AssertionError("traced again although the frozen module is cached")
+    def no_tracing(*_: object, **__: object) -> None:
+        raise AssertionError("traced or exported again although the module is cached")
 
     monkeypatch.setattr(runtime, "_freeze", no_tracing)
-    with make_estimator("blazepose") as est:
+    monkeypatch.setattr(torch.onnx, "export", no_tracing)
+    with make_estimator("blazepose", engine=engine) as est:
         second = est.estimate(rgb)
     np.testing.assert_array_equal(second.keypoints_2d_px, first.keypoints_2d_px)
     np.testing.assert_array_equal(second.joints_body_m, first.joints_body_m)
+
+
+def test_a_bad_onnx_cache_entry_is_exported_again(cache) -> None:
+    """A truncated or foreign ``.onnx`` cache entry is replaced by a fresh export, with the same answer."""
+    from pose2robot.vision.blazepose.detector import PersonDetector
+
+    inputs = _crops(224)
+    want = PersonDetector(engine="onnxruntime").raw(inputs)
+    (entry,) = cache.with_name("onnx").glob("blazepose-detector-*.onnx")
+    entry.write_bytes(b"not an ONNX model")
+    got = PersonDetector(engine="onnxruntime").raw(inputs)
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert entry.read_bytes() != b"not an ONNX model"
+
+
+def test_onnx_cached_exports_once_and_survives_an_unwritable_cache(tmp_path, monkeypatch: pytest.MonkeyPatch) -> None:  # noqa: ANN001
+    from pose2robot.vision.runtime import onnx_cached
+
+    calls = []
+
+    def export() -> bytes:
+        calls.append(1)
+        return b"model bytes"
+
+    monkeypatch.setenv("POSE2ROBOT_CACHE_DIR", str(tmp_path / "cache"))
+    state = {"w": np.arange(3)}
+    assert onnx_cached("k", state, export) == b"model bytes" and onnx_cached("k", state, export) == b"model bytes"
+    assert len(calls) == 1
+    assert onnx_cached("k", state, export, refresh=True) == b"model bytes" and len(calls) == 2
+    blocker = tmp_path / "file"
+    blocker.write_text("a file where the cache folder would be")
+    monkeypatch.setenv("POSE2ROBOT_CACHE_DIR", str(blocker))
+    assert onnx_cached("k", state, export) == b"model bytes" and len(calls) == 3

@@ -1,5 +1,6 @@
 """``pose2robot estimate`` loads no training code (issue 12): nothing of ``pose2robot.vision.training``, and
-none of the build-time or optional engines (the ``tflite`` reader, LiteRT, onnxruntime).
+none of the build-time packages (the ``tflite`` reader, LiteRT). onnxruntime is the BlazePose estimator's
+run-time engine (a base dependency), so it is not on the list.
 
 The real command line runs in a fresh interpreter on a committed photo, once per shipped backend, and then
 lists what it imported. The static side (no run-time module imports the training package, even lazily) is
@@ -18,7 +19,7 @@ import pytest
 PHOTO = Path(__file__).resolve().parents[1] / "data" / "vision" / "person_a.png"
 
 #: Module prefixes that ``estimate`` must not load.
-FORBIDDEN = ("pose2robot.vision.training", "tflite", "ai_edge_litert", "onnxruntime")
+FORBIDDEN = ("pose2robot.vision.training", "tflite", "ai_edge_litert")
 
 _PROBE = """\
 import json, sys

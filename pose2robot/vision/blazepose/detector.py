@@ -3,8 +3,9 @@
 The image (or, with a caller's box, the square of ``box_scale`` x the box about its centre) is letterboxed
 into the detector's 224 input (RGB in [-1, 1], black border: MediaPipe's ``keep_aspect_ratio``,
 ``BORDER_ZERO``); the network (:mod:`.detector_net`, traced + frozen) gives the raw
-outputs (``engine="torch"``, channels-last: ~25 % faster here than NCHW; or ``"onnxruntime"``, the module
-exported to ONNX in memory, as :mod:`.runtime`), :mod:`.detection` decodes, suppresses and maps them back to the image.
+outputs (``engine="onnxruntime"``, the default: the module exported to ONNX and cached, as :mod:`.runtime`;
+or ``"torch"``, traced and frozen, channels-last), :mod:`.detection` decodes, suppresses and maps them back
+to the image.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from pose2robot.vision.blazepose.detection import (
 )
 from pose2robot.vision.blazepose.detector_net import DETECTOR_INPUT_SIZE, BlazePoseDetectorNet
 from pose2robot.vision.blazepose.detector_weights import DETECTOR_FILE, load_detector
-from pose2robot.vision.blazepose.runtime import ENGINES, _onnx_session
+from pose2robot.vision.blazepose.runtime import DEFAULT_ENGINE, ENGINES, _onnx_session
 from pose2robot.vision.geometry import crop_transform, given_box, invert_affine, letterbox_transform, warp_downscale
 from pose2robot.vision.runtime import frozen_cached
 
@@ -44,7 +45,7 @@ class PersonDetector:
         freeze: bool = True,
         box_scale: float = BOX_SCALE,
         channels_last: bool = True,
-        engine: str = "torch",
+        engine: str = DEFAULT_ENGINE,
     ) -> None:
         if box_scale <= 0.5:
             raise ValueError(f"box_scale must be > 0.5, got {box_scale}")
@@ -58,7 +59,9 @@ class PersonDetector:
         self._anchors = ssd_anchors()
         s = DETECTOR_INPUT_SIZE
         fn: torch.nn.Module | torch.jit.ScriptModule = _Raw(model.eval()).eval()
-        self._ort = _onnx_session(fn, s, threads) if engine == "onnxruntime" else None
+        self._ort = None
+        if engine == "onnxruntime":
+            self._ort = _onnx_session(fn, s, threads, ("blazepose-detector", {"model": model.state_dict()}))
         fmt = torch.channels_last if channels_last else torch.contiguous_format
         fn = fn.to(memory_format=fmt)  # type: ignore[call-overload]
         if freeze and self._ort is None:

@@ -45,7 +45,7 @@ from pose2robot.vision.blazepose.detector import PersonDetector
 from pose2robot.vision.blazepose.hands import hands_in_body_frame
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton
 from pose2robot.vision.blazepose.landmarks import Roi, roi_from_joints, rotate_world_to_camera, to_ours
-from pose2robot.vision.blazepose.runtime import LandmarkCropPrediction, SkeletonRunner
+from pose2robot.vision.blazepose.runtime import DEFAULT_ENGINE, LandmarkCropPrediction, SkeletonRunner
 from pose2robot.vision.blazepose.weights import load_skeleton
 from pose2robot.vision.geometry import (
     apply_affine,
@@ -96,7 +96,7 @@ class BlazePoseEstimator(_Lifecycle):
         track_scale: float = TRACK_SCALE,
         box_scale: float = BOX_SCALE,
         min_person_score: float = 0.5,
-        engine: str = "torch",
+        engine: str = DEFAULT_ENGINE,
         channels_last: bool = True,
         freeze: bool = True,
         first_crop: str = "detector",

@@ -1,9 +1,10 @@
 """Run :class:`~.heads.BlazePoseSkeleton` on uint8 crops, numpy in and out (the estimator's adapter).
 
-Engines: ``"torch"`` (default): traced and frozen (``torch.jit.freeze``) for the crop size, channels-last
-(measured faster here, docs/vision.md); ``"onnxruntime"``: the module exported to ONNX in memory at load
-(needs the ``onnxruntime`` and ``onnx`` packages, not pinned dependencies yet) and run by onnxruntime's CPU
-provider. Outputs are :class:`pose2robot.vision.runtime.CropPrediction` (normalised crop coords, 3D in the
+Engines: ``"onnxruntime"`` (:data:`DEFAULT_ENGINE`): the module exported to ONNX once and kept in the
+cache folder (:func:`~pose2robot.vision.runtime.onnx_cached`), run by onnxruntime's CPU provider;
+``"torch"``: traced and frozen (``torch.jit.freeze``) for the crop size, channels-last. onnxruntime is
+measured faster here (docs/vision.md: 0.77-0.89x MediaPipe's ``estimate()`` latency, torch 1.3-1.5x).
+Outputs are :class:`pose2robot.vision.runtime.CropPrediction` (normalised crop coords, 3D in the
 crop's axes, probabilities); with ``landmarks=True`` a :class:`LandmarkCropPrediction`, which adds the
 imported heads' 39 landmarks (the hands' among them).
 """
@@ -26,6 +27,8 @@ from pose2robot.vision.blazepose.network import SUPPORTED_INPUT_SIZES
 from pose2robot.vision.runtime import CropPrediction, frozen_cached, onnx_cached
 
 ENGINES = ("torch", "onnxruntime")
+#: The estimator's and detector's engine unless told otherwise: measured faster here (docs/vision.md).
+DEFAULT_ENGINE = "onnxruntime"
 
 log = logging.getLogger(__name__)
 

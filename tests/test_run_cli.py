@@ -52,6 +52,19 @@ def _run(capsys, *argv: str, backend: str = "posenet") -> tuple[int, str, str]:
     return rc, out, err
 
 
+def _settles_at(sim: PlcEmulator, q_target: np.ndarray, timeout_s: float = 2.0) -> bool:
+    """The emulated robot comes to rest on the target (float32 on the wire): AT_TARGET is said within the
+    at-target tolerance, and a late scan on a loaded machine may finish the last fraction after the CLI ends."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not np.allclose(sim.q_actual_rad(), q_target, atol=1e-5):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
+
+
 def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
     rc, out, err = _run(capsys, str(person_image), "--plc", f"127.0.0.1:{sim.port}", "--wait", "--json")
     assert rc == 0, err
@@ -64,7 +77,7 @@ def test_delivers_and_reports_read_back(sim, person_image, capsys) -> None:
     q_actual = np.array([plc["actual"][n] for n in URDF_JOINT_NAMES])
     # what the emulator's robot holds is what we asked for (float32 on the wire); the read-back that said
     # AT_TARGET is within the PLC's at-target tolerance (a late scan on a loaded machine reads it on the way)
-    assert np.allclose(sim.q_actual_rad(), q_target, atol=1e-5)
+    assert _settles_at(sim, q_target)
     assert np.allclose(q_actual, q_target, atol=sim.logic.safety.at_target_tol_rad)
     # against the read-back that said AT_TARGET (each axis within 1e-3 rad: 99.85 % measured at load 4),
     # not only the exact target (> 99.9 % when the robot has settled)
@@ -215,7 +228,7 @@ def test_confirmed_uncertain_pose_is_sent(sim, half_person, capsys) -> None:
     assert result["verdict"]["status"] == "uncertain"  # still said, but sent as confirmed
     q_target = np.array([result["robot"]["joints"][n] for n in URDF_JOINT_NAMES])
     assert sim.writes >= 1 and result["plc"]["state"] == "AT_TARGET"
-    assert np.allclose(sim.q_actual_rad(), q_target, atol=1e-5)
+    assert _settles_at(sim, q_target)
 
 
 def test_box_beside_the_person_is_uncertain(sim, person_image, capsys) -> None:

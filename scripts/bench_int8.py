@@ -18,7 +18,8 @@
    int8 detector or both swapped into the default estimator (its onnxruntime sessions replaced), called
    in rotating order photo by photo with the float one; PCK@0.2 (``evaluate.pck02_lsp``), person found,
    ``estimate()`` median and ratio to float, and the body-frame 3D / 2D difference to float (mean over
-   the joints, mean and median over the photos both found a person in).
+   the joints, mean and median over the photos both found a person in). Controls: the float estimator with
+   Gaussian noise of one grey level (sigma) added to one network's input.
 
 Writes ``int8.json`` and ``int8.md`` into ``--out``. LSPET is read only here (never by the product).
 """
@@ -75,6 +76,13 @@ def _session(model: bytes | str) -> Run:
     opts.intra_op_num_threads = opts.inter_op_num_threads = 1
     sess = ort.InferenceSession(model, opts, providers=["CPUExecutionProvider"])
     return lambda x: sess.run(None, {"x": x})
+
+
+def _noisy(run: Run, sigma: float, seed: int = 0) -> Run:
+    """``run`` with Gaussian noise of ``sigma`` (network input units) added to its input: a control, how much
+    the full path moves under an imperceptible change of one network's input."""
+    rng = np.random.default_rng(seed)
+    return lambda x: run((x + rng.normal(0.0, sigma, x.shape)).astype(np.float32))
 
 
 def _nchw(net: str, images: np.ndarray) -> np.ndarray:
@@ -316,14 +324,17 @@ def main(argv: list[str] | None = None) -> int:
     ests: dict[str, BlazePoseEstimator] = {}
     configs = [("float (default)", "", ())] + [(f"{v}: int8 {w}", v, nets) for v in VARIANTS
                for w, nets in (("skeleton", ("skeleton",)), ("detector", ("detector",)), ("both", NETS))]  # fmt: skip
+    configs += [(f"control: float, {net} input + N(0, 1 grey level)", "noise", (net,)) for net in NETS]
     for name, var, nets in configs:
         est = make_estimator("blazepose", threads=1)
-        assert isinstance(est, BlazePoseEstimator)
+        assert isinstance(est, BlazePoseEstimator) and est._detector is not None and est._net._ort is not None
+        assert est._detector._ort is not None
         if "skeleton" in nets:
-            est._net._ort = _session(int8[var]["skeleton"])
+            est._net._ort = _noisy(est._net._ort, 1 / 255) if var == "noise" else _session(int8[var]["skeleton"])
         if "detector" in nets:
-            assert est._detector is not None
-            est._detector._ort = _session(int8[var]["detector"])
+            est._detector._ort = (
+                _noisy(est._detector._ort, 1 / 127.5) if var == "noise" else _session(int8[var]["detector"])
+            )
         ests[name] = est
     v = val[: args.val]
     result["full_path"] = full_path(ests, [data.files[i] for i in v], data.keypoints_px[v], data.visible[v])

@@ -2,7 +2,7 @@
 
     python scripts/compare_backends.py --lspet ../shared/data/lspet --out runs/compare \
         [--zero-shot /work/cache/blazepose/blazepose_ghum_full.pt] [--weights weights/blazepose_skeleton.pt] \
-        [--estimators finetuned zero_shot mediapipe finetuned_onnx] [--limit N]
+        [--estimators finetuned zero_shot mediapipe finetuned_torch] [--limit N]
 
 The estimators (:data:`ESTIMATORS`):
 
@@ -11,8 +11,8 @@ The estimators (:data:`ESTIMATORS`):
   converted network before fine-tuning (``scripts/import_blazepose.py``'s file);
 * ``mediapipe``: ``--backend mediapipe`` (``mediapipe==0.10.14``, ``model_complexity=1`` = full,
   ``static_image_mode``). Without mediapipe installed this column is skipped with a message;
-* ``finetuned_onnx`` (optional, not in the default set): ``finetuned`` with ``engine="onnxruntime"`` (the
-  optional ``onnx`` extra), skipped with a message without onnxruntime.
+* ``finetuned_torch`` (optional, not in the default set): ``finetuned`` with ``engine="torch"`` instead of
+  the default onnxruntime engine.
 
 On the LSPET validation split (``lspet.split_indices``; ``--limit`` keeps the first N photos) every photo is
 decoded once, then given to each estimator in turn, the order rotating from photo to photo (photo k starts
@@ -54,16 +54,16 @@ from pose2robot.vision.training.evaluate import _label_box, _plot, pck02_lsp  # 
 from pose2robot.vision.training.lspet import load_lspet, split_indices  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-ESTIMATORS = ("finetuned", "zero_shot", "mediapipe", "finetuned_onnx")
+ESTIMATORS = ("finetuned", "zero_shot", "mediapipe", "finetuned_torch")
 DEFAULT_ESTIMATORS = ESTIMATORS[:3]
 LABELS = {
     "finetuned": "ours fine-tuned (`--backend blazepose`, shipped)",
     "zero_shot": "converted network zero-shot, our person finding",
     "mediapipe": "MediaPipe 0.10.14 full",
-    "finetuned_onnx": 'ours fine-tuned, `engine="onnxruntime"`',
+    "finetuned_torch": 'ours fine-tuned, `engine="torch"`',
 }
 SHORT = {"finetuned": "ours fine-tuned", "zero_shot": "zero-shot", "mediapipe": "MediaPipe 0.10.14 full",
-         "finetuned_onnx": "ours fine-tuned, onnxruntime"}  # fmt: skip
+         "finetuned_torch": "ours fine-tuned, torch"}  # fmt: skip
 Box = tuple[float, float, float, float]
 
 
@@ -81,8 +81,8 @@ def make(name: str, weights: Path, zero_shot: Path) -> Estimator:
 
     if name == "finetuned":
         return make_estimator("blazepose", weights=weights, threads=1)
-    if name == "finetuned_onnx":
-        return make_estimator("blazepose", weights=weights, threads=1, engine="onnxruntime")
+    if name == "finetuned_torch":
+        return make_estimator("blazepose", weights=weights, threads=1, engine="torch")
     if name == "zero_shot":
         if not zero_shot.is_file():
             raise Pose2RobotError(f"{zero_shot} not found: make it with scripts/import_blazepose.py "

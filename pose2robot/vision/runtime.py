@@ -32,7 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -43,6 +43,8 @@ from pose2robot.vision.model import PoseNet, PoseNetConfig
 from pose2robot.vision.weights_io import read_weights
 
 log = logging.getLogger(__name__)
+T = TypeVar("T")
+R = TypeVar("R")
 #: Parts a shipped weights file may carry besides ``model`` (module docstring).
 OPTIONAL_PARTS = frozenset({"finder", "lifter"})
 
@@ -192,68 +194,78 @@ def weights_digest(state: Any) -> str:
     return h.hexdigest()
 
 
+def _cached(
+    kind: str,
+    state: dict,
+    where: tuple[str, str, str],
+    build: Callable[[], T],
+    load: Callable[[Path], T],
+    save: Callable[[T, Path], None],
+    load_errors: tuple[type[BaseException], ...],
+) -> T:
+    """``build()``, or its cached copy: the cache folder's sibling ``where[0]`` holds one entry per ``kind``
+    and weights ``state`` (``kind-<digest>`` + suffix ``where[1]``; ``where[2]`` names it in the log). An
+    entry ``load`` fails on (``load_errors``) is built again and replaced; one that cannot be written
+    (atomically: a temporary file renamed over it) is logged, and it is built at every start."""
+    folder_name, suffix, what = where
+    base = _cache_dir()
+    if base is None:
+        return build()
+    path = base.with_name(folder_name) / f"{kind}-{weights_digest(state)[:40]}{suffix}"
+    started = time.perf_counter()
+    if path.is_file():
+        try:
+            value = load(path)
+            log.info("%s: %s loaded from the cache %s in %.3f s", kind, what, path, time.perf_counter() - started)
+            return value
+        except load_errors as exc:
+            log.warning("%s: cache entry %s unusable (%s); rebuilding it", kind, path, exc)
+    value = build()
+    log.info("%s: %s built in %.2f s", kind, what, time.perf_counter() - started)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        save(value, tmp)
+        tmp.replace(path)
+    except (OSError, RuntimeError) as exc:
+        log.info("%s: cannot cache the %s in %s (%s); it is built at every start", kind, what, path.parent, exc)
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+    return value
+
+
 def frozen_cached(
     kind: str, state: dict, build: Callable[[], torch.nn.Module], example: torch.Tensor
 ) -> torch.nn.Module:
     """The frozen TorchScript module of ``build()`` (traced on ``example``), loaded from the cache when the
     same weights ``state`` were frozen before, else built and written there (module docstring)."""
-    folder = _cache_dir()
-    if folder is None:
-        return _freeze(build(), example)
-    path = folder / f"{kind}-{weights_digest(state)[:40]}.pt"
-    started = time.perf_counter()
-    if path.is_file():
-        try:
-            with _quiet_tracer():  # torch's deprecation notice of jit.load / jit.save
-                module = torch.jit.load(str(path), map_location="cpu")
-            log.info("%s: frozen module loaded from the cache %s in %.3f s", kind, path, time.perf_counter() - started)
-            return module
-        except (RuntimeError, OSError, ValueError) as exc:
-            log.warning("%s: cache entry %s unreadable (%s); rebuilding it", kind, path, exc)
-    module = _freeze(build(), example)
-    log.info("%s: traced and frozen in %.2f s", kind, time.perf_counter() - started)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
+
+    def load(path: Path) -> torch.nn.Module:
+        with _quiet_tracer():  # torch's deprecation notice of jit.load / jit.save
+            return torch.jit.load(str(path), map_location="cpu")
+
+    def save(module: torch.nn.Module, path: Path) -> None:
         with _quiet_tracer():
-            torch.jit.save(module, str(tmp))
-        tmp.replace(path)
-    except (OSError, RuntimeError) as exc:
-        log.info("%s: cannot cache the frozen module in %s (%s); it is traced at every start", kind, folder, exc)
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-    return module
+            torch.jit.save(module, str(path))
+
+    return _cached(kind, state, ("torchscript", ".pt", "frozen module"), lambda: _freeze(build(), example), load,
+                   save, (RuntimeError, OSError, ValueError))  # fmt: skip
 
 
-def onnx_cached(kind: str, state: dict, export: Callable[[], bytes], refresh: bool = False) -> bytes:
-    """The ONNX model of ``export()`` (bytes), read from the cache folder's sibling ``onnx/`` when the same
-    weights ``state`` were exported before, else exported and written there (atomically; a cache that
-    cannot be written is logged, the model is exported at every start). ``refresh``: export again and
-    overwrite the entry (the caller found it unusable)."""
-    folder = _cache_dir()
-    if folder is None:
-        return export()
-    path = folder.with_name("onnx") / f"{kind}-{weights_digest(state)[:40]}.onnx"
-    if path.is_file() and not refresh:
-        try:
-            data = path.read_bytes()
-            log.info("%s: ONNX model loaded from the cache %s", kind, path)
-            return data
-        except OSError as exc:
-            log.warning("%s: cache entry %s unreadable (%s); exporting again", kind, path, exc)
-    started = time.perf_counter()
-    data = export()
-    log.info("%s: exported to ONNX in %.2f s", kind, time.perf_counter() - started)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp.write_bytes(data)
-        tmp.replace(path)
-    except OSError as exc:
-        log.info("%s: cannot cache the ONNX model in %s (%s); it is exported at every start", kind, path.parent, exc)
-        with contextlib.suppress(OSError):
-            tmp.unlink()
-    return data
+def onnx_cached(kind: str, state: dict, export: Callable[[], bytes], open_model: Callable[[bytes], R]) -> R:
+    """``open_model`` of the ONNX model ``export()`` gives (bytes), the model read from the cache folder's
+    sibling ``onnx/`` when the same weights ``state`` were exported before, else exported and written there;
+    an entry ``open_model`` refuses (truncated, foreign) is exported again."""
+
+    def opened(data: bytes) -> tuple[bytes, R]:
+        return data, open_model(data)
+
+    def save(value: tuple[bytes, R], path: Path) -> None:
+        path.write_bytes(value[0])
+
+    # onnxruntime's load errors are not one class (InvalidProtobuf, Fail, ...): any error rebuilds the entry
+    return _cached(kind, state, ("onnx", ".onnx", "ONNX model"), lambda: opened(export()),
+                   lambda path: opened(path.read_bytes()), save, (Exception,))[1]  # fmt: skip
 
 
 def weights_parts(path: Path | str) -> frozenset[str]:

@@ -165,12 +165,20 @@ def test_onnx_cached_exports_once_and_survives_an_unwritable_cache(tmp_path, mon
         calls.append(1)
         return b"model bytes"
 
+    def open_model(data: bytes) -> str:
+        if data != b"model bytes":
+            raise RuntimeError("not a model")
+        return "session"
+
     monkeypatch.setenv("POSE2ROBOT_CACHE_DIR", str(tmp_path / "cache"))
     state = {"w": np.arange(3)}
-    assert onnx_cached("k", state, export) == b"model bytes" and onnx_cached("k", state, export) == b"model bytes"
-    assert len(calls) == 1
-    assert onnx_cached("k", state, export, refresh=True) == b"model bytes" and len(calls) == 2
+    assert onnx_cached("k", state, export, open_model) == "session"
+    assert onnx_cached("k", state, export, open_model) == "session" and len(calls) == 1
+    (entry,) = (tmp_path / "cache" / "onnx").glob("k-*.onnx")
+    entry.write_bytes(b"truncated")  # an entry the model cannot be opened from is exported again
+    assert onnx_cached("k", state, export, open_model) == "session" and len(calls) == 2
+    assert entry.read_bytes() == b"model bytes"
     blocker = tmp_path / "file"
     blocker.write_text("a file where the cache folder would be")
     monkeypatch.setenv("POSE2ROBOT_CACHE_DIR", str(blocker))
-    assert onnx_cached("k", state, export) == b"model bytes" and len(calls) == 3
+    assert onnx_cached("k", state, export, open_model) == "session" and len(calls) == 3

@@ -12,10 +12,10 @@ imported heads' 39 landmarks (the hands' among them).
 from __future__ import annotations
 
 import io
-import logging
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -29,8 +29,6 @@ from pose2robot.vision.runtime import CropPrediction, frozen_cached, onnx_cached
 ENGINES = ("torch", "onnxruntime")
 #: The estimator's and detector's engine unless told otherwise: measured faster here (docs/vision.md).
 DEFAULT_ENGINE = "onnxruntime"
-
-log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -75,16 +73,11 @@ def _onnx_session(
 
     opts = ort.SessionOptions()
     opts.intra_op_num_threads, opts.inter_op_num_threads = max(1, threads), 1
-    if cache is None:
-        sess = ort.InferenceSession(export(), opts, providers=["CPUExecutionProvider"])
-    else:
-        kind, state = cache
-        try:
-            sess = ort.InferenceSession(onnx_cached(kind, state, export), opts, providers=["CPUExecutionProvider"])
-        except Exception as exc:  # noqa: BLE001 - onnxruntime's errors are not one class; a bad entry is rebuilt
-            log.warning("%s: cached ONNX model unusable (%s); exporting again", kind, exc)
-            data = onnx_cached(kind, state, export, refresh=True)
-            sess = ort.InferenceSession(data, opts, providers=["CPUExecutionProvider"])
+
+    def session(data: bytes) -> Any:
+        return ort.InferenceSession(data, opts, providers=["CPUExecutionProvider"])
+
+    sess = session(export()) if cache is None else onnx_cached(*cache, export, session)
     return lambda x: sess.run(None, {"x": x})
 
 

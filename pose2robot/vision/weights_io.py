@@ -3,6 +3,7 @@ its parts)."""
 
 from __future__ import annotations
 
+import pickle
 from pathlib import Path
 
 import torch
@@ -10,12 +11,14 @@ import torch
 from pose2robot.errors import Pose2RobotError
 
 
-def read_weights(path: Path | str) -> dict:
-    """The ``torch.save`` dict of a weights file or training checkpoint (Pose2RobotError when unreadable)."""
+def read_weights(path: Path | str, what: str = "PoseNet weights", weights_only: bool = False) -> dict:
+    """The ``torch.save`` dict of a weights file or training checkpoint (Pose2RobotError naming ``what`` when
+    unreadable). ``weights_only``: torch's safe loader (tensors and plain containers only), for files that
+    hold nothing else."""
     try:
-        return torch.load(Path(path), map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError, EOFError, ValueError) as exc:
-        raise Pose2RobotError(f"cannot load PoseNet weights from {path}: {exc}") from None
+        return torch.load(Path(path), map_location="cpu", weights_only=weights_only)
+    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
+        raise Pose2RobotError(f"cannot load {what} from {path}: {exc}") from None
 
 
 def save_weights(state: dict, path: Path | str) -> None:

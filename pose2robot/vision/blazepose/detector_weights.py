@@ -7,7 +7,6 @@ loaded here as float32.
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +15,7 @@ import torch
 
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.detector_net import BlazePoseDetectorNet
+from pose2robot.vision.weights_io import read_weights
 
 KIND = "blazepose_detector"
 DETECTOR_FILE = "blazepose_detector.pt"
@@ -48,8 +48,4 @@ def detector_from_state(state: dict[str, Any], where: str = "weights") -> BlazeP
 
 def load_detector(path: Path | str) -> BlazePoseDetectorNet:
     """The detector from its weights file (Pose2RobotError when missing or unreadable)."""
-    try:
-        state = torch.load(Path(path), map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
-        raise Pose2RobotError(f"cannot load the pose detector weights from {path}: {exc}") from None
-    return detector_from_state(state, str(path))
+    return detector_from_state(read_weights(path, "the pose detector weights", weights_only=True), str(path))

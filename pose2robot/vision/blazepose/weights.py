@@ -12,16 +12,13 @@
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 from typing import Any
-
-import torch
 
 from pose2robot.errors import Pose2RobotError
 from pose2robot.vision.blazepose.heads import BlazePoseSkeleton, skeleton_from_import
 from pose2robot.vision.blazepose.network import GRAPH_INPUT_SIZE, BlazePoseGhum
-from pose2robot.vision.weights_io import save_weights
+from pose2robot.vision.weights_io import read_weights, save_weights
 
 KIND = "blazepose_skeleton"
 
@@ -38,18 +35,12 @@ def blazepose_from_state(state: dict[str, Any], where: str = "weights") -> Blaze
 
 def load_blazepose(path: Path | str) -> BlazePoseGhum:
     """The module from a converted-weights file (Pose2RobotError when unreadable)."""
-    try:
-        state = torch.load(Path(path), map_location="cpu", weights_only=True)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
-        raise Pose2RobotError(f"cannot load BlazePose weights from {path}: {exc}") from None
-    return blazepose_from_state(state, str(path))
+    return blazepose_from_state(read_weights(path, "BlazePose weights", weights_only=True), str(path))
 
 
 def read_state(path: Path | str) -> dict[str, Any]:
-    try:
-        return torch.load(Path(path), map_location="cpu", weights_only=False)
-    except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as exc:
-        raise Pose2RobotError(f"cannot load BlazePose weights from {path}: {exc}") from None
+    """Any BlazePose weights file or checkpoint as its dict (Pose2RobotError when unreadable)."""
+    return read_weights(path, "BlazePose weights")
 
 
 def skeleton_from_state(state: dict[str, Any], where: str = "weights") -> tuple[BlazePoseSkeleton, int]:

@@ -36,7 +36,7 @@ import numpy as np
 from pose2robot.errors import PlcError, PlcErrorKind, Pose2RobotError
 from pose2robot.motion.limits import YUMI_LIMITS, MotionLimits
 from pose2robot.motion.online import OnlineLimiter
-from pose2robot.plc.motion import cancel_check
+from pose2robot.plc.motion import SendResult, cancel_check
 from pose2robot.sequences.frames import Frame
 from pose2robot.sequences.temporal import SequenceMapper
 
@@ -55,14 +55,15 @@ class PlcSink:
     def __init__(self, client, timeout_s: float = 0.5) -> None:  # noqa: ANN001 - plc.client.PlcClient
         self.client, self.timeout_s = client, timeout_s
         self.step_limited = 0  #: commands sent step-limited toward the stream's target
+        self.last: SendResult | None = None  #: the latest command's acknowledged read-back
 
     @property
     def address(self) -> str:
         return str(self.client.address)
 
     def send(self, q_rad: np.ndarray) -> None:
-        if self.client.send_toward(q_rad, timeout_s=self.timeout_s).step_limited:
-            self.step_limited += 1
+        self.last = self.client.send_toward(q_rad, timeout_s=self.timeout_s)
+        self.step_limited += int(self.last.step_limited)
 
     def q_actual_rad(self) -> np.ndarray:
         return self.client.read_feedback().q_actual_rad

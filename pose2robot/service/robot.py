@@ -20,7 +20,7 @@ failure (including a PLC whose state changed underneath a move) is recorded in `
 
 **One mover at a time.** A live stream that drives the robot (``service/api_stream.py``) holds the link for
 its whole run (:meth:`RobotLink.claim_stream` -> :class:`StreamHold`), on every robot (YuMi's PLC: each
-command ``PlcClient.send_targets``; InMoov / NAO: each command through ``motion.live.LinkSink`` on the robot
+command through ``motion.live.PlcSink``; InMoov / NAO: each command through ``motion.live.LinkSink`` on the robot
 PC's client, with a heartbeat while the stream has nothing to send): single moves (``move_to``) and
 ``reset`` are refused with 409 ``RobotBusy`` naming the stream while it holds, and a stream cannot claim
 the robot while a move runs or waits (409 naming the moves). The stream watches one stop hook
@@ -41,7 +41,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from pose2robot.errors import MotionCancelled, PlcError, PlcErrorKind
-from pose2robot.motion.live import LinkSink
+from pose2robot.motion.live import LinkSink, PlcSink
 from pose2robot.plc.client import PlcClient
 from pose2robot.plc.codec import Feedback
 from pose2robot.plc.motion import SendResult, checked_targets
@@ -313,14 +313,15 @@ LINK_HEARTBEAT_PERIOD_S = 0.1
 
 class StreamHold:
     """The robot held by a live stream (:meth:`RobotLink.claim_stream`): one connection to the robot's
-    controller, opened at the first command and kept for the stream. YuMi: each command is
-    ``PlcClient.send_targets`` (checked against the limits and the step limit, acknowledged, answered with
-    the read-back). InMoov / NAO: each command goes through ``motion.live.LinkSink`` on the robot PC's
-    ``RobotLinkClient`` (checked against the profile's limits before a byte is sent, step-limited around the
-    read-back when it is far from the previous one, ``ACK``-ed), :meth:`idle` sends the heartbeat (PING)
-    while no command is due, and the actual joints are read back every :data:`LINK_READBACK_PERIOD_S`.
-    :meth:`cancelled` is the stream's stop hook: true once the stream was asked to stop or the link was
-    stopped; :meth:`send` then refuses to write and :meth:`idle` writes nothing."""
+    controller, opened at the first command and kept for the stream. YuMi: each command goes through
+    ``motion.live.PlcSink`` (``PlcClient.send_toward``: checked against the limits, step-limited toward a
+    target beyond the step limit, acknowledged, answered with the read-back). InMoov / NAO: each command
+    goes through ``motion.live.LinkSink`` on the robot PC's ``RobotLinkClient`` (checked against the
+    profile's limits before a byte is sent, step-limited around the read-back when it is far from the
+    previous one, ``ACK``-ed), :meth:`idle` sends the heartbeat (PING) while no command is due, and the
+    actual joints are read back every :data:`LINK_READBACK_PERIOD_S`. :meth:`cancelled` is the stream's stop
+    hook: true once the stream was asked to stop or the link was stopped; :meth:`send` then refuses to write
+    and :meth:`idle` writes nothing."""
 
     def __init__(self, link: RobotLink, label: str, on_stop: Callable[[], None], generation: int) -> None:
         self.link, self.label = link, label
@@ -328,12 +329,11 @@ class StreamHold:
         self._stop = threading.Event()
         self.released = threading.Event()
         self._plc: Any = None  # PlcClient (YuMi) or RobotLinkClient (InMoov, NAO)
-        self._sink: LinkSink | None = None  # the robot PC's sink (None for the PLC)
+        self._sink: PlcSink | LinkSink | None = None  # the controller's sink, made with the connection
         self._read_back_s = 0.0
         self.commands = 0  #: commands the controller acknowledged
         self.heartbeats = 0  #: robot PC: heartbeats (PING) sent while no command was due
         self._last_seq = 0
-        self._plc_step_limited = 0
         self.q_actual_rad: np.ndarray | None = None  #: the latest read-back (PLC: of the latest command)
         #: how often :meth:`idle` must run while no command is due (robot PC); None for the PLC (no heartbeat:
         #: its watchdog holds the robot when the stream stalls, docs/plc.md)
@@ -370,8 +370,7 @@ class StreamHold:
             client = self.link._client()
             client.connect()
             self._plc = client
-            if not self.link.is_plc:
-                self._sink = LinkSink(client)
+            self._sink = PlcSink(client, self.link.ack_timeout_s) if self.link.is_plc else LinkSink(client)
         return self._plc
 
     def send(self, q_rad: np.ndarray) -> None:
@@ -380,13 +379,15 @@ class StreamHold:
             raise MotionCancelled(self.link.address, self._last_seq)
         try:
             client = self._connected()
-            if self._sink is None:
-                result = client.send_toward(q_rad, timeout_s=self.link.ack_timeout_s)
-                self._plc_step_limited += int(result.step_limited)  # beyond the step limit: sent toward it
-                self._last_seq, state = int(result.cmd_seq), result.state.name
-                self.q_actual_rad = np.array(result.q_actual_rad)
+            sink = self._sink
+            if isinstance(sink, PlcSink):
+                sink.send(q_rad)  # beyond the step limit: sent step-limited toward it, counted
+                assert sink.last is not None
+                self._last_seq, state = int(sink.last.cmd_seq), sink.last.state.name
+                self.q_actual_rad = np.array(sink.last.q_actual_rad)
             else:
-                self._sink.send(q_rad)  # limits checked before sending, step-limited if far, acknowledged
+                assert sink is not None
+                sink.send(q_rad)  # limits checked before sending, step-limited if far, acknowledged
                 self._last_seq, state = self.commands + 1, "OK"
                 now = time.monotonic()
                 if now - self._read_back_s >= LINK_READBACK_PERIOD_S:
@@ -401,7 +402,7 @@ class StreamHold:
     def idle(self) -> None:
         """Robot PC: the heartbeat (PING) while no command is due, so its watchdog does not fault while the
         stream's sender stalls; nothing is written once the stop hook is set or before the first command."""
-        if self._sink is None or self.cancelled():
+        if not isinstance(self._sink, LinkSink) or self.cancelled():
             return
         try:
             self._sink.idle()
@@ -414,7 +415,7 @@ class StreamHold:
     def step_limited(self) -> int:
         """Commands sent step-limited: robot PC, ``LinkSink`` clipped them around the read-back (far from the
         previous one); PLC, ``PlcClient.send_toward`` sent them toward a target beyond the step limit."""
-        return self._plc_step_limited if self._sink is None else self._sink.step_limited
+        return 0 if self._sink is None else self._sink.step_limited
 
     def release(self) -> None:
         """End the hold: a controlled stop if anything was sent (STOP: the robot holds, its watchdog
@@ -423,7 +424,7 @@ class StreamHold:
         try:
             if self._plc is not None:
                 try:
-                    if self._sink is None:
+                    if self.link.is_plc:
                         fb = self._plc.stop(timeout_s=self.link.ack_timeout_s)
                         self.link.last_state = fb.state.name
                     else:
@@ -432,7 +433,7 @@ class StreamHold:
                     self.link.last_error, self.link.last_state = str(exc), None
                     log.warning("controlled stop after the stream failed: %s", exc)
                 finally:
-                    if self._sink is None:
+                    if self.link.is_plc:
                         self._plc.close()
                     else:
                         self._plc.close(release=False)  # STOP was tried above; a dead link is not tried twice

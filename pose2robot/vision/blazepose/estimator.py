@@ -142,17 +142,12 @@ class BlazePoseEstimator(_Lifecycle):
 
     def locate(self, rgb: np.ndarray, box: Sequence[float] | None = None) -> tuple[Roi, float]:
         """The first ROI and its person score ``p1`` (module docstring; NoPersonDetected when nobody is found)."""
-        roi, p1, _ = self._locate(rgb, box)
+        roi, p1, _, _ = self._locate(rgb, box)
         return roi, p1
 
-    def _locate(self, rgb: np.ndarray, box: Sequence[float] | None) -> tuple[Roi, float, str]:
-        roi, p1, source, _ = self._locate_all(rgb, box)
-        return roi, p1, source
-
-    def _locate_all(
-        self, rgb: np.ndarray, box: Sequence[float] | None
-    ) -> tuple[Roi, float, str, tuple[Candidate, ...]]:
-        """As :meth:`_locate`, with the detections as candidates (the chosen one marked; ``()`` from the finder)."""
+    def _locate(self, rgb: np.ndarray, box: Sequence[float] | None) -> tuple[Roi, float, str, tuple[Candidate, ...]]:
+        """(first ROI, ``p1``, where it came from: "detector" or "finder", the detections as candidates: the
+        chosen one marked; ``()`` from the finder)."""
         if self._detector is not None:
             floors = (self.min_detection_score, min(self.candidate_score, self.min_detection_score))
             det, everyone = self._detector.detect_floors(rgb, box, floors)
@@ -233,7 +228,7 @@ class BlazePoseEstimator(_Lifecycle):
         check_rgb(rgb)
         rgb = np.ascontiguousarray(rgb)
         h, w = rgb.shape[:2]
-        roi, p1, source, candidates = self._locate_all(rgb, box)
+        roi, p1, source, candidates = self._locate(rgb, box)
         pred, px, score = self._run(rgb, roi, p1)
         if source == "detector" and self.fallback and score < self.min_person_score:
             # the finder looks only inside the chosen detection's square, never at another person
